@@ -1,0 +1,36 @@
+cmake_minimum_required(VERSION 3.25)
+project(balancer VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(BALANCER_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(BALANCER_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(BALANCER_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+# Warnings are a per-target property, never a global flag.
+add_library(balancer_warnings INTERFACE)
+target_compile_options(balancer_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${BALANCER_WERROR}>:-Werror>)
+add_library(balancer::warnings ALIAS balancer_warnings)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Data flow: config -> (sim | estimation -> control) -> lab
+add_subdirectory(control)
+add_subdirectory(estimation)
+add_subdirectory(config)
+add_subdirectory(sim)
+add_subdirectory(lab)
+
+if(BALANCER_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BALANCER_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,4 @@
+find_package(benchmark REQUIRED)
+add_executable(balancer_bench_cycle bench_cycle.cpp)
+target_link_libraries(balancer_bench_cycle PRIVATE balancer::config benchmark::benchmark balancer::warnings)
+target_compile_definitions(balancer_bench_cycle PRIVATE BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

@@ -1,0 +1,101 @@
+# The robot of Durdevic & Yang 2013 (../shared/seeds/000_*.txt), nomenclature values, with every
+# reinterpretation next to the value. SI units; the unit is in each key's name.
+
+robot:
+  body_mass_kg: 2.150            # mp
+  com_height_m: 0.06             # lg, pivot (axle) to centre of gravity
+  body_inertia_kgm2: 0.211527    # Jp, taken about the centre of gravity: eq. 1 adds mp*lg^2 to it.
+                                 # Large for a 2.15 kg body (radius of gyration 0.31 m); kept as
+                                 # printed. It makes the open-loop pendulum slow (pole 2.36 rad/s).
+  wheel_mass_kg: 0.055           # mw, per wheel
+  wheel_radius_m: 0.05           # printed rw = 0.1: read as the DIAMETER. Jw = 0.000057 with
+                                 # mw = 0.055 is a disc of radius 0.046 m; r = 0.1 would need 5x Jw.
+  wheel_inertia_kgm2: 0.000057   # Jw, per wheel
+  motor_count: 2                 # two MicroMotors E192, driven alike (planar model)
+  armature_resistance_ohm: 3.45  # Ra
+  armature_inductance_H: 0.004658  # La = 4.658 mH
+  back_emf_V_s_per_rad: 0.026    # Ke (printed unit "sec/rad": V*s/rad), motor side
+  torque_constant_Nm_per_A: 0.026  # Kt, motor side (equal to Ke in SI, as it must be)
+  viscous_friction_Nm_s_per_rad: 0.0000226  # b (printed unit "Nm"), on the motor shaft
+  rotor_inertia_at_wheel_kgm2: 0.001401     # Jm, read as the rotor inertia reflected through the
+                                 # gear (Jm/18^2 = 4.3e-6 kg m^2 on the rotor, usual for this motor
+                                 # size; 0.0014 on the rotor would give a 7 s mechanical time constant)
+  gear_ratio: 18                 # 1:18
+  backlash_gap_motor_rad: 0.366  # 2*alpha, motor side (paper: ~22 deg motor side; 0.366 rad =
+                                 # 21 deg, i.e. 1.17 deg at the wheel against the measured ~1.3 deg)
+  # Not in the paper: the shaft of the sandwich model (eq. 3-7). Modelling choice: the drivetrain's
+  # contact-mode mode IS the structural resonance the paper measured near 35 Hz (Fig. 10). With the
+  # rotor (n*Jm at the wheel) against wheels and body, ks = J_red*(2*pi*35 Hz)^2 = 88 Nm/rad for
+  # both drives, 44 per drive; tests/test_robot_model.cpp checks the linearised model's frequency.
+  shaft_stiffness_Nm_per_rad: 44.0   # ks per drive, wheel side
+  shaft_damping_Nm_s_per_rad: 0.0175 # cs per drive, wheel side: damping ratio ~0.05 (assumed,
+                                     # a lightly damped plastic gear train)
+  gravity_mps2: 9.81
+
+power_stage:
+  battery_V: 12.0                # 12 V Li-ion
+  pwm_bits: 8                    # PIC32 8-bit PWM into the VNH2SP30 H-bridges (sign = direction)
+  adc_bits: 10                   # PIC32 10-bit ADC reads the battery for duty = u / V_battery
+  adc_full_scale_V: 15.0         # battery voltage at the top ADC code (divider; assumed)
+
+sensors:
+  imu_height_m: 0.10             # assumed mounting height above the axle
+  accel_noise_std_mps2: 0.04     # ADXL345 ~4 mg rms at 100-800 Hz output rate
+  accel_bias_x_mps2: 0.05        # residual zero-g offset after calibration (assumed)
+  accel_bias_z_mps2: -0.08
+  accel_lsb_mps2: 0.0383         # 3.9 mg/LSB, full-resolution mode
+  accel_range_mps2: 19.62        # +-2 g
+  gyro_noise_std_rad_s: 0.0066   # ITG-3200 0.38 deg/s rms
+  gyro_bias_rad_s: 0.02          # zero-rate offset left after calibration (assumed)
+  gyro_lsb_rad_s: 0.0012141      # 1/14.375 deg/s per LSB
+  gyro_range_rad_s: 34.9         # +-2000 deg/s
+  encoder_counts_per_turn: 512   # AM512B, on the motor shaft
+
+estimation:
+  tilt_filter: kalman            # kalman | complementary
+  kalman:
+    gyro_noise_rad_s: 0.0066
+    bias_random_walk_rad_s2: 0.0001
+    accel_tilt_noise_rad: 0.05   # covers the accelerometer's motion-induced error too
+    initial_bias_std_rad_s: 0.05
+    accel_gate_mps2: 0.5         # skip the correction while | |f| - g | > 0.5 m/s^2 (body accelerating)
+  complementary_time_constant_s: 0.5
+  encoder_bandwidth_rad_s: 150.0 # tracking observer, 24 Hz
+  motion_compensation_filter_s: 0.01  # remove the IMU's own acceleration (0 = off)
+  backlash_reversal_hysteresis_rad: 0.0246  # 2 encoder steps back from the furthest angle = reversal
+
+control:
+  period_s: 0.001                # 1 kHz
+  voltage_limit_V: 12.0          # umax of eq. 10 and the limit of every law
+  lqr:                           # Bryson's rule: 1/max^2 for tilt, rate, wheel, wheel rate, volts
+    tilt_weight: 400.0           # 0.05 rad
+    tilt_rate_weight: 4.0        # 0.5 rad/s
+    wheel_weight: 1.0            # 1 rad
+    wheel_rate_weight: 0.04      # 5 rad/s
+    voltage_weight: 0.0278       # 6 V
+  pid:                           # the paper's benchmark: PID on the tilt, plus a wheel-speed term
+    kp_V_per_rad: 380.0          # about the LQR tilt gain (383), so the comparison is of
+    ki_V_per_rad_s: 100.0        # structure, not of aggressiveness; the integral removes the
+    kd_V_s_per_rad: 150.0        # tilt offset; kd about the LQR tilt-rate gain (154)
+    derivative_filter_s: 0.005
+    wheel_rate_gain_V_s_per_rad: 7.0  # + 7 V per rad/s of wheel speed (the LQR has 7.3)
+  backlash:
+    u_max_V: 12.0                # eq. 10; theta_b_max = 2*alpha = robot.backlash_gap_motor_rad
+  weighting:
+    hb_rad: 0.17                 # eq. 11
+    mb_rad: 0.6
+
+simulation:
+  backlash_model: sandwich       # none | hysteresis | sandwich: the plant the lab runs
+  physics_rate_hz: 20000         # RK4; see docs/results.md for the half-step check
+  duration_s: 10.0
+  initial_tilt_rad: 0.1
+  estimator_warmup_s: 1.0        # held still at the initial tilt, motors off, before control starts
+  steady_start_s: 2.0            # metrics (p2p, rms, FFT) use t >= this
+  fall_tilt_rad: 1.0             # |tilt| beyond this counts as fallen and ends the run
+  seed: 1
+  disturbance:                   # pushes on the body, the same sequence for every controller
+    first_push_s: 3.0
+    mean_interval_s: 2.0
+    torque_std_Nm: 0.3
+    push_duration_s: 0.05

@@ -1,0 +1,51 @@
+#include "balancer/config/controllers.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include "balancer/control/pid.hpp"
+#include "balancer/control/switching.hpp"
+
+namespace balancer {
+
+const char* to_string(ControllerKind kind) noexcept {
+  switch (kind) {
+    case ControllerKind::kLqr:
+      return "lqr";
+    case ControllerKind::kPid:
+      return "pid";
+    case ControllerKind::kSwitching:
+      return "switching";
+    case ControllerKind::kWeighted:
+      return "weighted";
+  }
+  return "?";
+}
+
+ControllerKind parse_controller(std::string_view name) {
+  for (const ControllerKind k : kAllControllers) {
+    if (name == to_string(k)) return k;
+  }
+  throw std::invalid_argument("unknown controller '" + std::string(name) +
+                              "' (lqr, pid, switching, weighted)");
+}
+
+LqrDesign lqr_design(const Config& c) {
+  return design_lqr(c.robot, c.control.lqr, c.control.period_s);
+}
+
+std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c) {
+  const double limit = c.control.voltage_limit_V;
+  if (kind == ControllerKind::kPid) return std::make_unique<TiltPidController>(c.control.pid, c.control.pid_wheel_rate_gain_V_s_per_rad);
+  const LqrController lqr(lqr_design(c).K, limit);
+  if (kind == ControllerKind::kLqr) return std::make_unique<LqrController>(lqr);
+  // eq. 10: theta_b_max is the whole gap 2*alpha.
+  const BacklashController backlash(c.control.backlash_u_max_V, c.robot.backlash_gap_motor_rad);
+  if (kind == ControllerKind::kSwitching) {
+    return std::make_unique<SwitchingController>(lqr, backlash, limit);
+  }
+  return std::make_unique<SwitchingController>(lqr, backlash,
+                                               TiltWeighting(c.control.hb_rad, c.control.mb_rad), limit);
+}
+
+}  // namespace balancer

@@ -1,0 +1,75 @@
+#include "balancer/estimation/state_estimator.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace balancer {
+
+StateEstimator::StateEstimator(const StateEstimatorParams& p)
+    : p_(p),
+      kalman_(p.kalman),
+      complementary_(p.complementary_time_constant_s, p.period_s),
+      encoder_(p.encoder_bandwidth_rad_s, p.period_s),
+      backlash_(p.backlash) {
+  if (!(p.gear_ratio > 0.0)) throw std::invalid_argument("StateEstimator: gear ratio must be > 0");
+  if (p.motion_compensation_filter_s < 0.0 || !(p.wheel_radius_m > 0.0)) {
+    throw std::invalid_argument("StateEstimator: need motion compensation filter >= 0, wheel radius > 0");
+  }
+}
+
+void StateEstimator::reset() noexcept {
+  kalman_.reset();
+  complementary_.reset();
+  encoder_.reset();
+  backlash_.reset();
+  have_previous_ = false;
+  wheel_accel_ = 0.0;
+  tilt_accel_ = 0.0;
+}
+
+EstimatedState StateEstimator::update(const Measurements& m) noexcept {
+  // The IMU at height h on the body accelerates by (world x forward, y up)
+  //   a = (r*w'' + h*(cos(p)*p'' - sin(p)*p'^2), -h*(sin(p)*p'' + cos(p)*p'^2));
+  // expressed in the IMU axes with last cycle's estimates and removed, what remains is gravity.
+  double ax = m.accel_x_mps2;
+  double az = m.accel_z_mps2;
+  if (p_.motion_compensation_filter_s > 0.0 && have_previous_) {
+    const double p = previous_tilt_;
+    const double pd = previous_tilt_rate_;
+    const double c = std::cos(p);
+    const double sn = std::sin(p);
+    const double wx = p_.wheel_radius_m * wheel_accel_ + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
+    const double wy = -p_.imu_height_m * (sn * tilt_accel_ + c * pd * pd);
+    ax -= wx * c - wy * sn;
+    az -= wx * sn + wy * c;
+  }
+  const TiltEstimate tilt = p_.tilt_filter == TiltFilterKind::kKalman
+                                ? kalman_.update(ax, az, m.gyro_rad_s)
+                                : complementary_.update(ax, az, m.gyro_rad_s);
+  EstimatedState s;
+  s.tilt_rad = tilt.tilt_rad;
+  s.tilt_rate_rad_s = tilt.tilt_rate_rad_s;
+  s.gyro_bias_rad_s = tilt.gyro_bias_rad_s;
+  s.motor_rate_rad_s = encoder_.update(m.motor_angle_rad);
+  s.motor_rad = encoder_.position_rad();
+  s.wheel_rad = s.tilt_rad + s.motor_rad / p_.gear_ratio;
+  s.wheel_rate_rad_s = s.tilt_rate_rad_s + s.motor_rate_rad_s / p_.gear_ratio;
+  s.backlash = backlash_.update(m.motor_angle_rad);
+
+  if (p_.motion_compensation_filter_s > 0.0) {
+    if (have_previous_) {
+      // First-order low-pass of the backward difference.
+      const double a = p_.period_s / (p_.motion_compensation_filter_s + p_.period_s);
+      wheel_accel_ += a * ((s.wheel_rate_rad_s - previous_wheel_rate_) / p_.period_s - wheel_accel_);
+      tilt_accel_ += a * ((s.tilt_rate_rad_s - previous_tilt_rate_) / p_.period_s - tilt_accel_);
+    }
+    previous_wheel_rate_ = s.wheel_rate_rad_s;
+    previous_tilt_rate_ = s.tilt_rate_rad_s;
+    previous_tilt_ = s.tilt_rad;
+    have_previous_ = true;
+  }
+  s.wheel_accel_rad_s2 = wheel_accel_;
+  return s;
+}
+
+}  // namespace balancer

@@ -1,0 +1,19 @@
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_library(balancer_lab
+  src/closed_loop.cpp
+  src/spectrum.cpp
+  src/metrics.cpp
+  src/report.cpp)
+add_library(balancer::lab ALIAS balancer_lab)
+target_include_directories(balancer_lab PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(balancer_lab
+  PUBLIC balancer::config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
+  PRIVATE balancer::warnings)
+
+add_executable(balancer-lab src/main.cpp)
+target_link_libraries(balancer-lab PRIVATE balancer::lab CLI11::CLI11 balancer::warnings)
+target_compile_definitions(balancer-lab PRIVATE
+  BALANCER_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/paper-robot.yaml")

@@ -1,0 +1,30 @@
+#pragma once
+// The lab's outputs: JSON objects, CSV time series and gnuplot figures.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "balancer/control/lqr.hpp"
+#include "balancer/lab/closed_loop.hpp"
+#include "balancer/lab/metrics.hpp"
+
+namespace balancer {
+
+[[nodiscard]] nlohmann::json to_json(const LqrDesign& d);
+[[nodiscard]] nlohmann::json to_json(const RunMetrics& m);
+
+/// A fixed-width table, one row per run.
+[[nodiscard]] std::string metrics_table(const std::vector<RunMetrics>& runs);
+
+/// One CSV per run (header + one row per control period). Throws on I/O errors.
+void write_trace_csv(const std::filesystem::path& file, const RunResult& r);
+
+/// PNG figures like the paper's Fig. 9-19 (tilt and rate over time, their FFT), one per run and
+/// one overlay, drawn by gnuplot (pngcairo). Throws std::runtime_error if gnuplot fails.
+void plot_runs(const std::filesystem::path& dir, const std::vector<std::string>& names,
+               const std::vector<RunResult>& runs, double steady_from_s, double sample_rate_hz);
+
+}  // namespace balancer

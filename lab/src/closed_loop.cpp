@@ -1,0 +1,103 @@
+#include "balancer/lab/closed_loop.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "balancer/estimation/state_estimator.hpp"
+#include "balancer/sim/disturbance.hpp"
+#include "balancer/sim/power_stage.hpp"
+#include "balancer/sim/robot_model.hpp"
+#include "balancer/sim/sensors.hpp"
+
+namespace balancer {
+
+RunOptions default_run_options(const Config& c) {
+  RunOptions o;
+  o.plant = c.simulation.backlash_model;
+  o.duration_s = c.simulation.duration_s;
+  o.initial_tilt_rad = c.simulation.initial_tilt_rad;
+  o.estimator_warmup_s = c.simulation.estimator_warmup_s;
+  o.seed = c.simulation.seed;
+  o.physics_rate_hz = c.simulation.physics_rate_hz;
+  return o;
+}
+
+RunResult run_closed_loop(const Config& c, Controller& controller, const RunOptions& o) {
+  const RobotModel model(c.robot, o.plant);
+  SensorModel sensors(c.sensors, o.seed);
+  const PowerStage power(c.power);
+  const DisturbanceSequence pushes(c.simulation.disturbance, o.duration_s, o.seed);
+  StateEstimator estimator(c.estimation);
+  controller.reset();
+
+  const double period = c.control.period_s;
+  const double rate = o.physics_rate_hz > 0.0 ? o.physics_rate_hz : c.simulation.physics_rate_hz;
+  const int substeps = static_cast<int>(std::lround(rate * period));
+  const double h = period / substeps;
+  const auto cycles = static_cast<std::size_t>(std::lround(o.duration_s / period));
+  const double alpha = c.robot.half_gap_motor_rad();
+
+  RunResult r;
+  r.trace.reserve(cycles);
+  RobotState s = model.rest_state(o.initial_tilt_rad);
+  double applied_V = 0.0;
+  // Warm-up: the robot is held (no motion, so the accelerometer sees gravity alone) while the
+  // filters converge, as balancerd does before it arms the motors.
+  const auto warmup = static_cast<std::size_t>(std::lround(o.estimator_warmup_s / period));
+  for (std::size_t k = 0; k < warmup; ++k) {
+    (void)estimator.update(sensors.sample(s, RobotAccelerations{}, c.robot));
+  }
+  const auto start = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < cycles; ++k) {
+    const double t = static_cast<double>(k) * period;
+    const double push = o.disturbances ? pushes.torque_Nm(t) : 0.0;
+    const RobotAccelerations acc = model.accelerations(s, {applied_V, push});
+    const EstimatedState e = estimator.update(sensors.sample(s, acc, c.robot));
+    ControlInput in;
+    in.tilt_rad = e.tilt_rad;
+    in.tilt_rate_rad_s = e.tilt_rate_rad_s;
+    in.wheel_rad = e.wheel_rad;
+    in.wheel_rate_rad_s = e.wheel_rate_rad_s;
+    in.backlash_mode = e.backlash.backlash_mode;
+    in.backlash_rad = e.backlash.backlash_rad;
+    const ControlOutput out = controller.step(in);
+    applied_V = power.apply(out.voltage_V);
+
+    TraceSample ts;
+    ts.t_s = t;
+    ts.tilt_rad = s.tilt_rad;
+    ts.tilt_rate_rad_s = s.tilt_rate_rad_s;
+    ts.wheel_rad = s.wheel_rad;
+    ts.wheel_rate_rad_s = s.wheel_rate_rad_s;
+    ts.motor_rad = s.motor_rad;
+    ts.gear_deflection_rad = model.gear_deflection_rad(s);
+    ts.gap_open = o.plant == BacklashModelKind::kHysteresis ? s.contact_side == 0
+                  : o.plant == BacklashModelKind::kSandwich ? std::abs(s.backlash_rad) < alpha
+                                                            : false;
+    ts.current_A = s.current_A;
+    ts.disturbance_Nm = push;
+    ts.est_tilt_rad = e.tilt_rad;
+    ts.est_tilt_rate_rad_s = e.tilt_rate_rad_s;
+    ts.est_backlash_mode = e.backlash.backlash_mode;
+    ts.est_backlash_rad = e.backlash.backlash_rad;
+    ts.voltage_cmd_V = out.voltage_V;
+    ts.voltage_applied_V = applied_V;
+    ts.backlash_weight = out.backlash_weight;
+    ts.law = out.law;
+    r.trace.push_back(ts);
+
+    for (int j = 0; j < substeps; ++j) {
+      const double tj = t + j * h;
+      model.step(s, {applied_V, o.disturbances ? pushes.torque_Nm(tj) : 0.0}, h);
+    }
+    if (std::abs(s.tilt_rad) > c.simulation.fall_tilt_rad) {
+      r.fell = true;
+      break;
+    }
+  }
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.simulated_s = static_cast<double>(r.trace.size()) * period;
+  return r;
+}
+
+}  // namespace balancer

@@ -1,0 +1,124 @@
+// balancer-lab: offline experiments on the project's models and controllers.
+#include <CLI/CLI.hpp>
+
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "balancer/config/controllers.hpp"
+#include "balancer/lab/closed_loop.hpp"
+#include "balancer/lab/metrics.hpp"
+#include "balancer/lab/report.hpp"
+
+namespace {
+
+using balancer::Config;
+
+int cmd_lqr(const Config& c, bool json) {
+  const balancer::LqrDesign d = balancer::lqr_design(c);
+  if (json) {
+    std::cout << balancer::to_json(d).dump() << '\n';
+    return 0;
+  }
+  std::cout << "discrete model at dt = " << d.period_s << " s, x = [tilt, tilt_rate, wheel, wheel_rate]\n"
+            << "A =\n" << d.discrete.A << "\nB =\n" << d.discrete.B.transpose()
+            << "\nK (u = -K x) = " << d.K << "\nclosed-loop eigenvalues: "
+            << d.closed_loop_eigenvalues.transpose() << "\nRiccati relative residual: "
+            << d.riccati_relative_residual << '\n';
+  return 0;
+}
+
+struct CompareArgs {
+  double duration_s = 0.0;
+  std::int64_t seed = -1;
+  std::string plant;
+  bool json = false;
+  std::string csv_dir;
+  std::string plot_dir;
+};
+
+int cmd_compare(const Config& c, const CompareArgs& a) {
+  balancer::RunOptions o = balancer::default_run_options(c);
+  if (a.duration_s > 0.0) o.duration_s = a.duration_s;
+  if (a.seed >= 0) o.seed = static_cast<std::uint64_t>(a.seed);
+  if (!a.plant.empty()) o.plant = balancer::parse_backlash_model(a.plant);
+  const double steady = c.simulation.steady_start_s;
+  if (o.duration_s < steady + 1.0) {
+    throw std::invalid_argument("--duration must be at least steady_start_s + 1 = " +
+                                std::to_string(steady + 1.0) + " s");
+  }
+  const double fs = 1.0 / c.control.period_s;
+
+  std::vector<balancer::RunMetrics> metrics;
+  std::vector<balancer::RunResult> runs;
+  std::vector<std::string> names;
+  for (const auto kind : balancer::kAllControllers) {
+    auto controller = balancer::make_controller(kind, c);
+    runs.push_back(balancer::run_closed_loop(c, *controller, o));
+    names.emplace_back(balancer::to_string(kind));
+    metrics.push_back(balancer::summarize(names.back(), runs.back(), steady, fs));
+  }
+  if (!a.csv_dir.empty()) {
+    std::filesystem::create_directories(a.csv_dir);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      balancer::write_trace_csv(std::filesystem::path(a.csv_dir) / (names[i] + ".csv"), runs[i]);
+    }
+  }
+  if (!a.plot_dir.empty()) balancer::plot_runs(a.plot_dir, names, runs, steady, fs);
+
+  if (a.json) {
+    nlohmann::json j;
+    j["config"] = c.source;
+    j["plant"] = balancer::to_string(o.plant);
+    j["duration_s"] = o.duration_s;
+    j["seed"] = o.seed;
+    j["initial_tilt_rad"] = o.initial_tilt_rad;
+    j["steady_from_s"] = steady;
+    j["runs"] = nlohmann::json::array();
+    for (const auto& m : metrics) j["runs"].push_back(balancer::to_json(m));
+    std::cout << j.dump(2) << '\n';
+  } else {
+    std::cout << "plant: " << balancer::to_string(o.plant) << " backlash model, " << o.duration_s
+              << " s, seed " << o.seed << ", initial tilt " << o.initial_tilt_rad
+              << " rad; metrics over t >= " << steady << " s\n"
+              << balancer::metrics_table(metrics);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"balancer-lab: offline experiments on the balancing robot's models and controllers"};
+  app.require_subcommand(1);
+  std::string config_path = BALANCER_DEFAULT_CONFIG;
+
+  auto* lqr = app.add_subcommand("lqr", "LQR design on the discretised linear model");
+  lqr->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  bool lqr_json = false;
+  lqr->add_flag("--json", lqr_json, "print one JSON object");
+
+  auto* compare = app.add_subcommand("compare", "LQR, PID, switching and weighted switching on the nonlinear model");
+  CompareArgs ca;
+  compare->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  compare->add_option("--duration", ca.duration_s, "simulated seconds (default: the config's)")
+      ->check(CLI::PositiveNumber);
+  compare->add_option("--seed", ca.seed, "noise and disturbance seed (default: the config's)")
+      ->check(CLI::NonNegativeNumber);
+  compare->add_option("--plant", ca.plant, "backlash model of the plant: none, hysteresis, sandwich")
+      ->check(CLI::IsMember({"none", "hysteresis", "sandwich"}));
+  compare->add_flag("--json", ca.json, "print one JSON object with a \"runs\" array");
+  compare->add_option("--csv", ca.csv_dir, "write each run's time series to DIR/<controller>.csv");
+  compare->add_option("--plot", ca.plot_dir, "write PNG figures to DIR");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    const Config c = balancer::load_config(config_path);
+    if (*lqr) return cmd_lqr(c, lqr_json);
+    return cmd_compare(c, ca);
+  } catch (const std::exception& e) {
+    std::cerr << "balancer-lab: " << e.what() << '\n';
+    return 2;
+  }
+}

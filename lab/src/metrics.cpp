@@ -1,0 +1,62 @@
+#include "balancer/lab/metrics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "balancer/lab/spectrum.hpp"
+
+namespace balancer {
+namespace {
+
+double rms(const std::vector<double>& v) {
+  double sum = 0.0;
+  for (const double x : v) sum += x * x;
+  return v.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(v.size()));
+}
+
+}  // namespace
+
+RunMetrics summarize(const std::string& controller, const RunResult& r, double steady_from_s,
+                     double fs) {
+  RunMetrics m;
+  m.controller = controller;
+  m.fell = r.fell;
+  m.steady_from_s = steady_from_s;
+  m.sim_speed_x_realtime = r.wall_time_s > 0.0 ? r.simulated_s / r.wall_time_s : 0.0;
+
+  std::vector<double> tilt;
+  std::vector<double> rate;
+  std::vector<double> volts;
+  std::size_t backlash = 0;
+  std::size_t open = 0;
+  for (const TraceSample& s : r.trace) {
+    if (s.t_s < steady_from_s) continue;
+    tilt.push_back(s.tilt_rad);
+    rate.push_back(s.tilt_rate_rad_s);
+    volts.push_back(s.voltage_applied_V);
+    backlash += s.est_backlash_mode ? 1 : 0;
+    open += s.gap_open ? 1 : 0;
+  }
+  if (static_cast<double>(tilt.size()) < fs) {
+    // A fall before the steady part: report the whole run's extent so the table still says so.
+    m.tilt_p2p_rad = HUGE_VAL;
+    return m;
+  }
+  const auto [lo, hi] = std::minmax_element(tilt.begin(), tilt.end());
+  m.tilt_p2p_rad = *hi - *lo;
+  m.tilt_rms_rad = rms(tilt);
+  m.rate_rms_rad_s = rms(rate);
+  m.control_rms_v = rms(volts);
+  const auto n = static_cast<double>(tilt.size());
+  m.backlash_mode_fraction = static_cast<double>(backlash) / n;
+  m.gap_open_fraction = static_cast<double>(open) / n;
+  const Spectrum spectrum = amplitude_spectrum(rate, fs);
+  const SpectralPeak peak = highest_peak(spectrum, 10.0, fs / 2.0);
+  m.resonance_hz = peak.frequency_hz;
+  m.resonance_amplitude_db = peak.amplitude_db;
+  m.band_30_40hz_db = highest_peak(spectrum, 30.0, 40.0).amplitude_db;
+  return m;
+}
+
+}  // namespace balancer

@@ -1,0 +1,39 @@
+find_package(GTest REQUIRED)
+
+# Counts heap allocations (malloc and everything built on it) inside a scope.
+add_library(balancer_alloc_counter STATIC alloc_counter.cpp)
+target_include_directories(balancer_alloc_counter PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(balancer_alloc_counter PRIVATE balancer::warnings)
+
+# Fast unit tests: one executable, label "unit".
+add_executable(balancer_unit_tests
+  test_dare.cpp
+  test_linear_model.cpp
+  test_control_laws.cpp
+  test_estimation.cpp
+  test_robot_model.cpp
+  test_sensors.cpp
+  test_spectrum.cpp
+  test_config.cpp
+  test_no_allocation.cpp)
+target_link_libraries(balancer_unit_tests PRIVATE
+  balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
+  balancer_alloc_counter GTest::gtest_main balancer::warnings)
+target_compile_definitions(balancer_unit_tests PRIVATE
+  BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+
+# Simulation-in-the-loop and command-line tests: label "sim".
+add_executable(balancer_sim_tests
+  test_closed_loop.cpp
+  test_lab_cli.cpp)
+target_link_libraries(balancer_sim_tests PRIVATE
+  balancer::lab balancer::config GTest::gtest_main balancer::warnings)
+target_compile_definitions(balancer_sim_tests PRIVATE
+  BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")
+add_dependencies(balancer_sim_tests balancer-lab)
+
+include(GoogleTest)
+gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)
+gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)

@@ -1,0 +1,84 @@
+// The YAML loader: the shipped file loads, and each kind of mistake is named.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "balancer/config/config.hpp"
+#include "balancer/config/controllers.hpp"
+
+namespace balancer {
+namespace {
+
+std::string paper_text() {
+  std::ifstream in(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    (void)parse_config(text, "test.yaml");
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(Config, PaperRobotLoadsWithTheDocumentedReinterpretations) {
+  const Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  EXPECT_DOUBLE_EQ(c.robot.body_mass_kg, 2.150);
+  EXPECT_DOUBLE_EQ(c.robot.wheel_radius_m, 0.05);  // the printed 0.1 read as the diameter
+  EXPECT_DOUBLE_EQ(c.robot.backlash_gap_motor_rad, 0.366);
+  EXPECT_NEAR(c.robot.rotor_inertia_kgm2(), 0.001401 / 324.0, 1e-15);
+  EXPECT_DOUBLE_EQ(c.control.hb_rad, 0.17);
+  EXPECT_DOUBLE_EQ(c.control.mb_rad, 0.6);
+  EXPECT_EQ(c.simulation.backlash_model, BacklashModelKind::kSandwich);
+  EXPECT_DOUBLE_EQ(c.estimation.backlash.gap_rad, 0.366);
+}
+
+TEST(Config, MistakesAreNamedWithTheirKey) {
+  const std::string ok = paper_text();
+  EXPECT_NE(error_of(replaced(ok, "body_mass_kg: 2.150", "body_mas_kg: 2.150")).find("robot.body_mass_kg: missing"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
+                .find("robot.colour: unknown key"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen")).find("robot.gear_ratio: must be a number"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: -18")).find("robot.gear_ratio: must be > 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "backlash_model: sandwich", "backlash_model: rubber"))
+                .find("simulation.backlash_model: unknown backlash model 'rubber'"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "physics_rate_hz: 20000", "physics_rate_hz: 15500"))
+                .find("simulation.physics_rate_hz: must be a whole multiple"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7")).find("control.weighting.hb_rad: must be < mb_rad"),
+            std::string::npos);
+  EXPECT_NE(error_of("robot: [1, 2").find("not valid YAML"), std::string::npos);
+}
+
+TEST(Config, MissingFileIsNamed) {
+  try {
+    (void)load_config("/nonexistent/robot.yaml");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/robot.yaml: cannot open"), std::string::npos);
+  }
+}
+
+TEST(Config, ControllerNames) {
+  for (const auto k : kAllControllers) EXPECT_EQ(parse_controller(to_string(k)), k);
+  EXPECT_THROW((void)parse_controller("mpc"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace balancer
