@@ -49,7 +49,11 @@ CountAllocations::CountAllocations() {
   allocations = 0;
   counting = true;
 }
-CountAllocations::~CountAllocations() { counting = false; }
-std::size_t CountAllocations::count() const { return allocations; }
+CountAllocations::~CountAllocations() {
+  counting = false;
+}
+std::size_t CountAllocations::count() const {
+  return allocations;
+}
 
 }  // namespace balancer::test

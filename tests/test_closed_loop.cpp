@@ -11,7 +11,9 @@
 namespace balancer {
 namespace {
 
-Config paper() { return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml"); }
+Config paper() {
+  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+}
 
 TEST(ClosedLoop, LqrBalancesTheBacklashFreeRobotFrom01Rad) {
   const Config c = paper();

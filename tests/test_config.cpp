@@ -46,14 +46,18 @@ TEST(Config, PaperRobotLoadsWithTheDocumentedReinterpretations) {
 
 TEST(Config, MistakesAreNamedWithTheirKey) {
   const std::string ok = paper_text();
-  EXPECT_NE(error_of(replaced(ok, "body_mass_kg: 2.150", "body_mas_kg: 2.150")).find("robot.body_mass_kg: missing"),
+  EXPECT_NE(error_of(replaced(ok, "body_mass_kg: 2.150", "body_mas_kg: 2.150"))
+                .find("robot.body_mass_kg: missing"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
-                .find("robot.colour: unknown key"),
+  EXPECT_NE(
+      error_of(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
+          .find("robot.colour: unknown key"),
+      std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen"))
+                .find("robot.gear_ratio: must be a number"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen")).find("robot.gear_ratio: must be a number"),
-            std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: -18")).find("robot.gear_ratio: must be > 0"),
+  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: -18"))
+                .find("robot.gear_ratio: must be > 0"),
             std::string::npos);
   EXPECT_NE(error_of(replaced(ok, "backlash_model: sandwich", "backlash_model: rubber"))
                 .find("simulation.backlash_model: unknown backlash model 'rubber'"),
@@ -61,7 +65,8 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
   EXPECT_NE(error_of(replaced(ok, "physics_rate_hz: 20000", "physics_rate_hz: 15500"))
                 .find("simulation.physics_rate_hz: must be a whole multiple"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7")).find("control.weighting.hb_rad: must be < mb_rad"),
+  EXPECT_NE(error_of(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7"))
+                .find("control.weighting.hb_rad: must be < mb_rad"),
             std::string::npos);
   EXPECT_NE(error_of("robot: [1, 2").find("not valid YAML"), std::string::npos);
 }
@@ -71,7 +76,8 @@ TEST(Config, MissingFileIsNamed) {
     (void)load_config("/nonexistent/robot.yaml");
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/robot.yaml: cannot open"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/robot.yaml: cannot open"),
+              std::string::npos);
   }
 }
 

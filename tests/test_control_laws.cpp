@@ -39,8 +39,8 @@ TEST(Pid, HandComputedSequence) {
   p.period_s = 0.1;
   Pid pid(p);
   // D[k] = (Tf D[k-1] + kd (e[k] - e[k-1])) / (Tf + dt); I += dt ki e (no saturation here).
-  EXPECT_NEAR(pid.step(1.0), 2.0, 1e-12);             // P 2, I 0 (then 0.1), D 0 (no kick)
-  EXPECT_NEAR(pid.step(1.0), 2.1, 1e-12);             // P 2, I 0.1, D 0
+  EXPECT_NEAR(pid.step(1.0), 2.0, 1e-12);                      // P 2, I 0 (then 0.1), D 0 (no kick)
+  EXPECT_NEAR(pid.step(1.0), 2.1, 1e-12);                      // P 2, I 0.1, D 0
   EXPECT_NEAR(pid.step(0.5), 1.0 + 0.2 - 0.25 / 0.15, 1e-12);  // D = 0.5*(-0.5)/0.15
   EXPECT_NEAR(pid.step(0.5), 1.0 + 0.25 - 0.05 * (0.25 / 0.15) / 0.15, 1e-12);
 }
@@ -82,9 +82,9 @@ TEST(Pid, RejectsInconsistentParameters) {
 }
 
 TEST(BacklashController, GainIsUmaxOverThetaBmax) {
-  const BacklashController b(12.0, 0.366);                // eq. 10
+  const BacklashController b(12.0, 0.366);  // eq. 10
   EXPECT_DOUBLE_EQ(b.gain_V_per_rad(), 12.0 / 0.366);
-  EXPECT_DOUBLE_EQ(b.voltage(0.366), 12.0);               // full gap ahead: full voltage (eq. 9)
+  EXPECT_DOUBLE_EQ(b.voltage(0.366), 12.0);  // full gap ahead: full voltage (eq. 9)
   EXPECT_DOUBLE_EQ(b.voltage(-0.183), -6.0);
   EXPECT_DOUBLE_EQ(b.voltage(0.0), 0.0);
 }
@@ -128,14 +128,14 @@ TEST(Switching, WeightedBlendsByTilt) {
   SwitchingController s(lqr, bl, TiltWeighting(0.17, 0.6), 12.0);
   ControlInput in = state(0.385, 0.0, 0.0, 0.0);  // w = 0.5, LQR 3.85 V
   in.backlash_mode = true;
-  in.backlash_rad = 0.183;                        // backlash law 6 V
+  in.backlash_rad = 0.183;  // backlash law 6 V
   const ControlOutput mid = s.step(in);
   EXPECT_NEAR(mid.voltage_V, 0.5 * 6.0 + 0.5 * 3.85, 1e-12);
   EXPECT_EQ(mid.law, ControlLaw::kBlended);
-  in.tilt_rad = 0.7;                              // above Mb: LQR alone, 7 V
+  in.tilt_rad = 0.7;  // above Mb: LQR alone, 7 V
   EXPECT_NEAR(s.step(in).voltage_V, 7.0, 1e-12);
   EXPECT_EQ(s.step(in).law, ControlLaw::kLqr);
-  in.tilt_rad = 0.1;                              // below Hb: backlash law alone
+  in.tilt_rad = 0.1;  // below Hb: backlash law alone
   EXPECT_NEAR(s.step(in).voltage_V, 6.0, 1e-12);
 }
 

@@ -19,8 +19,9 @@ double scalar_dare(double a, double b, double q, double r) {
 TEST(Dare, ScalarStableAndUnstablePlantsMatchTheClosedForm) {
   for (const double a : {0.5, 0.99, 1.0, 1.5, 3.0}) {
     const double b = 0.7, q = 2.0, r = 0.3;
-    const DareSolution s = solve_dare(Eigen::MatrixXd::Constant(1, 1, a), Eigen::MatrixXd::Constant(1, 1, b),
-                                      Eigen::MatrixXd::Constant(1, 1, q), Eigen::MatrixXd::Constant(1, 1, r));
+    const DareSolution s =
+        solve_dare(Eigen::MatrixXd::Constant(1, 1, a), Eigen::MatrixXd::Constant(1, 1, b),
+                   Eigen::MatrixXd::Constant(1, 1, q), Eigen::MatrixXd::Constant(1, 1, r));
     const double expected = scalar_dare(a, b, q, r);
     EXPECT_NEAR(s.X(0, 0), expected, 1e-12 * expected) << "a = " << a;
     // Closed loop a - b k is stable.
@@ -54,16 +55,19 @@ TEST(Dare, UncontrollableUnstableModeIsAnError) {
   Eigen::MatrixXd a(2, 2), b(2, 1);
   a << 2.0, 0.0, 0.0, 0.5;
   b << 0.0, 1.0;  // the unstable mode at 2 cannot be reached
-  EXPECT_THROW((void)solve_dare(a, b, Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)),
-               std::invalid_argument);
+  EXPECT_THROW(
+      (void)solve_dare(a, b, Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Identity(1, 1)),
+      std::invalid_argument);
 }
 
 TEST(Dare, RejectsMismatchedSizesAndIndefiniteR) {
   const Eigen::MatrixXd i2 = Eigen::MatrixXd::Identity(2, 2);
-  EXPECT_THROW((void)solve_dare(i2, Eigen::MatrixXd::Ones(3, 1), i2, Eigen::MatrixXd::Identity(1, 1)),
-               std::invalid_argument);
-  EXPECT_THROW((void)solve_dare(i2, Eigen::MatrixXd::Ones(2, 1), i2, Eigen::MatrixXd::Constant(1, 1, -1.0)),
-               std::invalid_argument);
+  EXPECT_THROW(
+      (void)solve_dare(i2, Eigen::MatrixXd::Ones(3, 1), i2, Eigen::MatrixXd::Identity(1, 1)),
+      std::invalid_argument);
+  EXPECT_THROW(
+      (void)solve_dare(i2, Eigen::MatrixXd::Ones(2, 1), i2, Eigen::MatrixXd::Constant(1, 1, -1.0)),
+      std::invalid_argument);
 }
 
 TEST(Dare, RobotLqrIsStableWithSmallResidual) {

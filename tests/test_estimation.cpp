@@ -65,8 +65,9 @@ TEST(ComplementaryFilter, TracksTheTiltWithAnUnbiasedGyro) {
   for (int k = 0; k < 20000; ++k) {
     const double t = k * kDt;
     const Synthetic s = truth(t);
-    const TiltEstimate e = cf.update(-kG * std::sin(s.tilt) + 0.3 * n(rng),
-                                     kG * std::cos(s.tilt) + 0.3 * n(rng), s.rate + 0.0066 * n(rng));
+    const TiltEstimate e =
+        cf.update(-kG * std::sin(s.tilt) + 0.3 * n(rng), kG * std::cos(s.tilt) + 0.3 * n(rng),
+                  s.rate + 0.0066 * n(rng));
     if (t > 5.0) worst = std::max(worst, std::abs(e.tilt_rad - s.tilt));
   }
   EXPECT_LT(worst, 0.01);
@@ -83,7 +84,8 @@ TEST(EncoderVelocity, FollowsAQuantisedRampAndStaysBoundedWhenSlow) {
   // count and 0 between; the observer stays near the true speed.
   EncoderVelocity slow(150.0, kDt);
   double peak = 0.0;
-  for (int k = 0; k < 10000; ++k) peak = std::max(peak, std::abs(slow.update(quantised(0.0245 * k * kDt))));
+  for (int k = 0; k < 10000; ++k)
+    peak = std::max(peak, std::abs(slow.update(quantised(0.0245 * k * kDt))));
   EXPECT_LT(peak, 1.0);
   // Stopped: the estimate decays to zero.
   for (int k = 0; k < 2000; ++k) last = v.update(quantised(100.0));
@@ -125,7 +127,7 @@ TEST(BacklashEstimator, AReversalInsideTheGapRestartsTheCount) {
   for (int k = 1; k <= 50; ++k) (void)b.update(0.01 * k);  // to 0.5, forward
   BacklashEstimate e = b.update(0.4);                      // back 0.1: backlash, going -1
   ASSERT_TRUE(e.backlash_mode);
-  e = b.update(0.45);                                       // forward again, 0.05 off the low
+  e = b.update(0.45);  // forward again, 0.05 off the low
   EXPECT_TRUE(e.backlash_mode);
   EXPECT_EQ(e.direction, 1);
   EXPECT_DOUBLE_EQ(e.reversal_angle_rad, 0.4);

@@ -41,12 +41,18 @@ TEST(LabCli, LqrJsonHasTheContractAndAStableClosedLoop) {
   // inside the unit circle, and their product equals det(A - BK) (computed here by hand).
   double m[4][4];
   for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) m[r][c] = j["A"][r][c].get<double>() - j["B"][r][0].get<double>() * j["K"][0][c].get<double>();
+    for (int c = 0; c < 4; ++c)
+      m[r][c] =
+          j["A"][r][c].get<double>() - j["B"][r][0].get<double>() * j["K"][0][c].get<double>();
   double det = 1.0;  // Gaussian elimination with partial pivoting
   for (int c = 0; c < 4; ++c) {
     int p = c;
-    for (int r = c + 1; r < 4; ++r) if (std::abs(m[r][c]) > std::abs(m[p][c])) p = r;
-    if (p != c) { for (int k = 0; k < 4; ++k) std::swap(m[p][k], m[c][k]); det = -det; }
+    for (int r = c + 1; r < 4; ++r)
+      if (std::abs(m[r][c]) > std::abs(m[p][c])) p = r;
+    if (p != c) {
+      for (int k = 0; k < 4; ++k) std::swap(m[p][k], m[c][k]);
+      det = -det;
+    }
     det *= m[c][c];
     for (int r = c + 1; r < 4; ++r) {
       const double f = m[r][c] / m[c][c];
@@ -75,9 +81,9 @@ TEST(LabCli, CompareJsonHasOneRunPerController) {
   for (int i = 0; i < 4; ++i) {
     const auto& r = j["runs"][i];
     EXPECT_EQ(r.at("controller").get<std::string>(), names[i]);
-    for (const char* key : {"fell", "tilt_p2p_rad", "tilt_rms_rad", "rate_rms_rad_s", "resonance_hz",
-                            "resonance_amplitude_db", "backlash_mode_fraction", "control_rms_v",
-                            "sim_speed_x_realtime"}) {
+    for (const char* key : {"fell", "tilt_p2p_rad", "tilt_rms_rad", "rate_rms_rad_s",
+                            "resonance_hz", "resonance_amplitude_db", "backlash_mode_fraction",
+                            "control_rms_v", "sim_speed_x_realtime"}) {
       EXPECT_TRUE(r.contains(key)) << key;
     }
     EXPECT_GT(r["sim_speed_x_realtime"].get<double>(), 1.0);  // faster than real time

@@ -10,7 +10,9 @@
 namespace balancer {
 namespace {
 
-RobotParams paper_robot() { return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot; }
+RobotParams paper_robot() {
+  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot;
+}
 
 // Derivative of the reduced state [tilt, tilt_rate, wheel, wheel_rate(, current)] from the rigid
 // nonlinear model, the motor angle and rate following from the gear.
@@ -32,8 +34,9 @@ Eigen::VectorXd rigid_derivative(const RobotModel& m, const Eigen::VectorXd& x, 
   d[3] = a.wheel_rad_s2;
   if (x.size() == 5) {
     const RobotParams& p = m.params();
-    d[4] = (volts - p.armature_resistance_ohm * x[4] - p.back_emf_V_s_per_rad * s.motor_rate_rad_s) /
-           p.armature_inductance_H;
+    d[4] =
+        (volts - p.armature_resistance_ohm * x[4] - p.back_emf_V_s_per_rad * s.motor_rate_rad_s) /
+        p.armature_inductance_H;
   }
   return d;
 }
@@ -48,7 +51,8 @@ std::pair<Eigen::MatrixXd, Eigen::VectorXd> jacobian(const RobotModel& m, int n)
     a.col(j) = (rigid_derivative(m, e, 0.0) - rigid_derivative(m, -e, 0.0)) / (2.0 * h);
   }
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
-  const Eigen::VectorXd b = (rigid_derivative(m, zero, h) - rigid_derivative(m, zero, -h)) / (2.0 * h);
+  const Eigen::VectorXd b =
+      (rigid_derivative(m, zero, h) - rigid_derivative(m, zero, -h)) / (2.0 * h);
   return {a, b};
 }
 
@@ -81,7 +85,8 @@ TEST(LinearModel, ZeroOrderHoldMatchesFineIntegration) {
     const double h = dt / n;
     auto f = [&](const StateVector& y) -> StateVector { return c.A * y + c.B * u; };
     for (int i = 0; i < n; ++i) {
-      const StateVector k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2), k4 = f(x + h * k3);
+      const StateVector k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2),
+                        k4 = f(x + h * k3);
       x += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
     }
     return x;

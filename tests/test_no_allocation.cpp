@@ -14,7 +14,9 @@ namespace {
 
 using test::CountAllocations;
 
-Config paper() { return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml"); }
+Config paper() {
+  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+}
 
 TEST(NoAllocation, TheCounterCountsEvenOneSmallAllocation) {
   CountAllocations guard;
@@ -69,7 +71,8 @@ TEST(NoAllocation, PlantSensorsPowerStageAndDisturbances) {
   const PowerStage power(c.power);
   const DisturbanceSequence pushes(c.simulation.disturbance, 10.0, 1);
   SensorModel sensors(c.sensors, 1);
-  for (const auto kind : {BacklashModelKind::kNone, BacklashModelKind::kHysteresis, BacklashModelKind::kSandwich}) {
+  for (const auto kind :
+       {BacklashModelKind::kNone, BacklashModelKind::kHysteresis, BacklashModelKind::kSandwich}) {
     const RobotModel m(c.robot, kind);
     RobotState s = m.rest_state(0.01);
     double sink = 0.0;

@@ -14,7 +14,9 @@ namespace {
 constexpr BacklashModelKind kModels[] = {BacklashModelKind::kNone, BacklashModelKind::kHysteresis,
                                          BacklashModelKind::kSandwich};
 
-RobotParams paper_robot() { return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot; }
+RobotParams paper_robot() {
+  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot;
+}
 
 // Motor unpowered and frictionless: nothing but gravity, inertia and the gear.
 RobotParams conservative(RobotParams p) {
@@ -147,7 +149,8 @@ TEST(RobotModel, SandwichEngagesAfterTwoAlphaAndTransmitsNothingBefore) {
   ASSERT_GE(s.backlash_rad, alpha);
   // Inside the gap the twist delta - theta_b obeys e' = -(ks/cs) e (eq. 6) and starts at 0, so
   // the shaft engages after exactly 2*alpha; the wall is met within one step of the integrator.
-  const double rel_rate = s.motor_rate_rad_s - p.gear_ratio * (s.wheel_rate_rad_s - s.tilt_rate_rad_s);
+  const double rel_rate =
+      s.motor_rate_rad_s - p.gear_ratio * (s.wheel_rate_rad_s - s.tilt_rate_rad_s);
   EXPECT_NEAR(m.gear_deflection_rad(s) - start, 2.0 * alpha, std::abs(rel_rate) * 5e-5 + 1e-12);
 }
 
@@ -210,7 +213,8 @@ TEST(RobotModel, SandwichContactModeResonatesNear35Hz) {
     j.col(k) = (f(e) - f(-e)) / 2e-7;
   }
   double resonance_hz = 0.0;
-  for (const auto& ev : j.eigenvalues()) resonance_hz = std::max(resonance_hz, std::abs(ev.imag()) / (2 * std::numbers::pi));
+  for (const auto& ev : j.eigenvalues())
+    resonance_hz = std::max(resonance_hz, std::abs(ev.imag()) / (2 * std::numbers::pi));
   EXPECT_GT(resonance_hz, 34.0);
   EXPECT_LT(resonance_hz, 36.0);
 }

@@ -31,7 +31,7 @@ TEST(Sensors, ForwardAccelerationOfTheAxleReadsOnX) {
 TEST(Sensors, QuantisationAndSaturationFollowThePartSteps) {
   EXPECT_DOUBLE_EQ(quantize(0.05, 0.0383, 19.62), 0.0383);  // ADXL345 3.9 mg steps
   EXPECT_DOUBLE_EQ(quantize(0.019, 0.0383, 19.62), 0.0);
-  EXPECT_DOUBLE_EQ(quantize(30.0, 0.0383, 19.62), 19.62);    // +-2 g
+  EXPECT_DOUBLE_EQ(quantize(30.0, 0.0383, 19.62), 19.62);  // +-2 g
 }
 
 TEST(Sensors, EncoderReportsWhole512thsOfATurn) {

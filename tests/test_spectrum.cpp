@@ -13,7 +13,8 @@ TEST(Spectrum, FindsASinusoidsFrequencyAndAmplitude) {
   std::vector<double> x(8000);
   for (std::size_t i = 0; i < x.size(); ++i) {
     const double t = static_cast<double>(i) / 1000.0;
-    x[i] = 0.5 * std::sin(2 * std::numbers::pi * 35.0 * t) + 2.0 * std::sin(2 * std::numbers::pi * 3.0 * t) + 1.0;
+    x[i] = 0.5 * std::sin(2 * std::numbers::pi * 35.0 * t) +
+           2.0 * std::sin(2 * std::numbers::pi * 3.0 * t) + 1.0;
   }
   const Spectrum s = amplitude_spectrum(x, 1000.0);
   const SpectralPeak above10 = highest_peak(s, 10.0, 500.0);
@@ -28,7 +29,8 @@ TEST(Spectrum, FindsASinusoidsFrequencyAndAmplitude) {
 TEST(Spectrum, EmptyBandHasNoPeakAndShortInputIsAnError) {
   std::vector<double> flat(100, 1.0);
   EXPECT_EQ(highest_peak(amplitude_spectrum(flat, 1000.0), 10.0, 500.0).amplitude, 0.0);
-  EXPECT_THROW((void)amplitude_spectrum(std::vector<double>{1.0, 2.0}, 1000.0), std::invalid_argument);
+  EXPECT_THROW((void)amplitude_spectrum(std::vector<double>{1.0, 2.0}, 1000.0),
+               std::invalid_argument);
 }
 
 }  // namespace

@@ -57,7 +57,8 @@ class Section {
   void finish() const {
     for (const auto& kv : node_) {
       const auto key = kv.first.as<std::string>();
-      if (!used_.contains(key)) fail_key(key, "unknown key (misspelt, or not used by this version)");
+      if (!used_.contains(key))
+        fail_key(key, "unknown key (misspelt, or not used by this version)");
     }
   }
 
@@ -166,7 +167,8 @@ StateEstimatorParams read_estimation(Section s, const RobotParams& robot, double
   p.wheel_radius_m = robot.wheel_radius_m;
   p.backlash.reversal_hysteresis_rad = s.positive("backlash_reversal_hysteresis_rad");
   if (!(p.backlash.reversal_hysteresis_rad < p.backlash.gap_rad)) {
-    s.fail_key("backlash_reversal_hysteresis_rad", "must be smaller than the gap (robot.backlash_gap_motor_rad)");
+    s.fail_key("backlash_reversal_hysteresis_rad",
+               "must be smaller than the gap (robot.backlash_gap_motor_rad)");
   }
   s.finish();
   return p;

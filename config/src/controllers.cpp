@@ -36,7 +36,9 @@ LqrDesign lqr_design(const Config& c) {
 
 std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c) {
   const double limit = c.control.voltage_limit_V;
-  if (kind == ControllerKind::kPid) return std::make_unique<TiltPidController>(c.control.pid, c.control.pid_wheel_rate_gain_V_s_per_rad);
+  if (kind == ControllerKind::kPid)
+    return std::make_unique<TiltPidController>(c.control.pid,
+                                               c.control.pid_wheel_rate_gain_V_s_per_rad);
   const LqrController lqr(lqr_design(c).K, limit);
   if (kind == ControllerKind::kLqr) return std::make_unique<LqrController>(lqr);
   // eq. 10: theta_b_max is the whole gap 2*alpha.
@@ -44,8 +46,8 @@ std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c
   if (kind == ControllerKind::kSwitching) {
     return std::make_unique<SwitchingController>(lqr, backlash, limit);
   }
-  return std::make_unique<SwitchingController>(lqr, backlash,
-                                               TiltWeighting(c.control.hb_rad, c.control.mb_rad), limit);
+  return std::make_unique<SwitchingController>(
+      lqr, backlash, TiltWeighting(c.control.hb_rad, c.control.mb_rad), limit);
 }
 
 }  // namespace balancer

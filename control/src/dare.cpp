@@ -20,7 +20,8 @@ DareSolution solve_dare(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   const auto n = A.rows();
   if (A.cols() != n || B.rows() != n || Q.rows() != n || Q.cols() != n || R.rows() != B.cols() ||
       R.cols() != B.cols()) {
-    throw std::invalid_argument("solve_dare: sizes do not match (A n x n, B n x m, Q n x n, R m x m)");
+    throw std::invalid_argument(
+        "solve_dare: sizes do not match (A n x n, B n x m, Q n x n, R m x m)");
   }
   Eigen::LLT<Eigen::MatrixXd> r_llt(R);
   if (r_llt.info() != Eigen::Success) {

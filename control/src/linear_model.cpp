@@ -19,7 +19,8 @@ Eigen::Matrix2d reduced_mass(const RobotParams& p) {
             ir * (1.0 - gr) * (1.0 - gr);
   m(0, 1) = mr + ir * gr * (1.0 - gr);
   m(1, 0) = m(0, 1);
-  m(1, 1) = (n * p.wheel_mass_kg + p.body_mass_kg) * r * r + n * p.wheel_inertia_kgm2 + ir * gr * gr;
+  m(1, 1) =
+      (n * p.wheel_mass_kg + p.body_mass_kg) * r * r + n * p.wheel_inertia_kgm2 + ir * gr * gr;
   return m;
 }
 
@@ -32,7 +33,8 @@ LinearModelWithCurrent continuous_model_with_current(const RobotParams& p) {
   // Generalised forces on (tilt, wheel): gravity on tilt; motor torque n*Kt*i acts on the
   // relative angle theta_w - theta_p through the gear ([-Gr, Gr]); friction n*b on the motor speed.
   const Eigen::Vector2d gear(-gr, gr);
-  const Eigen::Vector2d gravity_col = minv * Eigen::Vector2d(p.body_mass_kg * p.gravity_mps2 * p.com_height_m, 0.0);
+  const Eigen::Vector2d gravity_col =
+      minv * Eigen::Vector2d(p.body_mass_kg * p.gravity_mps2 * p.com_height_m, 0.0);
   const Eigen::Vector2d current_col = minv * gear * (n * p.torque_constant_Nm_per_A);
   // d/d(relative speed) of the forces: -n*b*Gr^2 on the motor coordinate, mapped by `gear`.
   const Eigen::Vector2d friction_col = minv * gear * (-n * p.viscous_friction_Nm_s_per_rad * gr);
@@ -65,10 +67,12 @@ LinearModel continuous_model(const RobotParams& p) {
   const Eigen::Matrix2d minv = reduced_mass(p).inverse();
   const Eigen::Vector2d gear(-gr, gr);
   const double ra = p.armature_resistance_ohm;
-  const Eigen::Vector2d gravity_col = minv * Eigen::Vector2d(p.body_mass_kg * p.gravity_mps2 * p.com_height_m, 0.0);
+  const Eigen::Vector2d gravity_col =
+      minv * Eigen::Vector2d(p.body_mass_kg * p.gravity_mps2 * p.com_height_m, 0.0);
   const Eigen::Vector2d voltage_col = minv * gear * (n * p.torque_constant_Nm_per_A / ra);
-  const double damping = n * gr * (p.torque_constant_Nm_per_A * p.back_emf_V_s_per_rad / ra +
-                                   p.viscous_friction_Nm_s_per_rad);
+  const double damping =
+      n * gr *
+      (p.torque_constant_Nm_per_A * p.back_emf_V_s_per_rad / ra + p.viscous_friction_Nm_s_per_rad);
   const Eigen::Vector2d damping_col = minv * gear * (-damping);
 
   LinearModel m;

@@ -32,7 +32,8 @@ LqrDesign design_lqr(const RobotParams& p, const LqrWeights& w, double period_s)
 
 LqrController::LqrController(const GainRow& K, double voltage_limit_V)
     : K_(K), limit_V_(voltage_limit_V) {
-  if (!(voltage_limit_V > 0.0)) throw std::invalid_argument("LqrController: voltage limit must be > 0");
+  if (!(voltage_limit_V > 0.0))
+    throw std::invalid_argument("LqrController: voltage limit must be > 0");
 }
 
 double LqrController::raw_voltage(const ControlInput& in) const noexcept {

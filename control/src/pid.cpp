@@ -8,7 +8,8 @@ namespace balancer {
 
 Pid::Pid(const PidParams& p) : p_(p) {
   if (!(p.period_s > 0.0)) throw std::invalid_argument("PID: period_s must be > 0");
-  if (!(p.output_min < p.output_max)) throw std::invalid_argument("PID: output_min must be < output_max");
+  if (!(p.output_min < p.output_max))
+    throw std::invalid_argument("PID: output_min must be < output_max");
   if (p.derivative_filter_s < 0.0 || p.antiwindup_tracking_s < 0.0) {
     throw std::invalid_argument("PID: derivative_filter_s and antiwindup_tracking_s must be >= 0");
   }

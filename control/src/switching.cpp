@@ -15,7 +15,8 @@ BacklashController::BacklashController(double u_max_V, double theta_b_max_rad) {
 
 TiltWeighting::TiltWeighting(double hb_rad, double mb_rad) : hb_(hb_rad), mb_(mb_rad) {
   if (!(hb_rad >= 0.0 && hb_rad < mb_rad)) {
-    throw std::invalid_argument("TiltWeighting: need 0 <= Hb < Mb (paper: Hb = 0.17, Mb = 0.6 rad)");
+    throw std::invalid_argument(
+        "TiltWeighting: need 0 <= Hb < Mb (paper: Hb = 0.17, Mb = 0.6 rad)");
   }
 }
 
@@ -27,14 +28,21 @@ double TiltWeighting::weight(double tilt_rad) const noexcept {
 }
 
 SwitchingController::SwitchingController(const LqrController& lqr,
-                                         const BacklashController& backlash,
-                                         double voltage_limit_V)
-    : lqr_(lqr), backlash_(backlash), weighting_(0.0, 1.0), weighted_(false), limit_V_(voltage_limit_V) {}
+                                         const BacklashController& backlash, double voltage_limit_V)
+    : lqr_(lqr),
+      backlash_(backlash),
+      weighting_(0.0, 1.0),
+      weighted_(false),
+      limit_V_(voltage_limit_V) {}
 
 SwitchingController::SwitchingController(const LqrController& lqr,
                                          const BacklashController& backlash,
                                          const TiltWeighting& weighting, double voltage_limit_V)
-    : lqr_(lqr), backlash_(backlash), weighting_(weighting), weighted_(true), limit_V_(voltage_limit_V) {}
+    : lqr_(lqr),
+      backlash_(backlash),
+      weighting_(weighting),
+      weighted_(true),
+      limit_V_(voltage_limit_V) {}
 
 ControlOutput SwitchingController::step(const ControlInput& in) noexcept {
   const double u_lqr = lqr_.raw_voltage(in);
@@ -43,7 +51,8 @@ ControlOutput SwitchingController::step(const ControlInput& in) noexcept {
   }
   const double w = weighted_ ? weighting_.weight(in.tilt_rad) : 1.0;
   const double u = w * backlash_.voltage(in.backlash_rad) + (1.0 - w) * u_lqr;
-  const ControlLaw law = w >= 1.0 ? ControlLaw::kBacklash : (w <= 0.0 ? ControlLaw::kLqr : ControlLaw::kBlended);
+  const ControlLaw law =
+      w >= 1.0 ? ControlLaw::kBacklash : (w <= 0.0 ? ControlLaw::kLqr : ControlLaw::kBlended);
   return {std::clamp(u, -limit_V_, limit_V_), law, w};
 }
 

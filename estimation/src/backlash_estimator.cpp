@@ -6,7 +6,8 @@
 namespace balancer {
 
 BacklashEstimator::BacklashEstimator(const BacklashEstimatorParams& p) : p_(p) {
-  if (!(p.gap_rad > 0.0)) throw std::invalid_argument("BacklashEstimator: gap (2*alpha) must be > 0");
+  if (!(p.gap_rad > 0.0))
+    throw std::invalid_argument("BacklashEstimator: gap (2*alpha) must be > 0");
   if (!(p.reversal_hysteresis_rad > 0.0) || !(p.reversal_hysteresis_rad < p.gap_rad)) {
     throw std::invalid_argument("BacklashEstimator: need 0 < reversal hysteresis < gap");
   }
@@ -37,7 +38,7 @@ BacklashEstimate BacklashEstimator::update(double angle) noexcept {
   if (d * (angle - extreme_rad_) > 0.0) {
     extreme_rad_ = angle;  // still going the same way
   } else if (d * (extreme_rad_ - angle) > h) {
-    e_.direction = -d;      // reversal: the teeth leave one flank for the other
+    e_.direction = -d;  // reversal: the teeth leave one flank for the other
     e_.backlash_mode = true;
     e_.reversal_angle_rad = extreme_rad_;
     extreme_rad_ = angle;

@@ -13,7 +13,8 @@ StateEstimator::StateEstimator(const StateEstimatorParams& p)
       backlash_(p.backlash) {
   if (!(p.gear_ratio > 0.0)) throw std::invalid_argument("StateEstimator: gear ratio must be > 0");
   if (p.motion_compensation_filter_s < 0.0 || !(p.wheel_radius_m > 0.0)) {
-    throw std::invalid_argument("StateEstimator: need motion compensation filter >= 0, wheel radius > 0");
+    throw std::invalid_argument(
+        "StateEstimator: need motion compensation filter >= 0, wheel radius > 0");
   }
 }
 
@@ -38,7 +39,8 @@ EstimatedState StateEstimator::update(const Measurements& m) noexcept {
     const double pd = previous_tilt_rate_;
     const double c = std::cos(p);
     const double sn = std::sin(p);
-    const double wx = p_.wheel_radius_m * wheel_accel_ + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
+    const double wx =
+        p_.wheel_radius_m * wheel_accel_ + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
     const double wy = -p_.imu_height_m * (sn * tilt_accel_ + c * pd * pd);
     ax -= wx * c - wy * sn;
     az -= wx * sn + wy * c;
@@ -60,7 +62,8 @@ EstimatedState StateEstimator::update(const Measurements& m) noexcept {
     if (have_previous_) {
       // First-order low-pass of the backward difference.
       const double a = p_.period_s / (p_.motion_compensation_filter_s + p_.period_s);
-      wheel_accel_ += a * ((s.wheel_rate_rad_s - previous_wheel_rate_) / p_.period_s - wheel_accel_);
+      wheel_accel_ +=
+          a * ((s.wheel_rate_rad_s - previous_wheel_rate_) / p_.period_s - wheel_accel_);
       tilt_accel_ += a * ((s.tilt_rate_rad_s - previous_tilt_rate_) / p_.period_s - tilt_accel_);
     }
     previous_wheel_rate_ = s.wheel_rate_rad_s;

@@ -83,7 +83,8 @@ EncoderVelocity::EncoderVelocity(double bandwidth_rad_s, double period_s)
     throw std::invalid_argument("EncoderVelocity: bandwidth and period must be > 0");
   }
   if (bandwidth_rad_s * period_s > 0.5) {
-    throw std::invalid_argument("EncoderVelocity: bandwidth*period must be <= 0.5 for a stable observer");
+    throw std::invalid_argument(
+        "EncoderVelocity: bandwidth*period must be <= 0.5 for a stable observer");
   }
 }
 

@@ -21,11 +21,13 @@ int cmd_lqr(const Config& c, bool json) {
     std::cout << balancer::to_json(d).dump() << '\n';
     return 0;
   }
-  std::cout << "discrete model at dt = " << d.period_s << " s, x = [tilt, tilt_rate, wheel, wheel_rate]\n"
-            << "A =\n" << d.discrete.A << "\nB =\n" << d.discrete.B.transpose()
-            << "\nK (u = -K x) = " << d.K << "\nclosed-loop eigenvalues: "
-            << d.closed_loop_eigenvalues.transpose() << "\nRiccati relative residual: "
-            << d.riccati_relative_residual << '\n';
+  std::cout << "discrete model at dt = " << d.period_s
+            << " s, x = [tilt, tilt_rate, wheel, wheel_rate]\n"
+            << "A =\n"
+            << d.discrete.A << "\nB =\n"
+            << d.discrete.B.transpose() << "\nK (u = -K x) = " << d.K
+            << "\nclosed-loop eigenvalues: " << d.closed_loop_eigenvalues.transpose()
+            << "\nRiccati relative residual: " << d.riccati_relative_residual << '\n';
   return 0;
 }
 
@@ -45,8 +47,8 @@ int cmd_compare(const Config& c, const CompareArgs& a) {
   if (!a.plant.empty()) o.plant = balancer::parse_backlash_model(a.plant);
   const double steady = c.simulation.steady_start_s;
   if (o.duration_s < steady + 1.0) {
-    throw std::invalid_argument("--duration must be at least steady_start_s + 1 = " +
-                                std::to_string(steady + 1.0) + " s");
+    throw std::invalid_argument(
+        "--duration must be at least steady_start_s + 1 = " + std::to_string(steady + 1.0) + " s");
   }
   const double fs = 1.0 / c.control.period_s;
 
@@ -99,14 +101,16 @@ int main(int argc, char** argv) {
   bool lqr_json = false;
   lqr->add_flag("--json", lqr_json, "print one JSON object");
 
-  auto* compare = app.add_subcommand("compare", "LQR, PID, switching and weighted switching on the nonlinear model");
+  auto* compare = app.add_subcommand(
+      "compare", "LQR, PID, switching and weighted switching on the nonlinear model");
   CompareArgs ca;
   compare->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
   compare->add_option("--duration", ca.duration_s, "simulated seconds (default: the config's)")
       ->check(CLI::PositiveNumber);
   compare->add_option("--seed", ca.seed, "noise and disturbance seed (default: the config's)")
       ->check(CLI::NonNegativeNumber);
-  compare->add_option("--plant", ca.plant, "backlash model of the plant: none, hysteresis, sandwich")
+  compare
+      ->add_option("--plant", ca.plant, "backlash model of the plant: none, hysteresis, sandwich")
       ->check(CLI::IsMember({"none", "hysteresis", "sandwich"}));
   compare->add_flag("--json", ca.json, "print one JSON object with a \"runs\" array");
   compare->add_option("--csv", ca.csv_dir, "write each run's time series to DIR/<controller>.csv");

@@ -96,7 +96,9 @@ nlohmann::json to_json(const LqrDesign& d) {
 }
 
 nlohmann::json to_json(const RunMetrics& m) {
-  auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  auto finite = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
   return {{"controller", m.controller},
           {"fell", m.fell},
           {"steady_from_s", m.steady_from_s},
@@ -120,7 +122,8 @@ std::string metrics_table(const std::vector<RunMetrics>& runs) {
                 "30-40[dB]", "backlash", "V_rms", "x_realtm");
   t << line;
   for (const auto& m : runs) {
-    std::snprintf(line, sizeof line, "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.0f\n",
+    std::snprintf(line, sizeof line,
+                  "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.0f\n",
                   m.controller.c_str(), m.fell ? "yes" : "no", m.tilt_p2p_rad, m.tilt_rms_rad,
                   m.rate_rms_rad_s, m.resonance_hz, m.resonance_amplitude_db, m.band_30_40hz_db,
                   m.backlash_mode_fraction, m.control_rms_v, m.sim_speed_x_realtime);
@@ -160,11 +163,10 @@ void plot_runs(const std::filesystem::path& dir, const std::vector<std::string>&
     gp << "set datafile separator ','\nset key top right\nset grid\n";
     auto panel = [&](const std::vector<std::size_t>& which, const std::string& title) {
       gp << "set multiplot layout 2,2 title '" << title << "'\n";
-      const char* what[4][4] = {
-          {"tilt (rad)", "time (s)", "1", "2"},
-          {"tilt rate (rad/s)", "time (s)", "1", "3"},
-          {"FFT of tilt (dB re 1 rad)", "frequency (Hz)", "1", "2"},
-          {"FFT of tilt rate (dB re 1 rad/s)", "frequency (Hz)", "1", "3"}};
+      const char* what[4][4] = {{"tilt (rad)", "time (s)", "1", "2"},
+                                {"tilt rate (rad/s)", "time (s)", "1", "3"},
+                                {"FFT of tilt (dB re 1 rad)", "frequency (Hz)", "1", "2"},
+                                {"FFT of tilt rate (dB re 1 rad/s)", "frequency (Hz)", "1", "3"}};
       for (int p = 0; p < 4; ++p) {
         gp << "set title '" << what[p][0] << "'\nset xlabel '" << what[p][1] << "'\n";
         gp << (p >= 2 ? "set xrange [0:100]\n" : "set xrange [*:*]\n");
@@ -180,13 +182,14 @@ void plot_runs(const std::filesystem::path& dir, const std::vector<std::string>&
       gp << "unset multiplot\n";
     };
     for (std::size_t i = 0; i < runs.size(); ++i) {
-      gp << "set terminal pngcairo size 1200,800\nset output '" << (dir / (names[i] + ".png")).string()
-         << "'\n";
+      gp << "set terminal pngcairo size 1200,800\nset output '"
+         << (dir / (names[i] + ".png")).string() << "'\n";
       panel({i}, names[i]);
     }
     std::vector<std::size_t> all(runs.size());
     for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
-    gp << "set terminal pngcairo size 1400,900\nset output '" << (dir / "overlay.png").string() << "'\n";
+    gp << "set terminal pngcairo size 1400,900\nset output '" << (dir / "overlay.png").string()
+       << "'\n";
     panel(all, "all controllers");
     gp << "unset output\n";
   }

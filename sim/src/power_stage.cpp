@@ -11,12 +11,13 @@ PowerStage::PowerStage(const PowerStageParams& p) : p_(p) {
     throw std::invalid_argument("power stage: pwm_bits and adc_bits must be within 1..16");
   }
   if (!(p.battery_V > 0.0) || !(p.adc_full_scale_V >= p.battery_V)) {
-    throw std::invalid_argument("power stage: need battery_V > 0 and adc_full_scale_V >= battery_V");
+    throw std::invalid_argument(
+        "power stage: need battery_V > 0 and adc_full_scale_V >= battery_V");
   }
   pwm_steps_ = std::ldexp(1.0, p.pwm_bits) - 1.0;
   const double adc_steps = std::ldexp(1.0, p.adc_bits) - 1.0;
-  measured_battery_V_ = std::round(p.battery_V / p.adc_full_scale_V * adc_steps) / adc_steps *
-                        p.adc_full_scale_V;
+  measured_battery_V_ =
+      std::round(p.battery_V / p.adc_full_scale_V * adc_steps) / adc_steps * p.adc_full_scale_V;
 }
 
 double PowerStage::duty(double requested_V) const noexcept {

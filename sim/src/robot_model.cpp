@@ -54,7 +54,8 @@ RobotModel::RobotModel(const RobotParams& p, BacklashModelKind kind) : p_(p), ki
   cs_ = p.shaft_damping_Nm_s_per_rad * to_motor;
   if (kind == BacklashModelKind::kSandwich) {
     require_positive(p.shaft_stiffness_Nm_per_rad, "shaft stiffness (sandwich model)");
-    require_positive(p.shaft_damping_Nm_s_per_rad, "shaft damping (sandwich model, eq. 6 divides by it)");
+    require_positive(p.shaft_damping_Nm_s_per_rad,
+                     "shaft damping (sandwich model, eq. 6 divides by it)");
   }
   G_ << p.gear_ratio, -p.gear_ratio, 1.0;
 }
@@ -65,9 +66,9 @@ Eigen::Matrix3d RobotModel::mass_matrix(double tilt) const noexcept {
   const double ir = n * p_.rotor_inertia_kgm2();
   const double coupling = p_.body_mass_kg * r * p_.com_height_m * std::cos(tilt);
   Eigen::Matrix3d m;
-  m << p_.body_mass_kg * p_.com_height_m * p_.com_height_m + p_.body_inertia_kgm2 + ir, coupling, ir,
-      coupling, (n * p_.wheel_mass_kg + p_.body_mass_kg) * r * r + n * p_.wheel_inertia_kgm2, 0.0,
-      ir, 0.0, ir;
+  m << p_.body_mass_kg * p_.com_height_m * p_.com_height_m + p_.body_inertia_kgm2 + ir, coupling,
+      ir, coupling, (n * p_.wheel_mass_kg + p_.body_mass_kg) * r * r + n * p_.wheel_inertia_kgm2,
+      0.0, ir, 0.0, ir;
   return m;
 }
 
@@ -82,7 +83,8 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
   double current_rate = 0.0;
   if (p_.armature_inductance_H > 0.0) {
     current_rate = (u.voltage_V - p_.armature_resistance_ohm * current -
-                    p_.back_emf_V_s_per_rad * motor_rate) / p_.armature_inductance_H;
+                    p_.back_emf_V_s_per_rad * motor_rate) /
+                   p_.armature_inductance_H;
   } else {
     current = (u.voltage_V - p_.back_emf_V_s_per_rad * motor_rate) / p_.armature_resistance_ohm;
   }
@@ -93,7 +95,8 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
   Eigen::Vector3d f;
   f[0] = mgl * std::sin(tilt) + u.disturbance_Nm;
   f[1] = mrl * std::sin(tilt) * qd[0] * qd[0];
-  f[2] = n * p_.torque_constant_Nm_per_A * current - n * p_.viscous_friction_Nm_s_per_rad * motor_rate;
+  f[2] =
+      n * p_.torque_constant_Nm_per_A * current - n * p_.viscous_friction_Nm_s_per_rad * motor_rate;
 
   const Eigen::LLT<Eigen::Matrix3d> m(mass_matrix(tilt));
   Eigen::Vector3d qdd = Eigen::Vector3d::Zero();

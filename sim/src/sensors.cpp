@@ -15,7 +15,8 @@ SensorModel::SensorModel(const SensorParams& p, std::uint64_t seed)
     : p_(p), rng_(seed), encoder_step_rad_(2.0 * std::numbers::pi / p.encoder_counts_per_turn) {
   if (!(p.accel_lsb_mps2 > 0.0) || !(p.gyro_lsb_rad_s > 0.0) || p.encoder_counts_per_turn < 1 ||
       !(p.accel_range_mps2 > 0.0) || !(p.gyro_range_rad_s > 0.0)) {
-    throw std::invalid_argument("sensor model: quantisation steps, ranges and encoder counts must be > 0");
+    throw std::invalid_argument(
+        "sensor model: quantisation steps, ranges and encoder counts must be > 0");
   }
   if (p.accel_noise_std_mps2 < 0.0 || p.gyro_noise_std_rad_s < 0.0) {
     throw std::invalid_argument("sensor model: noise levels must be >= 0");
@@ -45,8 +46,9 @@ Measurements SensorModel::sample(const RobotState& s, const RobotAccelerations& 
                             p_.accel_lsb_mps2, p_.accel_range_mps2);
   m.accel_z_mps2 = quantize(fz + p_.accel_bias_z_mps2 + p_.accel_noise_std_mps2 * unit_(rng_),
                             p_.accel_lsb_mps2, p_.accel_range_mps2);
-  m.gyro_rad_s = quantize(s.tilt_rate_rad_s + p_.gyro_bias_rad_s + p_.gyro_noise_std_rad_s * unit_(rng_),
-                          p_.gyro_lsb_rad_s, p_.gyro_range_rad_s);
+  m.gyro_rad_s =
+      quantize(s.tilt_rate_rad_s + p_.gyro_bias_rad_s + p_.gyro_noise_std_rad_s * unit_(rng_),
+               p_.gyro_lsb_rad_s, p_.gyro_range_rad_s);
   // An incremental encoder reports the cell it is in.
   m.motor_angle_rad = std::floor(s.motor_rad / encoder_step_rad_) * encoder_step_rad_;
   return m;

@@ -12,7 +12,8 @@ namespace balancer {
 
 enum class ControllerKind { kLqr, kPid, kSwitching, kWeighted };
 inline constexpr std::array<ControllerKind, 4> kAllControllers = {
-    ControllerKind::kLqr, ControllerKind::kPid, ControllerKind::kSwitching, ControllerKind::kWeighted};
+    ControllerKind::kLqr, ControllerKind::kPid, ControllerKind::kSwitching,
+    ControllerKind::kWeighted};
 
 [[nodiscard]] const char* to_string(ControllerKind kind) noexcept;
 /// Throws std::invalid_argument listing the valid names.

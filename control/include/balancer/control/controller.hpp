@@ -7,19 +7,19 @@ namespace balancer {
 
 /// What a controller sees each cycle: the estimated state and the backlash estimator's output.
 struct ControlInput {
-  double tilt_rad = 0.0;          ///< body pitch, positive leaning forward
+  double tilt_rad = 0.0;  ///< body pitch, positive leaning forward
   double tilt_rate_rad_s = 0.0;
-  double wheel_rad = 0.0;         ///< absolute wheel angle (distance / radius)
+  double wheel_rad = 0.0;  ///< absolute wheel angle (distance / radius)
   double wheel_rate_rad_s = 0.0;
-  bool backlash_mode = false;     ///< the gear is crossing its gap (sec. IV.D)
-  double backlash_rad = 0.0;      ///< signed gap still to cross, motor side (eq. 9's theta_b)
+  bool backlash_mode = false;  ///< the gear is crossing its gap (sec. IV.D)
+  double backlash_rad = 0.0;   ///< signed gap still to cross, motor side (eq. 9's theta_b)
 };
 
 /// Which law produced the command.
 enum class ControlLaw : std::uint8_t { kLqr, kPid, kBacklash, kBlended };
 
 struct ControlOutput {
-  double voltage_V = 0.0;        ///< armature voltage asked of each motor, already limited
+  double voltage_V = 0.0;  ///< armature voltage asked of each motor, already limited
   ControlLaw law = ControlLaw::kLqr;
   double backlash_weight = 0.0;  ///< share of the backlash law in the command, 0..1
 };

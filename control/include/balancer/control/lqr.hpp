@@ -19,8 +19,8 @@ struct LqrDesign {
   LinearModel discrete;  ///< Ad, Bd at period_s
   StateMatrix Q;
   double R = 0.0;
-  GainRow K;             ///< u = -K x
-  StateMatrix X;         ///< Riccati solution
+  GainRow K;      ///< u = -K x
+  StateMatrix X;  ///< Riccati solution
   double riccati_relative_residual = 0.0;
   Eigen::Matrix<std::complex<double>, 4, 1> closed_loop_eigenvalues;  ///< of Ad - Bd K
 };

@@ -8,12 +8,12 @@ namespace balancer {
 
 struct PidParams {
   double kp = 0.0;
-  double ki = 0.0;                    ///< 1/s
-  double kd = 0.0;                    ///< s
-  double derivative_filter_s = 0.0;   ///< Tf of kd*s/(Tf*s + 1); 0 = unfiltered difference
+  double ki = 0.0;                   ///< 1/s
+  double kd = 0.0;                   ///< s
+  double derivative_filter_s = 0.0;  ///< Tf of kd*s/(Tf*s + 1); 0 = unfiltered difference
   double output_min = -1.0;
   double output_max = 1.0;
-  double antiwindup_tracking_s = 0.0; ///< Tt of back-calculation; 0 = sqrt(Ti*Td) or Ti
+  double antiwindup_tracking_s = 0.0;  ///< Tt of back-calculation; 0 = sqrt(Ti*Td) or Ti
   double period_s = 0.001;
 };
 

@@ -5,7 +5,8 @@
 
 namespace balancer {
 
-/// Physical parameters. All SI; angles in rad. "motor side" = before the gear, "wheel side" = after.
+/// Physical parameters. All SI; angles in rad. "motor side" = before the gear, "wheel side" =
+/// after.
 struct RobotParams {
   // Body (pendulum), paper nomenclature mp, lg, Jp.
   double body_mass_kg = 0.0;
@@ -24,10 +25,10 @@ struct RobotParams {
   double viscous_friction_Nm_s_per_rad = 0.0;
   double rotor_inertia_at_wheel_kgm2 = 0.0;  ///< Jm: rotor inertia reflected through the gear
   // Gear with backlash.
-  double gear_ratio = 1.0;                ///< motor turns per wheel turn (18)
-  double backlash_gap_motor_rad = 0.0;    ///< 2*alpha, total gap in motor angle
-  double shaft_stiffness_Nm_per_rad = 0.0;     ///< ks, wheel side, per drive (sandwich model)
-  double shaft_damping_Nm_s_per_rad = 0.0;     ///< cs, wheel side, per drive (sandwich model)
+  double gear_ratio = 1.0;                  ///< motor turns per wheel turn (18)
+  double backlash_gap_motor_rad = 0.0;      ///< 2*alpha, total gap in motor angle
+  double shaft_stiffness_Nm_per_rad = 0.0;  ///< ks, wheel side, per drive (sandwich model)
+  double shaft_damping_Nm_s_per_rad = 0.0;  ///< cs, wheel side, per drive (sandwich model)
   // Power stage.
   double battery_V = 12.0;
   int pwm_bits = 8;

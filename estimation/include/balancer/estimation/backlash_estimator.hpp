@@ -5,7 +5,7 @@
 namespace balancer {
 
 struct BacklashEstimatorParams {
-  double gap_rad = 0.366;                 ///< 2*alpha, motor side
+  double gap_rad = 0.366;  ///< 2*alpha, motor side
   /// A reversal is declared once the motor is this far back from the furthest angle it reached
   /// (motor side). At least one encoder step, so that quantisation alone is no reversal.
   double reversal_hysteresis_rad = 0.0246;

@@ -36,9 +36,9 @@ struct EstimatedState {
   double tilt_rad = 0.0;
   double tilt_rate_rad_s = 0.0;
   double gyro_bias_rad_s = 0.0;
-  double motor_rad = 0.0;          ///< filtered motor angle (motor side)
+  double motor_rad = 0.0;  ///< filtered motor angle (motor side)
   double motor_rate_rad_s = 0.0;
-  double wheel_rad = 0.0;          ///< tilt + motor/Gr: the wheel, assuming the gear in contact
+  double wheel_rad = 0.0;  ///< tilt + motor/Gr: the wheel, assuming the gear in contact
   double wheel_rate_rad_s = 0.0;
   double wheel_accel_rad_s2 = 0.0;  ///< low-passed derivative (motion compensation)
   BacklashEstimate backlash;

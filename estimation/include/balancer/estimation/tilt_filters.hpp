@@ -32,9 +32,9 @@ class ComplementaryFilter {
 
 struct TiltKalmanParams {
   double period_s = 0.001;
-  double gyro_noise_rad_s = 0.007;           ///< white noise of one gyro sample (std)
-  double bias_random_walk_rad_s2 = 1e-4;     ///< std of the bias drift per sqrt(s)
-  double accel_tilt_noise_rad = 0.05;        ///< std of accel_tilt, including motion effects
+  double gyro_noise_rad_s = 0.007;        ///< white noise of one gyro sample (std)
+  double bias_random_walk_rad_s2 = 1e-4;  ///< std of the bias drift per sqrt(s)
+  double accel_tilt_noise_rad = 0.05;     ///< std of accel_tilt, including motion effects
   double initial_bias_std_rad_s = 0.05;
   /// Skip the accelerometer correction when | |f| - g | exceeds this (m/s^2): the body is
   /// accelerating and the accelerometer does not see gravity alone. 0 disables the gate.

@@ -20,7 +20,7 @@ struct TraceSample {
   double wheel_rate_rad_s = 0.0;
   double motor_rad = 0.0;
   double gear_deflection_rad = 0.0;
-  bool gap_open = false;          ///< the gear transmits no torque (true backlash)
+  bool gap_open = false;  ///< the gear transmits no torque (true backlash)
   double current_A = 0.0;
   double disturbance_Nm = 0.0;
   // what the loop saw and did
@@ -55,6 +55,7 @@ struct RunResult {
 [[nodiscard]] RunOptions default_run_options(const Config& c);
 
 /// Set-up allocates the trace; the loop itself allocates nothing. Stops early if the robot falls.
-[[nodiscard]] RunResult run_closed_loop(const Config& c, Controller& controller, const RunOptions& o);
+[[nodiscard]] RunResult run_closed_loop(const Config& c, Controller& controller,
+                                        const RunOptions& o);
 
 }  // namespace balancer

@@ -10,16 +10,16 @@ namespace balancer {
 struct RunMetrics {
   std::string controller;
   bool fell = false;
-  double steady_from_s = 0.0;        ///< metrics use samples with t >= this
-  double tilt_p2p_rad = 0.0;         ///< max - min of the true tilt over the steady part
+  double steady_from_s = 0.0;  ///< metrics use samples with t >= this
+  double tilt_p2p_rad = 0.0;   ///< max - min of the true tilt over the steady part
   double tilt_rms_rad = 0.0;
   double rate_rms_rad_s = 0.0;
-  double resonance_hz = 0.0;         ///< highest FFT peak of the tilt rate above 10 Hz
+  double resonance_hz = 0.0;            ///< highest FFT peak of the tilt rate above 10 Hz
   double resonance_amplitude_db = 0.0;  ///< dB re 1 rad/s
-  double band_30_40hz_db = 0.0;      ///< highest tilt-rate peak between 30 and 40 Hz
+  double band_30_40hz_db = 0.0;         ///< highest tilt-rate peak between 30 and 40 Hz
   double backlash_mode_fraction = 0.0;  ///< share of cycles the estimator said "backlash"
   double gap_open_fraction = 0.0;       ///< share of cycles the model's gear was really open
-  double control_rms_v = 0.0;        ///< applied armature voltage
+  double control_rms_v = 0.0;           ///< applied armature voltage
   double sim_speed_x_realtime = 0.0;
 };
 

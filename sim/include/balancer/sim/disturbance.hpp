@@ -9,8 +9,8 @@ namespace balancer {
 
 struct DisturbanceParams {
   double first_push_s = 2.0;
-  double mean_interval_s = 2.0;   ///< exponential gaps between pushes
-  double torque_std_Nm = 0.5;     ///< Gaussian push torque
+  double mean_interval_s = 2.0;  ///< exponential gaps between pushes
+  double torque_std_Nm = 0.5;    ///< Gaussian push torque
   double push_duration_s = 0.05;
 };
 

@@ -6,7 +6,7 @@ namespace balancer {
 
 struct PowerStageParams {
   double battery_V = 12.0;
-  int pwm_bits = 8;                ///< duty magnitude in 2^bits - 1 steps, sign = bridge direction
+  int pwm_bits = 8;  ///< duty magnitude in 2^bits - 1 steps, sign = bridge direction
   int adc_bits = 10;
   double adc_full_scale_V = 15.0;  ///< battery voltage at the ADC's top code (divider included)
 };

@@ -17,7 +17,8 @@
 //   kHysteresis: eq. 8, a stiff shaft: free flight inside |delta| < alpha, a rigid contact at
 //                delta = +-alpha entered by a plastic impact and left when the contact would pull;
 //   kSandwich:   eq. 3-7, the exact model: Ts = ks (delta - theta_b) + cs (delta' - theta_b'),
-//                with the backlash angle theta_b a state that moves by eq. 6 inside [-alpha, alpha].
+//                with the backlash angle theta_b a state that moves by eq. 6 inside [-alpha,
+//                alpha].
 
 #include <Eigen/Dense>
 
@@ -34,21 +35,21 @@ struct RobotState {
   double tilt_rate_rad_s = 0.0;
   double wheel_rate_rad_s = 0.0;
   double motor_rate_rad_s = 0.0;
-  double current_A = 0.0;          ///< per motor
-  double backlash_rad = 0.0;       ///< sandwich model's theta_b (eq. 6), motor side
-  int contact_side = 0;            ///< hysteresis model: +1/-1 teeth touching, 0 in the gap
+  double current_A = 0.0;     ///< per motor
+  double backlash_rad = 0.0;  ///< sandwich model's theta_b (eq. 6), motor side
+  int contact_side = 0;       ///< hysteresis model: +1/-1 teeth touching, 0 in the gap
 };
 
 struct RobotInput {
-  double voltage_V = 0.0;           ///< armature voltage of each motor
-  double disturbance_Nm = 0.0;      ///< external torque on the body (a push)
+  double voltage_V = 0.0;       ///< armature voltage of each motor
+  double disturbance_Nm = 0.0;  ///< external torque on the body (a push)
 };
 
 struct RobotAccelerations {
   double tilt_rad_s2 = 0.0;
   double wheel_rad_s2 = 0.0;
   double motor_rad_s2 = 0.0;
-  double gear_torque_Nm = 0.0;      ///< motor side, total of the n drives
+  double gear_torque_Nm = 0.0;  ///< motor side, total of the n drives
 };
 
 class RobotModel {
@@ -80,7 +81,8 @@ class RobotModel {
     double gear_torque_Nm;
   };
   [[nodiscard]] Derivative evaluate(const Vector8& y, const RobotInput& u, Phase ph) const noexcept;
-  [[nodiscard]] Vector8 rk4(const Vector8& y, const RobotInput& u, double h, Phase ph) const noexcept;
+  [[nodiscard]] Vector8 rk4(const Vector8& y, const RobotInput& u, double h,
+                            Phase ph) const noexcept;
   [[nodiscard]] Eigen::Matrix3d mass_matrix(double tilt_rad) const noexcept;
   void hysteresis_step(Vector8& y, int& side, const RobotInput& u, double h) const noexcept;
   void impact(Vector8& y) const noexcept;
@@ -89,10 +91,10 @@ class RobotModel {
 
   RobotParams p_;
   BacklashModelKind kind_;
-  double alpha_;        // half gap, motor side
-  double ks_;           // shaft stiffness, motor side, n drives
-  double cs_;           // shaft damping, motor side, n drives
-  Eigen::Vector3d G_;   // d(delta)/dq
+  double alpha_;       // half gap, motor side
+  double ks_;          // shaft stiffness, motor side, n drives
+  double cs_;          // shaft damping, motor side, n drives
+  Eigen::Vector3d G_;  // d(delta)/dq
 };
 
 }  // namespace balancer

@@ -10,17 +10,17 @@
 namespace balancer {
 
 struct SensorParams {
-  double imu_height_m = 0.1;              ///< IMU above the axle, on the body's axis
+  double imu_height_m = 0.1;  ///< IMU above the axle, on the body's axis
   double accel_noise_std_mps2 = 0.04;
   double accel_bias_x_mps2 = 0.0;
   double accel_bias_z_mps2 = 0.0;
-  double accel_lsb_mps2 = 0.0383;         ///< ADXL345 full resolution: 3.9 mg/LSB
-  double accel_range_mps2 = 2.0 * 9.81;   ///< +-2 g
+  double accel_lsb_mps2 = 0.0383;        ///< ADXL345 full resolution: 3.9 mg/LSB
+  double accel_range_mps2 = 2.0 * 9.81;  ///< +-2 g
   double gyro_noise_std_rad_s = 0.0066;
   double gyro_bias_rad_s = 0.0;
-  double gyro_lsb_rad_s = 0.0012141;      ///< ITG-3200: 14.375 LSB per deg/s
-  double gyro_range_rad_s = 34.9;         ///< +-2000 deg/s
-  int encoder_counts_per_turn = 512;      ///< AM512B
+  double gyro_lsb_rad_s = 0.0012141;  ///< ITG-3200: 14.375 LSB per deg/s
+  double gyro_range_rad_s = 34.9;     ///< +-2000 deg/s
+  int encoder_counts_per_turn = 512;  ///< AM512B
 };
 
 /// Quantise to a step (round to nearest) and saturate at +-range.
