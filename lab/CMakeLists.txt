@@ -5,7 +5,8 @@ add_library(balancer_lab
   src/closed_loop.cpp
   src/spectrum.cpp
   src/metrics.cpp
-  src/report.cpp)
+  src/report.cpp
+  src/results.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -25,7 +25,8 @@ target_compile_definitions(balancer_unit_tests PRIVATE
 # Simulation-in-the-loop and command-line tests: label "sim".
 add_executable(balancer_sim_tests
   test_closed_loop.cpp
-  test_lab_cli.cpp)
+  test_lab_cli.cpp
+  test_results_doc.cpp)
 target_link_libraries(balancer_sim_tests PRIVATE
   balancer::lab balancer::config GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_sim_tests PRIVATE

@@ -10,6 +10,7 @@
 #include "balancer/lab/closed_loop.hpp"
 #include "balancer/lab/metrics.hpp"
 #include "balancer/lab/report.hpp"
+#include "balancer/lab/results.hpp"
 
 namespace {
 
@@ -116,10 +117,17 @@ int main(int argc, char** argv) {
   compare->add_option("--csv", ca.csv_dir, "write each run's time series to DIR/<controller>.csv");
   compare->add_option("--plot", ca.plot_dir, "write PNG figures to DIR");
 
+  auto* results = app.add_subcommand("results", "the generated part of docs/results.md (Markdown)");
+  results->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+
   CLI11_PARSE(app, argc, argv);
   try {
     const Config c = balancer::load_config(config_path);
     if (*lqr) return cmd_lqr(c, lqr_json);
+    if (*results) {
+      std::cout << balancer::results_markdown(c);
+      return 0;
+    }
     return cmd_compare(c, ca);
   } catch (const std::exception& e) {
     std::cerr << "balancer-lab: " << e.what() << '\n';
