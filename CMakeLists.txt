@@ -11,6 +11,12 @@ endif()
 option(BALANCER_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(BALANCER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(BALANCER_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(BALANCER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(BALANCER_SANITIZE)
+  # Whole-program by necessity: every object must carry the instrumentation.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Warnings are a per-target property, never a global flag.
 add_library(balancer_warnings INTERFACE)

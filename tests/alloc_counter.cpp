@@ -2,15 +2,6 @@
 
 #include <cstdlib>
 
-// glibc's own entry points; the definitions below interpose the public names for the whole
-// test executable.
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-}
-
 namespace {
 thread_local bool counting = false;
 thread_local std::size_t allocations = 0;
@@ -19,7 +10,27 @@ void note() {
 }
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__)
+// Under AddressSanitizer malloc belongs to the sanitizer; it calls this hook on every allocation.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace {
+void on_malloc(const volatile void*, std::size_t) {
+  note();
+}
+void on_free(const volatile void*) {}
+const int installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+}  // namespace
+#else
+// glibc's own entry points; the definitions below interpose the public names for the whole
+// test executable (operator new and Eigen's aligned_malloc both end in them).
 extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+
 void* malloc(std::size_t n) {
   note();
   return __libc_malloc(n);
@@ -42,6 +53,7 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t n) {
   return *out ? 0 : 12;  // ENOMEM
 }
 }
+#endif
 
 namespace balancer::test {
 

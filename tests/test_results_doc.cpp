@@ -38,7 +38,8 @@ TEST(ResultsDoc, GeneratedBlockMatchesAFreshRun) {
   ASSERT_NE(e, std::string::npos);
   const std::string committed = text.substr(b + begin.size(), e - b - begin.size());
 
-  const std::string cmd = std::string(BALANCER_LAB_EXE) + " results --config " BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
+  const std::string cmd = std::string(BALANCER_LAB_EXE) + " results --config " BALANCER_SOURCE_DIR
+                                                          "/config/paper-robot.yaml";
   FILE* pipe = popen(cmd.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string fresh;

@@ -46,7 +46,9 @@ std::vector<RunMetrics> compare(const Config& c, BacklashModelKind plant, std::u
 // Index in kAllControllers order.
 enum { kLqr = 0, kPid = 1, kSwitching = 2, kWeighted = 3 };
 
-std::string yes_no(bool b) { return b ? "yes" : "**no**"; }
+std::string yes_no(bool b) {
+  return b ? "yes" : "**no**";
+}
 
 void runs_table(std::ostringstream& md, const std::vector<RunMetrics>& runs) {
   md << "| controller | fell | tilt p2p (rad) | tilt rms (rad) | rate rms (rad/s) | resonance (Hz) "
@@ -74,13 +76,13 @@ StepCheck step_size_check(const RobotParams& p, BacklashModelKind kind, double h
 std::string results_markdown(const Config& c) {
   std::ostringstream md;
   const SimulationConfig& sim = c.simulation;
-  md << "Config `config/" << std::filesystem::path(c.source).filename().string() << "`; every run: " << sim.duration_s << " s from "
-     << sim.initial_tilt_rad << " rad after a " << sim.estimator_warmup_s
-     << " s estimator warm-up, seed " << sim.seed << ", pushes on the body (std "
-     << sim.disturbance.torque_std_Nm << " Nm for " << sim.disturbance.push_duration_s
-     << " s, every " << sim.disturbance.mean_interval_s << " s on average from "
-     << sim.disturbance.first_push_s << " s), physics " << sim.physics_rate_hz
-     << " Hz, control " << 1.0 / c.control.period_s
+  md << "Config `config/" << std::filesystem::path(c.source).filename().string()
+     << "`; every run: " << sim.duration_s << " s from " << sim.initial_tilt_rad << " rad after a "
+     << sim.estimator_warmup_s << " s estimator warm-up, seed " << sim.seed
+     << ", pushes on the body (std " << sim.disturbance.torque_std_Nm << " Nm for "
+     << sim.disturbance.push_duration_s << " s, every " << sim.disturbance.mean_interval_s
+     << " s on average from " << sim.disturbance.first_push_s << " s), physics "
+     << sim.physics_rate_hz << " Hz, control " << 1.0 / c.control.period_s
      << " Hz. Metrics over t >= " << sim.steady_start_s
      << " s (the steady part); resonance = highest FFT peak of the tilt rate above 10 Hz.\n\n";
 
@@ -95,40 +97,57 @@ std::string results_markdown(const Config& c) {
   auto claim = [&](const std::string& text, const std::string& measure, auto value, auto holds,
                    const char* f) {
     md << "| " << text << " | " << measure;
-    for (int i = 0; i < 2; ++i) md << " | " << fmt(f, value(all[i])) << " | " << yes_no(holds(all[i]));
+    for (int i = 0; i < 2; ++i)
+      md << " | " << fmt(f, value(all[i])) << " | " << yes_no(holds(all[i]));
     md << " |\n";
   };
   using Runs = std::vector<RunMetrics>;
-  claim("LQR: tilt oscillates up to 0.4 rad peak-to-peak", "LQR tilt p2p (rad), holds if 0.2-0.6",
-        [](const Runs& r) { return r[kLqr].tilt_p2p_rad; },
-        [](const Runs& r) { return r[kLqr].tilt_p2p_rad >= 0.2 && r[kLqr].tilt_p2p_rad <= 0.6; }, "%.3f");
-  claim("switching halves it (0.4 -> 0.2 rad)", "switching p2p / LQR p2p, holds if <= 0.6",
-        [](const Runs& r) { return r[kSwitching].tilt_p2p_rad / r[kLqr].tilt_p2p_rad; },
-        [](const Runs& r) { return r[kSwitching].tilt_p2p_rad <= 0.6 * r[kLqr].tilt_p2p_rad; }, "%.2f");
-  claim("LQR: FFT spike near 35 Hz (structural resonance)", "LQR resonance (Hz), holds if 30-40",
-        [](const Runs& r) { return r[kLqr].resonance_hz; },
-        [](const Runs& r) { return r[kLqr].resonance_hz >= 30.0 && r[kLqr].resonance_hz <= 40.0; }, "%.1f");
-  claim("switching: about 2 dB less at the resonance", "LQR - switching, 30-40 Hz peak (dB), holds if >= 2",
-        [](const Runs& r) { return r[kLqr].band_30_40hz_db - r[kSwitching].band_30_40hz_db; },
-        [](const Runs& r) { return r[kLqr].band_30_40hz_db - r[kSwitching].band_30_40hz_db >= 2.0; }, "%.2f");
-  claim("weighted switching is the smoothest", "weighted tilt-rate rms / lowest of the others, holds if <= 1",
-        [](const Runs& r) {
-          return r[kWeighted].rate_rms_rad_s /
-                 std::min({r[kLqr].rate_rms_rad_s, r[kPid].rate_rms_rad_s, r[kSwitching].rate_rms_rad_s});
-        },
-        [](const Runs& r) {
-          return r[kWeighted].rate_rms_rad_s <=
-                 std::min({r[kLqr].rate_rms_rad_s, r[kPid].rate_rms_rad_s, r[kSwitching].rate_rms_rad_s});
-        },
-        "%.2f");
-  claim("PID behaves like LQR (oscillations around 35 Hz)", "PID resonance (Hz), holds if 30-40",
-        [](const Runs& r) { return r[kPid].resonance_hz; },
-        [](const Runs& r) { return r[kPid].resonance_hz >= 30.0 && r[kPid].resonance_hz <= 40.0; }, "%.1f");
+  claim(
+      "LQR: tilt oscillates up to 0.4 rad peak-to-peak", "LQR tilt p2p (rad), holds if 0.2-0.6",
+      [](const Runs& r) { return r[kLqr].tilt_p2p_rad; },
+      [](const Runs& r) { return r[kLqr].tilt_p2p_rad >= 0.2 && r[kLqr].tilt_p2p_rad <= 0.6; },
+      "%.3f");
+  claim(
+      "switching halves it (0.4 -> 0.2 rad)", "switching p2p / LQR p2p, holds if <= 0.6",
+      [](const Runs& r) { return r[kSwitching].tilt_p2p_rad / r[kLqr].tilt_p2p_rad; },
+      [](const Runs& r) { return r[kSwitching].tilt_p2p_rad <= 0.6 * r[kLqr].tilt_p2p_rad; },
+      "%.2f");
+  claim(
+      "LQR: FFT spike near 35 Hz (structural resonance)", "LQR resonance (Hz), holds if 30-40",
+      [](const Runs& r) { return r[kLqr].resonance_hz; },
+      [](const Runs& r) { return r[kLqr].resonance_hz >= 30.0 && r[kLqr].resonance_hz <= 40.0; },
+      "%.1f");
+  claim(
+      "switching: about 2 dB less at the resonance",
+      "LQR - switching, 30-40 Hz peak (dB), holds if >= 2",
+      [](const Runs& r) { return r[kLqr].band_30_40hz_db - r[kSwitching].band_30_40hz_db; },
+      [](const Runs& r) { return r[kLqr].band_30_40hz_db - r[kSwitching].band_30_40hz_db >= 2.0; },
+      "%.2f");
+  claim(
+      "weighted switching is the smoothest",
+      "weighted tilt-rate rms / lowest of the others, holds if <= 1",
+      [](const Runs& r) {
+        return r[kWeighted].rate_rms_rad_s /
+               std::min(
+                   {r[kLqr].rate_rms_rad_s, r[kPid].rate_rms_rad_s, r[kSwitching].rate_rms_rad_s});
+      },
+      [](const Runs& r) {
+        return r[kWeighted].rate_rms_rad_s <=
+               std::min(
+                   {r[kLqr].rate_rms_rad_s, r[kPid].rate_rms_rad_s, r[kSwitching].rate_rms_rad_s});
+      },
+      "%.2f");
+  claim(
+      "PID behaves like LQR (oscillations around 35 Hz)", "PID resonance (Hz), holds if 30-40",
+      [](const Runs& r) { return r[kPid].resonance_hz; },
+      [](const Runs& r) { return r[kPid].resonance_hz >= 30.0 && r[kPid].resonance_hz <= 40.0; },
+      "%.1f");
   md << "\n";
 
-  const char* titles[] = {"Sandwich plant (eq. 3-7, the lab's default; shaft at 35 Hz)",
-                          "Hysteresis plant (eq. 8, stiff shaft: the model the controller is designed on)",
-                          "No backlash (rigid gear): the reference"};
+  const char* titles[] = {
+      "Sandwich plant (eq. 3-7, the lab's default; shaft at 35 Hz)",
+      "Hysteresis plant (eq. 8, stiff shaft: the model the controller is designed on)",
+      "No backlash (rigid gear): the reference"};
   for (int i = 0; i < 3; ++i) {
     md << "### " << titles[i] << "\n\n";
     runs_table(md, all[i]);
