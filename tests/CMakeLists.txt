@@ -15,9 +15,10 @@ add_executable(balancer_unit_tests
   test_sensors.cpp
   test_spectrum.cpp
   test_config.cpp
-  test_no_allocation.cpp)
+  test_no_allocation.cpp
+  test_drivers.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
+  balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
   balancer_alloc_counter GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
