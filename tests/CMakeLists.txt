@@ -39,3 +39,8 @@ add_dependencies(balancer_sim_tests balancer-lab)
 include(GoogleTest)
 gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)
 gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
+
+# Tests that need a CAN bus (vcan0): label "vcan", run by scripts/test through scripts/with-vcan.
+add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)
+target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest_main balancer::warnings)
+gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)

@@ -45,19 +45,22 @@ TEST(Vesc, CommandsAreBigEndianScaledInt32) {
 
 TEST(Vesc, StatusFramesDecode) {
   // STATUS (9) from VESC 5: ERPM -1000 = FFFFFC18, 12.3 A = 123 = 007B, duty -0.25 = -250 = FF06.
-  const auto s1 = vesc::decode_status1(make(CAN_EFF_FLAG | 0x0905, {0xFF, 0xFF, 0xFC, 0x18, 0x00, 0x7B, 0xFF, 0x06}));
+  const auto s1 = vesc::decode_status1(
+      make(CAN_EFF_FLAG | 0x0905, {0xFF, 0xFF, 0xFC, 0x18, 0x00, 0x7B, 0xFF, 0x06}));
   ASSERT_TRUE(s1);
   EXPECT_EQ(s1->erpm, -1000);
   EXPECT_DOUBLE_EQ(s1->current_A, 12.3);
   EXPECT_DOUBLE_EQ(s1->duty, -0.25);
   // STATUS_5 (27 = 0x1B): tachometer 123456 = 0001E240, 12.1 V = 121 = 0079.
-  const auto s5 = vesc::decode_status5(make(CAN_EFF_FLAG | 0x1B05, {0x00, 0x01, 0xE2, 0x40, 0x00, 0x79, 0x00, 0x00}));
+  const auto s5 = vesc::decode_status5(
+      make(CAN_EFF_FLAG | 0x1B05, {0x00, 0x01, 0xE2, 0x40, 0x00, 0x79, 0x00, 0x00}));
   ASSERT_TRUE(s5);
   EXPECT_EQ(s5->tachometer, 123456);
   EXPECT_DOUBLE_EQ(s5->input_V, 12.1);
   // STATUS_4 (16 = 0x10): FET 45.5 C = 455 = 01C7; motor -3.2 C = -32 = FFE0; 1.5 A = 15 = 000F;
   // PID position 90 deg = 4500 = 1194.
-  const auto s4 = vesc::decode_status4(make(CAN_EFF_FLAG | 0x1005, {0x01, 0xC7, 0xFF, 0xE0, 0x00, 0x0F, 0x11, 0x94}));
+  const auto s4 = vesc::decode_status4(
+      make(CAN_EFF_FLAG | 0x1005, {0x01, 0xC7, 0xFF, 0xE0, 0x00, 0x0F, 0x11, 0x94}));
   ASSERT_TRUE(s4);
   EXPECT_DOUBLE_EQ(s4->fet_temp_C, 45.5);
   EXPECT_DOUBLE_EQ(s4->motor_temp_C, -3.2);
@@ -75,11 +78,13 @@ TEST(Vesc, EncodersAreTheDecodersInverse) {
 }
 
 TEST(Vesc, ForeignFramesAreNotVesc) {
-  EXPECT_FALSE(vesc::address_of(make(0x105, {1, 2, 3, 4})));                   // standard frame
-  EXPECT_FALSE(vesc::address_of(make(CAN_EFF_FLAG | 0x0CF02A80, {0, 0, 0, 0, 0, 0, 0, 0})));  // J1939
+  EXPECT_FALSE(vesc::address_of(make(0x105, {1, 2, 3, 4})));  // standard frame
+  EXPECT_FALSE(
+      vesc::address_of(make(CAN_EFF_FLAG | 0x0CF02A80, {0, 0, 0, 0, 0, 0, 0, 0})));  // J1939
   EXPECT_FALSE(vesc::address_of(make(CAN_EFF_FLAG | CAN_RTR_FLAG | 0x0905, {})));
   EXPECT_FALSE(vesc::decode_status1(make(CAN_EFF_FLAG | 0x0905, {0, 0, 0, 0, 0, 0})));  // DLC 6
-  EXPECT_FALSE(vesc::decode_status1(make(CAN_EFF_FLAG | 0x1B05, {0, 0, 0, 0, 0, 0, 0, 0})));  // a STATUS_5
+  EXPECT_FALSE(
+      vesc::decode_status1(make(CAN_EFF_FLAG | 0x1B05, {0, 0, 0, 0, 0, 0, 0, 0})));  // a STATUS_5
 }
 
 // --- J1939 IMU (3.1-3.3) ---
@@ -99,7 +104,8 @@ TEST(J1939, IdentifiersOfTheAceinnaDefaults) {
 TEST(J1939, AngularRateLittleEndianWithOffset) {
   // pitch +10 deg/s: (10 + 250) * 128 = 33280 = 0x8200 -> 00 82; roll 0 -> 32000 = 0x7D00 -> 00 7D;
   // yaw -250 deg/s -> 0 -> 00 00.
-  const can_frame f = make(CAN_EFF_FLAG | 0x0CF02A80u, {0x00, 0x82, 0x00, 0x7D, 0x00, 0x00, 0xFF, 0x00});
+  const can_frame f =
+      make(CAN_EFF_FLAG | 0x0CF02A80u, {0x00, 0x82, 0x00, 0x7D, 0x00, 0x00, 0xFF, 0x00});
   const auto r = j1939::decode_angular_rate(f);
   ASSERT_TRUE(r.value) << static_cast<int>(r.error);
   EXPECT_NEAR(r.value->pitch_rad_s, 10.0 * std::numbers::pi / 180.0, 1e-12);
@@ -125,15 +131,24 @@ TEST(J1939, AccelerationLittleEndianWithOffset) {
 
 TEST(J1939, InvalidFramesAreRejectedWithAReason) {
   using E = j1939::DecodeError;
-  EXPECT_EQ(j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02A80u, {0x00, 0xFB, 0, 0x7D, 0, 0x7D, 0, 0})).error,
+  EXPECT_EQ(j1939::decode_angular_rate(
+                make(CAN_EFF_FLAG | 0x0CF02A80u, {0x00, 0xFB, 0, 0x7D, 0, 0x7D, 0, 0}))
+                .error,
             E::kNotAvailable);  // raw 0xFB00
-  EXPECT_EQ(j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02A80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0x02, 0})).error,
+  EXPECT_EQ(j1939::decode_angular_rate(
+                make(CAN_EFF_FLAG | 0x0CF02A80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0x02, 0}))
+                .error,
             E::kSensorError);  // pitch figure of merit 2
-  EXPECT_EQ(j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02A80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0})).error,
-            E::kBadLength);
-  EXPECT_EQ(j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02980u, {0, 0, 0, 0, 0, 0, 0, 0})).error,
-            E::kWrongPgn);
-  EXPECT_EQ(j1939::decode_acceleration(make(CAN_EFF_FLAG | 0x08F02D80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0x20, 0})).error,
+  EXPECT_EQ(
+      j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02A80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0}))
+          .error,
+      E::kBadLength);
+  EXPECT_EQ(
+      j1939::decode_angular_rate(make(CAN_EFF_FLAG | 0x0CF02980u, {0, 0, 0, 0, 0, 0, 0, 0})).error,
+      E::kWrongPgn);
+  EXPECT_EQ(j1939::decode_acceleration(
+                make(CAN_EFF_FLAG | 0x08F02D80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0x20, 0}))
+                .error,
             E::kSensorError);  // vertical figure of merit 2
 }
 
@@ -160,7 +175,8 @@ TEST(As5047p, RepliesCarryParityAndTheErrorFlag) {
 }
 
 // A pipelined AS5047P written from the datasheet's description: each frame's reply is the
-// register addressed by the previous frame; EF is set after a bad-parity command until ERRFL is read.
+// register addressed by the previous frame; EF is set after a bad-parity command until ERRFL is
+// read.
 class FakeAs5047p final : public SpiDevice {
  public:
   std::uint16_t angle = 0;
@@ -296,7 +312,8 @@ TEST(Spidev, AMissingDeviceIsNamed) {
 // --- SocketCAN error frames (5.4) and bus time (5.9) ---
 TEST(CanErrors, DecodeBusOffPassiveCountersAndRestart) {
   CanErrorState s;
-  decode_error_frame(make(CAN_ERR_FLAG | CAN_ERR_CRTL | CAN_ERR_CNT, {0, 0x20, 0, 0, 0, 0, 130, 5}), s);
+  decode_error_frame(make(CAN_ERR_FLAG | CAN_ERR_CRTL | CAN_ERR_CNT, {0, 0x20, 0, 0, 0, 0, 130, 5}),
+                     s);
   EXPECT_EQ(s.level, CanErrorState::Level::kPassive);  // data[1] 0x20 = TX error-passive
   EXPECT_EQ(s.tx_error_counter, 130);
   EXPECT_EQ(s.rx_error_counter, 5);
@@ -305,7 +322,8 @@ TEST(CanErrors, DecodeBusOffPassiveCountersAndRestart) {
   EXPECT_EQ(s.bus_off, 1u);
   decode_error_frame(make(CAN_ERR_FLAG | CAN_ERR_RESTARTED, {0, 0, 0, 0, 0, 0, 0, 0}), s);
   EXPECT_EQ(s.level, CanErrorState::Level::kActive);
-  decode_error_frame(make(CAN_ERR_FLAG | CAN_ERR_LOSTARB | CAN_ERR_CRTL, {7, 0x01, 0, 0, 0, 0, 0, 0}), s);
+  decode_error_frame(
+      make(CAN_ERR_FLAG | CAN_ERR_LOSTARB | CAN_ERR_CRTL, {7, 0x01, 0, 0, 0, 0, 0, 0}), s);
   EXPECT_EQ(s.lost_arbitration, 1u);
   EXPECT_EQ(s.rx_overflows, 1u);
   EXPECT_EQ(s.error_frames, 4u);

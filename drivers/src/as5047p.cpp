@@ -8,7 +8,8 @@ As5047pEncoder::Reading As5047pEncoder::read() noexcept {
   ++counters_.reads;
   if (clear_error_) {
     // ERRFL read, then NOP-as-angle: the second reply is ERRFL's content (cleared by the read).
-    const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kErrfl), as5047p::read_command(as5047p::kAngleCom)};
+    const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kErrfl),
+                                 as5047p::read_command(as5047p::kAngleCom)};
     std::uint16_t rx[2] = {};
     if (spi_.transfer(tx, rx)) {
       const as5047p::Reply r = as5047p::decode(rx[1]);
@@ -19,7 +20,8 @@ As5047pEncoder::Reading As5047pEncoder::read() noexcept {
     }
     return {};
   }
-  const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kAngleCom), as5047p::read_command(as5047p::kAngleCom)};
+  const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kAngleCom),
+                               as5047p::read_command(as5047p::kAngleCom)};
   std::uint16_t rx[2] = {};
   if (!spi_.transfer(tx, rx)) {
     ++counters_.transfer_failures;

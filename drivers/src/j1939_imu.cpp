@@ -19,7 +19,8 @@ void put_u16(std::uint8_t* b, std::uint16_t v) noexcept {
 }
 std::uint16_t to_raw(double value, double resolution, double offset) noexcept {
   const double raw = std::round((value - offset) / resolution);
-  return static_cast<std::uint16_t>(std::clamp(raw, 0.0, static_cast<double>(kFirstInvalidRaw - 1)));
+  return static_cast<std::uint16_t>(
+      std::clamp(raw, 0.0, static_cast<double>(kFirstInvalidRaw - 1)));
 }
 
 bool pgn_is(const can_frame& f, std::uint32_t pgn) noexcept {
@@ -76,7 +77,8 @@ AccelResult decode_acceleration(const can_frame& f) noexcept {
   return {Acceleration{accel(raw[0]), accel(raw[1]), accel(raw[2])}, DecodeError::kNone};
 }
 
-can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa, const AngularRate& r) noexcept {
+can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa,
+                              const AngularRate& r) noexcept {
   can_frame f{};
   f.can_id = make_can_id({priority, kPgnAngularRate, sa});
   f.len = 8;
@@ -91,7 +93,8 @@ can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa, const Angu
   return f;
 }
 
-can_frame encode_acceleration(std::uint8_t priority, std::uint8_t sa, const Acceleration& a) noexcept {
+can_frame encode_acceleration(std::uint8_t priority, std::uint8_t sa,
+                              const Acceleration& a) noexcept {
   can_frame f{};
   f.can_id = make_can_id({priority, kPgnAcceleration, sa});
   f.len = 8;

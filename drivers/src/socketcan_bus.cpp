@@ -32,8 +32,10 @@ void decode_error_frame(const can_frame& f, CanErrorState& s) noexcept {
     const std::uint8_t d = f.data[1];
     if (d & CAN_ERR_CRTL_RX_OVERFLOW) ++s.rx_overflows;
     if (d & CAN_ERR_CRTL_TX_OVERFLOW) ++s.tx_overflows;
-    if (d & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING)) s.level = CanErrorState::Level::kWarning;
-    if (d & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE)) s.level = CanErrorState::Level::kPassive;
+    if (d & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING))
+      s.level = CanErrorState::Level::kWarning;
+    if (d & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE))
+      s.level = CanErrorState::Level::kPassive;
     if (d & CAN_ERR_CRTL_ACTIVE) s.level = CanErrorState::Level::kActive;
   }
   if (cls & CAN_ERR_BUSOFF) {
@@ -69,7 +71,8 @@ SocketCanBus::SocketCanBus(const CanBusConfig& c) : interface_(c.interface), loa
     throw std::runtime_error("CAN interface name '" + c.interface + "' is empty or too long");
   }
   fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd_ < 0) fail(c.interface, "socket(PF_CAN) (does this kernel have CAN? see scripts/with-vcan)");
+  if (fd_ < 0)
+    fail(c.interface, "socket(PF_CAN) (does this kernel have CAN? see scripts/with-vcan)");
   try {
     ifreq ifr{};
     std::strncpy(ifr.ifr_name, c.interface.c_str(), IFNAMSIZ - 1);
@@ -81,14 +84,19 @@ SocketCanBus::SocketCanBus(const CanBusConfig& c) : interface_(c.interface), loa
     }
     const void* filters = c.filters.empty() ? nullptr : c.filters.data();
     const auto filter_bytes = static_cast<socklen_t>(c.filters.size() * sizeof(can_filter));
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters, filter_bytes) < 0) fail(c.interface, "CAN_RAW_FILTER");
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &c.error_mask, sizeof c.error_mask) < 0) {
+    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters, filter_bytes) < 0)
+      fail(c.interface, "CAN_RAW_FILTER");
+    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &c.error_mask, sizeof c.error_mask) <
+        0) {
       fail(c.interface, "CAN_RAW_ERR_FILTER");
     }
     const int one = 1;
-    if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &c.receive_buffer_bytes, sizeof(int)) < 0) fail(c.interface, "SO_RCVBUF");
-    if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0) fail(c.interface, "SO_TIMESTAMPNS");
-    if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) fail(c.interface, "SO_RXQ_OVFL");
+    if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &c.receive_buffer_bytes, sizeof(int)) < 0)
+      fail(c.interface, "SO_RCVBUF");
+    if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0)
+      fail(c.interface, "SO_TIMESTAMPNS");
+    if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0)
+      fail(c.interface, "SO_RXQ_OVFL");
     sockaddr_can addr{};
     addr.can_family = AF_CAN;
     addr.can_ifindex = ifindex;
@@ -118,7 +126,8 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
       msgs_[i].msg_hdr.msg_controllen = kControlBytes;
       msgs_[i].msg_hdr.msg_flags = 0;
     }
-    const int n = ::recvmmsg(fd_, msgs_.data(), static_cast<unsigned>(batch), MSG_DONTWAIT, nullptr);
+    const int n =
+        ::recvmmsg(fd_, msgs_.data(), static_cast<unsigned>(batch), MSG_DONTWAIT, nullptr);
     if (n < 0) {
       if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) ++counters_.rx_errors;
       break;
@@ -129,7 +138,8 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         continue;
       }
       std::int64_t stamp_ns = 0;
-      for (cmsghdr* cm = CMSG_FIRSTHDR(&msgs_[i].msg_hdr); cm != nullptr; cm = CMSG_NXTHDR(&msgs_[i].msg_hdr, cm)) {
+      for (cmsghdr* cm = CMSG_FIRSTHDR(&msgs_[i].msg_hdr); cm != nullptr;
+           cm = CMSG_NXTHDR(&msgs_[i].msg_hdr, cm)) {
         if (cm->cmsg_level != SOL_SOCKET) continue;
         if (cm->cmsg_type == SO_TIMESTAMPNS) {
           timespec ts;
@@ -138,7 +148,8 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         } else if (cm->cmsg_type == SO_RXQ_OVFL) {
           std::uint32_t drops;
           std::memcpy(&drops, CMSG_DATA(cm), sizeof drops);
-          counters_.kernel_drops += drops - last_drop_count_;  // cumulative, wraps like the kernel's
+          counters_.kernel_drops +=
+              drops - last_drop_count_;  // cumulative, wraps like the kernel's
           last_drop_count_ = drops;
         }
       }

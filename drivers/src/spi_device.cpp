@@ -44,7 +44,8 @@ std::size_t build_spi_transfers(const SpidevConfig& c, std::span<const std::uint
   return tx.size();
 }
 
-void read_spi_words(const SpidevConfig& c, const std::uint8_t* rx_bytes, std::span<std::uint16_t> rx) noexcept {
+void read_spi_words(const SpidevConfig& c, const std::uint8_t* rx_bytes,
+                    std::span<std::uint16_t> rx) noexcept {
   for (std::size_t i = 0; i < rx.size(); ++i) {
     if (c.bits_per_word == 16) {
       std::memcpy(&rx[i], rx_bytes + 2 * i, 2);
@@ -59,7 +60,8 @@ LinuxSpidev::LinuxSpidev(const SpidevConfig& c) : c_(c) {
     throw std::runtime_error("spidev " + c.device + ": bits_per_word must be 8 or 16");
   }
   fd_ = ::open(c.device.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd_ < 0) fail("spidev " + c.device + ": open (is the spidev driver bound, and may we open it?)");
+  if (fd_ < 0)
+    fail("spidev " + c.device + ": open (is the spidev driver bound, and may we open it?)");
   std::uint8_t mode = c.mode;
   std::uint8_t bits = c.bits_per_word;
   std::uint32_t speed = c.speed_hz;
@@ -67,14 +69,16 @@ LinuxSpidev::LinuxSpidev(const SpidevConfig& c) : c_(c) {
   if (::ioctl(fd_, SPI_IOC_WR_BITS_PER_WORD, &bits) < 0) {
     fail("spidev " + c.device + ": SPI_IOC_WR_BITS_PER_WORD (try bits_per_word 8)");
   }
-  if (::ioctl(fd_, SPI_IOC_WR_MAX_SPEED_HZ, &speed) < 0) fail("spidev " + c.device + ": SPI_IOC_WR_MAX_SPEED_HZ");
+  if (::ioctl(fd_, SPI_IOC_WR_MAX_SPEED_HZ, &speed) < 0)
+    fail("spidev " + c.device + ": SPI_IOC_WR_MAX_SPEED_HZ");
 }
 
 LinuxSpidev::~LinuxSpidev() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-bool LinuxSpidev::transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept {
+bool LinuxSpidev::transfer(std::span<const std::uint16_t> tx,
+                           std::span<std::uint16_t> rx) noexcept {
   if (tx.size() > kMaxFrames || rx.size() != tx.size()) return false;
   std::uint8_t tx_bytes[2 * kMaxFrames];
   std::uint8_t rx_bytes[2 * kMaxFrames];
@@ -85,16 +89,19 @@ bool LinuxSpidev::transfer(std::span<const std::uint16_t> tx, std::span<std::uin
   return true;
 }
 
-SocketSpi::SocketSpi(const std::string& path, int reply_timeout_us) : timeout_us_(reply_timeout_us) {
+SocketSpi::SocketSpi(const std::string& path, int reply_timeout_us)
+    : timeout_us_(reply_timeout_us) {
   sockaddr_un addr{};
-  if (path.size() >= sizeof addr.sun_path) throw std::runtime_error("SPI socket path too long: " + path);
+  if (path.size() >= sizeof addr.sun_path)
+    throw std::runtime_error("SPI socket path too long: " + path);
   fd_ = ::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0);
   if (fd_ < 0) fail("SPI socket");
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, path.c_str(), path.size());
   if (::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) {
     ::close(fd_);
-    fail("SPI socket " + path + ": connect (is balancer-sim running with --spi-socket " + path + "?)");
+    fail("SPI socket " + path + ": connect (is balancer-sim running with --spi-socket " + path +
+         "?)");
   }
 }
 
@@ -109,7 +116,8 @@ bool SocketSpi::transfer(std::span<const std::uint16_t> tx, std::span<std::uint1
     out[2 * i] = static_cast<std::uint8_t>(tx[i] >> 8);
     out[2 * i + 1] = static_cast<std::uint8_t>(tx[i] & 0xFF);
   }
-  if (::send(fd_, out, 2 * tx.size(), MSG_DONTWAIT | MSG_NOSIGNAL) != static_cast<ssize_t>(2 * tx.size())) {
+  if (::send(fd_, out, 2 * tx.size(), MSG_DONTWAIT | MSG_NOSIGNAL) !=
+      static_cast<ssize_t>(2 * tx.size())) {
     return false;
   }
   pollfd p{fd_, POLLIN, 0};
@@ -118,7 +126,8 @@ bool SocketSpi::transfer(std::span<const std::uint16_t> tx, std::span<std::uint1
   if (::poll(&p, 1, timeout_ms) != 1) return false;
   std::uint8_t in[2 * kMaxFrames];
   if (::recv(fd_, in, sizeof in, MSG_DONTWAIT) != static_cast<ssize_t>(2 * tx.size())) return false;
-  for (std::size_t i = 0; i < rx.size(); ++i) rx[i] = static_cast<std::uint16_t>((in[2 * i] << 8) | in[2 * i + 1]);
+  for (std::size_t i = 0; i < rx.size(); ++i)
+    rx[i] = static_cast<std::uint16_t>((in[2 * i] << 8) | in[2 * i + 1]);
   return true;
 }
 

@@ -50,7 +50,8 @@ bool is(const can_frame& f, Packet p, std::uint8_t min_len) noexcept {
 }  // namespace
 
 std::optional<Address> address_of(const can_frame& f) noexcept {
-  if ((f.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != CAN_EFF_FLAG) return std::nullopt;
+  if ((f.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != CAN_EFF_FLAG)
+    return std::nullopt;
   const std::uint32_t id = f.can_id & CAN_EFF_MASK;
   if ((id >> 16) != 0) return std::nullopt;
   return Address{static_cast<Packet>((id >> 8) & 0xFF), static_cast<std::uint8_t>(id & 0xFF)};

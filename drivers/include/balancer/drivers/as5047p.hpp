@@ -16,7 +16,9 @@ inline constexpr std::uint16_t kAngleCom = 0x3FFF;
 inline constexpr int kCountsPerTurn = 16384;
 
 /// True when the 16-bit word has an even number of 1-bits.
-[[nodiscard]] constexpr bool parity_ok(std::uint16_t w) noexcept { return __builtin_parity(w) == 0; }
+[[nodiscard]] constexpr bool parity_ok(std::uint16_t w) noexcept {
+  return __builtin_parity(w) == 0;
+}
 /// Bit 15 set so the word's parity is even.
 [[nodiscard]] constexpr std::uint16_t with_parity(std::uint16_t w) noexcept {
   w &= 0x7FFF;
@@ -54,8 +56,8 @@ class As5047pEncoder {
 
   struct Reading {
     bool valid = false;
-    double angle_rad = 0.0;   ///< unwrapped; the first valid reading sets the turn count to 0
-    std::uint16_t counts = 0; ///< 0..16383 within the turn
+    double angle_rad = 0.0;    ///< unwrapped; the first valid reading sets the turn count to 0
+    std::uint16_t counts = 0;  ///< 0..16383 within the turn
   };
   /// Realtime. Assumes less than half a turn between reads (8192 counts per ms: 491 rad/s).
   Reading read() noexcept;

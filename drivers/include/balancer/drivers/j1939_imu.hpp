@@ -60,7 +60,9 @@ struct AccelResult {
 
 /// Encoders (the simulator's IMU). Values are rounded to the nearest step and clamped to the
 /// valid range; figures of merit are written as "functional".
-[[nodiscard]] can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa, const AngularRate& r) noexcept;
-[[nodiscard]] can_frame encode_acceleration(std::uint8_t priority, std::uint8_t sa, const Acceleration& a) noexcept;
+[[nodiscard]] can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa,
+                                            const AngularRate& r) noexcept;
+[[nodiscard]] can_frame encode_acceleration(std::uint8_t priority, std::uint8_t sa,
+                                            const Acceleration& a) noexcept;
 
 }  // namespace balancer::j1939

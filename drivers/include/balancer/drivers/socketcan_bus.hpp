@@ -18,15 +18,16 @@ namespace balancer {
 
 /// Error classes worth a control loop's attention (protocols.md 5.4); LOSTARB and BUSERROR are
 /// normal or flooding on a busy bus and can be added by configuration.
-inline constexpr can_err_mask_t kDefaultErrorMask =
-    CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL | CAN_ERR_ACK | CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_CNT;
+inline constexpr can_err_mask_t kDefaultErrorMask = CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL |
+                                                    CAN_ERR_ACK | CAN_ERR_BUSOFF |
+                                                    CAN_ERR_RESTARTED | CAN_ERR_CNT;
 
 struct CanBusConfig {
   std::string interface = "can0";
   std::vector<can_filter> filters;  ///< empty = receive nothing but error frames
   can_err_mask_t error_mask = kDefaultErrorMask;
   int receive_buffer_bytes = 1 << 18;
-  double bitrate_bps = 1e6;         ///< for the bus-load account only (vcan has none)
+  double bitrate_bps = 1e6;  ///< for the bus-load account only (vcan has none)
 };
 
 /// What error frames have said, decoded (linux/can/error.h).
@@ -57,13 +58,13 @@ struct RxFrame {
 
 struct CanCounters {
   std::uint64_t rx_frames = 0;
-  std::uint64_t kernel_drops = 0;        ///< SO_RXQ_OVFL: frames the socket queue dropped
-  std::uint64_t rx_errors = 0;           ///< recvmmsg failures other than EAGAIN
-  std::uint64_t rx_short = 0;            ///< messages shorter than a can_frame
+  std::uint64_t kernel_drops = 0;  ///< SO_RXQ_OVFL: frames the socket queue dropped
+  std::uint64_t rx_errors = 0;     ///< recvmmsg failures other than EAGAIN
+  std::uint64_t rx_short = 0;      ///< messages shorter than a can_frame
   std::uint64_t tx_frames = 0;
-  std::uint64_t tx_enobufs = 0;          ///< interface queue full
+  std::uint64_t tx_enobufs = 0;  ///< interface queue full
   std::uint64_t tx_eagain = 0;
-  std::uint64_t tx_errors = 0;           ///< any other send error (ENETDOWN, ...)
+  std::uint64_t tx_errors = 0;  ///< any other send error (ENETDOWN, ...)
 };
 
 class SocketCanBus {

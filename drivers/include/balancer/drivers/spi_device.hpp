@@ -16,7 +16,8 @@ class SpiDevice {
   virtual ~SpiDevice() = default;
   /// Realtime: one message; rx[i] is what came back while tx[i] went out. At most kMaxFrames.
   /// Returns false (and the caller counts it) if the message could not be carried out.
-  virtual bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept = 0;
+  virtual bool transfer(std::span<const std::uint16_t> tx,
+                        std::span<std::uint16_t> rx) noexcept = 0;
   static constexpr std::size_t kMaxFrames = 8;
 };
 
@@ -35,7 +36,8 @@ std::size_t build_spi_transfers(const SpidevConfig& c, std::span<const std::uint
                                 std::uint8_t* tx_bytes, std::uint8_t* rx_bytes,
                                 spi_ioc_transfer* xfers) noexcept;
 /// The 16-bit words back out of the receive bytes, in the same format.
-void read_spi_words(const SpidevConfig& c, const std::uint8_t* rx_bytes, std::span<std::uint16_t> rx) noexcept;
+void read_spi_words(const SpidevConfig& c, const std::uint8_t* rx_bytes,
+                    std::span<std::uint16_t> rx) noexcept;
 
 class LinuxSpidev final : public SpiDevice {
  public:

@@ -10,17 +10,18 @@
 namespace balancer::vesc {
 
 enum class Packet : std::uint8_t {
-  kSetDuty = 0,      ///< i32 duty * 100000
-  kSetCurrent = 1,   ///< i32 A * 1000
-  kStatus1 = 9,      ///< i32 ERPM; i16 current A*10; i16 duty*1000
-  kStatus4 = 16,     ///< i16 FET C*10; i16 motor C*10; i16 input current A*10; i16 PID pos deg*50
-  kStatus5 = 27,     ///< i32 tachometer; i16 input voltage V*10; 2 bytes reserved
+  kSetDuty = 0,     ///< i32 duty * 100000
+  kSetCurrent = 1,  ///< i32 A * 1000
+  kStatus1 = 9,     ///< i32 ERPM; i16 current A*10; i16 duty*1000
+  kStatus4 = 16,    ///< i16 FET C*10; i16 motor C*10; i16 input current A*10; i16 PID pos deg*50
+  kStatus5 = 27,    ///< i32 tachometer; i16 input voltage V*10; 2 bytes reserved
 };
 
 /// Broadcast controller id: every VESC executes it.
 inline constexpr std::uint8_t kBroadcastId = 255;
 
-[[nodiscard]] can_frame set_duty(std::uint8_t controller_id, double duty) noexcept;      ///< clamps to +-1
+[[nodiscard]] can_frame set_duty(std::uint8_t controller_id,
+                                 double duty) noexcept;  ///< clamps to +-1
 [[nodiscard]] can_frame set_current(std::uint8_t controller_id, double amps) noexcept;
 
 struct Status1 {

@@ -1,0 +1,105 @@
+// The real SocketCAN path on vcan0 (ctest label "vcan"; run through scripts/with-vcan).
+// Frames are cross-checked with can-utils (cansend, candump), independently of our decoders.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <string>
+#include <thread>
+
+#include "balancer/drivers/socketcan_bus.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
+
+namespace balancer {
+namespace {
+
+CanBusConfig on_vcan0(std::vector<can_filter> filters) {
+  CanBusConfig c;
+  c.interface = "vcan0";
+  c.filters = std::move(filters);
+  return c;
+}
+
+std::size_t receive_for(SocketCanBus& bus, std::span<RxFrame> out, std::chrono::milliseconds wait) {
+  std::size_t n = 0;
+  const auto end = std::chrono::steady_clock::now() + wait;
+  while (n < out.size() && std::chrono::steady_clock::now() < end) {
+    n += bus.receive(out.subspan(n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return n;
+}
+
+TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
+  // Only VESC STATUS frames of controller 5.
+  SocketCanBus bus(on_vcan0({{CAN_EFF_FLAG | 0x0905, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}}));
+  timespec before{};
+  clock_gettime(CLOCK_REALTIME, &before);
+  // cansend syntax: 8 hex digits = extended id.
+  ASSERT_EQ(std::system("cansend vcan0 00000906#0102030405060708"), 0);  // controller 6: filtered out
+  ASSERT_EQ(std::system("cansend vcan0 123#DEADBEEF"), 0);               // standard: filtered out
+  ASSERT_EQ(std::system("cansend vcan0 00000905#FFFFFC18007BFF06"), 0);
+  std::array<RxFrame, 8> rx{};
+  const std::size_t n = receive_for(bus, rx, std::chrono::milliseconds(500));
+  ASSERT_EQ(n, 1u);
+  EXPECT_EQ(rx[0].frame.can_id, CAN_EFF_FLAG | 0x0905u);
+  EXPECT_EQ(rx[0].frame.data[3], 0x18);
+  const std::int64_t t0 = before.tv_sec * 1000000000LL + before.tv_nsec;
+  EXPECT_GE(rx[0].rx_time_ns, t0);                       // a kernel timestamp, after we started
+  EXPECT_LT(rx[0].rx_time_ns, t0 + 5'000'000'000LL);
+  EXPECT_EQ(bus.counters().rx_frames, 1u);
+}
+
+TEST(SocketCanVcan, SentFramesAreSeenByCandump) {
+  SocketCanBus bus(on_vcan0({}));
+  // candump -L prints "(time) vcan0 ID#DATA"; -n 1 exits after one frame.
+  FILE* dump = popen("timeout 5 candump -L -n 1 vcan0", "r");
+  ASSERT_NE(dump, nullptr);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let candump bind
+  ASSERT_TRUE(bus.send(vesc::set_duty(23, -0.5)));
+  std::array<char, 256> line{};
+  ASSERT_NE(std::fgets(line.data(), line.size(), dump), nullptr);
+  pclose(dump);
+  // -0.5 * 100000 = -50000 = FFFF3CB0, to controller 23 = 0x17: ID 0x00000017.
+  EXPECT_NE(std::string(line.data()).find("vcan0 00000017#FFFF3CB0"), std::string::npos) << line.data();
+  EXPECT_EQ(bus.counters().tx_frames, 1u);
+  EXPECT_EQ(bus.load().bits(), 120u);
+}
+
+TEST(SocketCanVcan, BatchReceiveDrainsManyFramesAndCountsKernelDrops) {
+  CanBusConfig c = on_vcan0({{0, 0}});  // everything
+  c.receive_buffer_bytes = 4096;        // tiny: the kernel must drop
+  SocketCanBus small(c);
+  SocketCanBus sender(on_vcan0({}));
+  int sent = 0;
+  for (int i = 0; i < 2000; ++i) sent += sender.send(vesc::set_current(1, i * 0.001)) ? 1 : 0;
+  std::array<RxFrame, SocketCanBus::kMaxBatch> rx{};
+  std::size_t got = 0;
+  for (std::size_t n; (n = small.receive(rx)) > 0;) got += n;
+  EXPECT_GT(got, 0u);
+  // SO_RXQ_OVFL reports the drop count as it was when a frame was queued: the drops after the
+  // last queued frame show with the next frame. One more frame brings the count up to date.
+  sent += sender.send(vesc::set_current(1, 0.0)) ? 1 : 0;
+  got += receive_for(small, rx, std::chrono::milliseconds(500));
+  EXPECT_GT(small.counters().kernel_drops, 0u);
+  // Every frame sent is either received or counted as dropped by the kernel: nothing vanishes;
+  // and every send is either a frame or a counted failure.
+  EXPECT_EQ(got + small.counters().kernel_drops, static_cast<std::size_t>(sent));
+  EXPECT_EQ(sent + sender.counters().tx_enobufs + sender.counters().tx_eagain + sender.counters().tx_errors, 2001u);
+}
+
+TEST(SocketCanVcan, MissingInterfaceIsNamed) {
+  CanBusConfig c;
+  c.interface = "nocan7";
+  try {
+    SocketCanBus bus(c);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("nocan7"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace balancer
