@@ -99,3 +99,47 @@ simulation:
     mean_interval_s: 2.0
     torque_std_Nm: 0.3
     push_duration_s: 0.05
+
+# balancerd and balancer-sim: the devices on the robot's bus and SPI.
+# Bus budget at 1 Mbit/s, worst-case stuffing (docs/bus-budget.md): 2 duty commands at 1 kHz
+# (EFF, 4 bytes, 120 bit) 24.0 %; IMU ARI + ACCS at 1 kHz (EFF, 8 bytes, 160 bit) 32.0 %;
+# VESC STATUS at 100 Hz and STATUS_5 at 10 Hz for 2 VESCs 3.5 %: 59.5 % in all.
+devices:
+  can_interface: can0            # vcan0 in tests (balancerd --can)
+  can_bitrate_bps: 1000000
+  motors:
+    protocol: vesc
+    left_controller_id: 1
+    right_controller_id: 2
+    left_sign: 1                 # +duty drives the robot forward
+    right_sign: -1               # mirrored on the other side
+    status_timeout_s: 0.1        # no STATUS for 100 ms: the motor's data is stale
+    status1_rate_hz: 100         # VESC Tool: CAN status rate 1, STATUS (9)
+    status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer
+    firmware_timeout_s: 1.0      # APPCONF_TIMEOUT_MSEC default: the VESC releases the motor
+  imu:
+    source_address: 128          # 0x80, the Aceinna default
+    rate_priority: 3             # ARI
+    accel_priority: 2            # ACCS
+    rate_hz: 1000                # both PGNs; an Aceinna at its 100 Hz default also works (held)
+    timeout_s: 0.01              # no ARI for 10 ms: stale, stop the motors
+    forward_sign: 1              # longitudinal (Y) points forward
+    up_sign: 1                   # vertical (Z) points up the body
+    pitch_rate_sign: 1
+  encoder:                       # AS5047P on the left motor's shaft
+    spi: spidev                  # spidev | socket (balancer-sim; balancerd --spi-socket)
+    spidev_device: /dev/spidev0.0
+    spi_speed_hz: 4000000
+    spi_bits_per_word: 8
+    socket_path: /run/balancer/encoder.sock
+    sign: 1
+    max_consecutive_failures: 3
+
+rt:
+  scheduling: fifo               # fifo on the robot; other on a development machine (no RT)
+  priority: 80
+  cpu: 1                         # -1: no affinity
+  lock_memory: true
+  stack_prefault_bytes: 524288
+  controller: weighted           # lqr | pid | switching | weighted
+  fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall

@@ -38,8 +38,9 @@ TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
   timespec before{};
   clock_gettime(CLOCK_REALTIME, &before);
   // cansend syntax: 8 hex digits = extended id.
-  ASSERT_EQ(std::system("cansend vcan0 00000906#0102030405060708"), 0);  // controller 6: filtered out
-  ASSERT_EQ(std::system("cansend vcan0 123#DEADBEEF"), 0);               // standard: filtered out
+  ASSERT_EQ(std::system("cansend vcan0 00000906#0102030405060708"),
+            0);                                             // controller 6: filtered out
+  ASSERT_EQ(std::system("cansend vcan0 123#DEADBEEF"), 0);  // standard: filtered out
   ASSERT_EQ(std::system("cansend vcan0 00000905#FFFFFC18007BFF06"), 0);
   std::array<RxFrame, 8> rx{};
   const std::size_t n = receive_for(bus, rx, std::chrono::milliseconds(500));
@@ -47,7 +48,7 @@ TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
   EXPECT_EQ(rx[0].frame.can_id, CAN_EFF_FLAG | 0x0905u);
   EXPECT_EQ(rx[0].frame.data[3], 0x18);
   const std::int64_t t0 = before.tv_sec * 1000000000LL + before.tv_nsec;
-  EXPECT_GE(rx[0].rx_time_ns, t0);                       // a kernel timestamp, after we started
+  EXPECT_GE(rx[0].rx_time_ns, t0);  // a kernel timestamp, after we started
   EXPECT_LT(rx[0].rx_time_ns, t0 + 5'000'000'000LL);
   EXPECT_EQ(bus.counters().rx_frames, 1u);
 }
@@ -63,7 +64,8 @@ TEST(SocketCanVcan, SentFramesAreSeenByCandump) {
   ASSERT_NE(std::fgets(line.data(), line.size(), dump), nullptr);
   pclose(dump);
   // -0.5 * 100000 = -50000 = FFFF3CB0, to controller 23 = 0x17: ID 0x00000017.
-  EXPECT_NE(std::string(line.data()).find("vcan0 00000017#FFFF3CB0"), std::string::npos) << line.data();
+  EXPECT_NE(std::string(line.data()).find("vcan0 00000017#FFFF3CB0"), std::string::npos)
+      << line.data();
   EXPECT_EQ(bus.counters().tx_frames, 1u);
   EXPECT_EQ(bus.load().bits(), 120u);
 }
@@ -87,7 +89,9 @@ TEST(SocketCanVcan, BatchReceiveDrainsManyFramesAndCountsKernelDrops) {
   // Every frame sent is either received or counted as dropped by the kernel: nothing vanishes;
   // and every send is either a frame or a counted failure.
   EXPECT_EQ(got + small.counters().kernel_drops, static_cast<std::size_t>(sent));
-  EXPECT_EQ(sent + sender.counters().tx_enobufs + sender.counters().tx_eagain + sender.counters().tx_errors, 2001u);
+  EXPECT_EQ(sent + sender.counters().tx_enobufs + sender.counters().tx_eagain +
+                sender.counters().tx_errors,
+            2001u);
 }
 
 TEST(SocketCanVcan, MissingInterfaceIsNamed) {

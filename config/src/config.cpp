@@ -236,6 +236,78 @@ SimulationConfig read_simulation(Section s, double control_period_s) {
   return c;
 }
 
+int sign(Section& s, const std::string& key) {
+  const long v = s.integer(key, -1, 1);
+  if (v == 0) s.fail_key(key, "must be 1 or -1");
+  return static_cast<int>(v);
+}
+
+DevicesConfig read_devices(Section s) {
+  DevicesConfig d;
+  d.can_interface = s.text("can_interface");
+  d.can_bitrate_bps = s.positive("can_bitrate_bps");
+  Section m = s.section("motors");
+  if (m.text("protocol") != "vesc") m.fail_key("protocol", "only 'vesc' is implemented");
+  d.left_controller_id = static_cast<std::uint8_t>(m.integer("left_controller_id", 0, 254));
+  d.right_controller_id = static_cast<std::uint8_t>(m.integer("right_controller_id", 0, 254));
+  if (d.left_controller_id == d.right_controller_id)
+    m.fail_key("right_controller_id", "must differ from left_controller_id");
+  d.left_sign = sign(m, "left_sign");
+  d.right_sign = sign(m, "right_sign");
+  d.motor_status_timeout_s = m.positive("status_timeout_s");
+  d.vesc_status1_hz = m.positive("status1_rate_hz");
+  d.vesc_status5_hz = m.positive("status5_rate_hz");
+  d.vesc_timeout_s = m.positive("firmware_timeout_s");
+  m.finish();
+  Section i = s.section("imu");
+  d.imu_source_address = static_cast<std::uint8_t>(i.integer("source_address", 0, 253));
+  d.imu_rate_priority = static_cast<std::uint8_t>(i.integer("rate_priority", 0, 7));
+  d.imu_accel_priority = static_cast<std::uint8_t>(i.integer("accel_priority", 0, 7));
+  d.imu_rate_hz = i.positive("rate_hz");
+  d.imu_timeout_s = i.positive("timeout_s");
+  d.imu_forward_sign = sign(i, "forward_sign");
+  d.imu_up_sign = sign(i, "up_sign");
+  d.imu_pitch_rate_sign = sign(i, "pitch_rate_sign");
+  i.finish();
+  Section e = s.section("encoder");
+  d.encoder_spi = e.text("spi");
+  if (d.encoder_spi != "spidev" && d.encoder_spi != "socket")
+    e.fail_key("spi", "must be 'spidev' or 'socket'");
+  d.spidev_device = e.text("spidev_device");
+  d.spi_speed_hz = static_cast<std::uint32_t>(e.integer("spi_speed_hz", 1000, 10000000));
+  d.spi_bits_per_word = static_cast<std::uint8_t>(e.integer("spi_bits_per_word", 8, 16));
+  if (d.spi_bits_per_word != 8 && d.spi_bits_per_word != 16)
+    e.fail_key("spi_bits_per_word", "must be 8 or 16");
+  d.spi_socket_path = e.text("socket_path");
+  d.encoder_sign = sign(e, "sign");
+  d.encoder_max_failures = static_cast<int>(e.integer("max_consecutive_failures", 1, 1000));
+  e.finish();
+  s.finish();
+  return d;
+}
+
+RtConfig read_rt(Section s) {
+  RtConfig r;
+  r.scheduling = s.text("scheduling");
+  if (r.scheduling != "fifo" && r.scheduling != "other")
+    s.fail_key("scheduling", "must be 'fifo' or 'other'");
+  r.priority = static_cast<int>(s.integer("priority", 1, 99));
+  r.cpu = static_cast<int>(s.integer("cpu", -1, 1023));
+  const std::string lock = s.text("lock_memory");
+  if (lock != "true" && lock != "false") s.fail_key("lock_memory", "must be true or false");
+  r.lock_memory = lock == "true";
+  r.stack_prefault_bytes =
+      static_cast<std::size_t>(s.integer("stack_prefault_bytes", 0, 64L << 20));
+  r.controller = s.text("controller");
+  if (r.controller != "lqr" && r.controller != "pid" && r.controller != "switching" &&
+      r.controller != "weighted") {
+    s.fail_key("controller", "must be lqr, pid, switching or weighted");
+  }
+  r.fall_tilt_rad = s.positive("fall_tilt_rad");
+  s.finish();
+  return r;
+}
+
 Config read(const YAML::Node& root, const std::string& source) {
   Section top(root, "", source);
   Config c;
@@ -247,6 +319,8 @@ Config read(const YAML::Node& root, const std::string& source) {
   c.estimation = read_estimation(top.section("estimation"), c.robot, c.control.period_s);
   c.estimation.imu_height_m = c.sensors.imu_height_m;
   c.simulation = read_simulation(top.section("simulation"), c.control.period_s);
+  c.devices = read_devices(top.section("devices"));
+  c.rt = read_rt(top.section("rt"));
   c.robot.battery_V = c.power.battery_V;
   c.robot.pwm_bits = c.power.pwm_bits;
   top.finish();

@@ -1,0 +1,38 @@
+#pragma once
+// A motor driver on the CAN bus, as the loop sees it. One file per protocol implements it
+// (vesc_motor.hpp; an ODrive CAN Simple driver would be one more).
+
+#include <linux/can.h>
+
+#include <cstdint>
+#include <span>
+
+namespace balancer {
+
+struct MotorStatus {
+  double speed_erpm = 0.0;
+  double current_A = 0.0;
+  double duty = 0.0;
+  double input_V = 0.0;
+  std::int64_t tachometer = 0;
+  std::int64_t last_status_ns = 0;  ///< kernel RX time of the newest status frame, 0 = none yet
+  std::uint64_t status_frames = 0;
+};
+
+class MotorDriver {
+ public:
+  virtual ~MotorDriver() = default;
+  /// Realtime. The command frame for a duty cycle in [-1, 1] (values beyond are clamped).
+  [[nodiscard]] virtual can_frame duty_command(double duty) const noexcept = 0;
+  /// Realtime. The command frame for a motor current (A).
+  [[nodiscard]] virtual can_frame current_command(double amps) const noexcept = 0;
+  /// Realtime, noexcept: the frame that stops the motor (zero duty).
+  [[nodiscard]] virtual can_frame stop_command() const noexcept = 0;
+  /// Realtime. Consumes the frame if it is this driver's status; returns whether it was.
+  virtual bool on_frame(const can_frame& f, std::int64_t rx_time_ns) noexcept = 0;
+  [[nodiscard]] virtual const MotorStatus& status() const noexcept = 0;
+  /// The receive filters this driver needs (set-up).
+  [[nodiscard]] virtual std::span<const can_filter> filters() const noexcept = 0;
+};
+
+}  // namespace balancer

@@ -1,0 +1,34 @@
+#pragma once
+// A VESC running a brushed DC motor (motor type "DC"), commanded by duty cycle.
+
+#include <array>
+
+#include "balancer/drivers/motor_driver.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
+
+namespace balancer {
+
+class VescMotor final : public MotorDriver {
+ public:
+  explicit VescMotor(std::uint8_t controller_id) noexcept;
+  [[nodiscard]] can_frame duty_command(double duty) const noexcept override {
+    return vesc::set_duty(id_, duty);
+  }
+  [[nodiscard]] can_frame current_command(double amps) const noexcept override {
+    return vesc::set_current(id_, amps);
+  }
+  [[nodiscard]] can_frame stop_command() const noexcept override {
+    return vesc::set_duty(id_, 0.0);
+  }
+  bool on_frame(const can_frame& f, std::int64_t rx_time_ns) noexcept override;
+  [[nodiscard]] const MotorStatus& status() const noexcept override { return status_; }
+  [[nodiscard]] std::span<const can_filter> filters() const noexcept override { return filters_; }
+  [[nodiscard]] std::uint8_t controller_id() const noexcept { return id_; }
+
+ private:
+  std::uint8_t id_;
+  MotorStatus status_;
+  std::array<can_filter, 1> filters_;
+};
+
+}  // namespace balancer
