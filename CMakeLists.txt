@@ -33,6 +33,7 @@ add_subdirectory(estimation)
 add_subdirectory(config)
 add_subdirectory(sim)
 add_subdirectory(lab)
+add_subdirectory(rt)
 
 if(BALANCER_BUILD_TESTS)
   enable_testing()

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 # Counts heap allocations (malloc and everything built on it) inside a scope.
 add_library(balancer_alloc_counter STATIC alloc_counter.cpp)
@@ -44,3 +45,13 @@ gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
 add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)
 target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest_main balancer::warnings)
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)
+
+add_executable(balancer_e2e_tests test_e2e_vcan.cpp)
+target_link_libraries(balancer_e2e_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main balancer::warnings)
+target_compile_definitions(balancer_e2e_tests PRIVATE
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  BALANCERD_EXE="$<TARGET_FILE:balancerd>"
+  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>")
+add_dependencies(balancer_e2e_tests balancerd balancer-sim)
+gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 300 DISCOVERY_MODE PRE_TEST)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -56,18 +57,26 @@ TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
 TEST(SocketCanVcan, SentFramesAreSeenByCandump) {
   SocketCanBus bus(on_vcan0({}));
   // candump -L prints "(time) vcan0 ID#DATA"; -n 1 exits after one frame.
-  FILE* dump = popen("timeout 5 candump -L -n 1 vcan0", "r");
+  FILE* dump = popen("timeout 10 candump -L -n 1 vcan0", "r");
   ASSERT_NE(dump, nullptr);
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let candump bind
-  ASSERT_TRUE(bus.send(vesc::set_duty(23, -0.5)));
+  // candump needs a moment to bind, longer in an emulated guest: send until it has seen one.
+  std::atomic<bool> seen{false};
+  std::thread sender([&] {
+    for (int i = 0; i < 50 && !seen.load(); ++i) {
+      (void)bus.send(vesc::set_duty(23, -0.5));
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
   std::array<char, 256> line{};
-  ASSERT_NE(std::fgets(line.data(), line.size(), dump), nullptr);
+  const bool got = std::fgets(line.data(), line.size(), dump) != nullptr;
+  seen = true;
   pclose(dump);
+  sender.join();
+  ASSERT_TRUE(got);
   // -0.5 * 100000 = -50000 = FFFF3CB0, to controller 23 = 0x17: ID 0x00000017.
   EXPECT_NE(std::string(line.data()).find("vcan0 00000017#FFFF3CB0"), std::string::npos)
       << line.data();
-  EXPECT_EQ(bus.counters().tx_frames, 1u);
-  EXPECT_EQ(bus.load().bits(), 120u);
+  EXPECT_EQ(bus.load().bits(), 120u * bus.counters().tx_frames);
 }
 
 TEST(SocketCanVcan, BatchReceiveDrainsManyFramesAndCountsKernelDrops) {

@@ -81,7 +81,9 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
 
   double current = y[6];
   double current_rate = 0.0;
-  if (p_.armature_inductance_H > 0.0) {
+  if (u.coast) {
+    current = 0.0;  // released bridge: the (small) stored current is taken as gone at once
+  } else if (p_.armature_inductance_H > 0.0) {
     current_rate = (u.voltage_V - p_.armature_resistance_ohm * current -
                     p_.back_emf_V_s_per_rad * motor_rate) /
                    p_.armature_inductance_H;
@@ -217,7 +219,9 @@ void RobotModel::step(RobotState& s, const RobotInput& u, double h) const noexce
       hysteresis_step(y, side, u, h);
       break;
   }
-  if (!(p_.armature_inductance_H > 0.0)) {
+  if (u.coast) {
+    y[6] = 0.0;
+  } else if (!(p_.armature_inductance_H > 0.0)) {
     y[6] = (u.voltage_V - p_.back_emf_V_s_per_rad * y[5]) / p_.armature_resistance_ohm;
   }
   s = unpack(y, s);

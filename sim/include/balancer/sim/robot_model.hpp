@@ -43,6 +43,7 @@ struct RobotState {
 struct RobotInput {
   double voltage_V = 0.0;       ///< armature voltage of each motor
   double disturbance_Nm = 0.0;  ///< external torque on the body (a push)
+  bool coast = false;           ///< bridge released (open circuit): no armature current
 };
 
 struct RobotAccelerations {

@@ -1,0 +1,19 @@
+find_package(spdlog REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_library(balancer_rt
+  src/control_loop.cpp
+  src/events.cpp
+  src/realtime_setup.cpp)
+add_library(balancer::rt ALIAS balancer_rt)
+target_include_directories(balancer_rt PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(balancer_rt
+  PUBLIC balancer::drivers balancer::config balancer::estimation balancer::control Threads::Threads
+  PRIVATE spdlog::spdlog balancer::warnings)
+
+add_executable(balancerd src/balancerd_main.cpp)
+target_link_libraries(balancerd PRIVATE balancer::rt spdlog::spdlog CLI11::CLI11
+  nlohmann_json::nlohmann_json balancer::warnings)

@@ -1,0 +1,82 @@
+#pragma once
+// One 1 kHz cycle of balancerd: read everything received, estimate, control, send both motor
+// commands, account. Devices and controller are built by the caller; the loop owns no I/O set-up.
+
+#include <cstdint>
+
+#include "balancer/config/config.hpp"
+#include "balancer/control/controller.hpp"
+#include "balancer/drivers/as5047p.hpp"
+#include "balancer/drivers/j1939_imu_driver.hpp"
+#include "balancer/drivers/motor_driver.hpp"
+#include "balancer/drivers/socketcan_bus.hpp"
+#include "balancer/estimation/state_estimator.hpp"
+#include "balancer/rt/events.hpp"
+#include "balancer/rt/latency_histogram.hpp"
+
+namespace balancer {
+
+struct LoopDevices {
+  SocketCanBus& bus;
+  MotorDriver& left;
+  MotorDriver& right;
+  J1939Imu& imu;
+  As5047pEncoder& encoder;
+};
+
+enum class LoopState : std::uint8_t { kWaiting, kWarmup, kBalancing, kFault, kFallen };
+[[nodiscard]] const char* to_string(LoopState s) noexcept;
+
+struct LoopStats {
+  std::uint64_t cycles = 0;
+  std::uint64_t balancing_cycles = 0;
+  std::uint64_t stale_cycles = 0;    ///< cycles with stop commands for stale data
+  std::uint64_t unknown_frames = 0;  ///< received frames no device claimed
+  std::uint64_t send_failures = 0;
+  std::uint64_t log_dropped = 0;
+  double tilt_min_rad = 0.0;  ///< estimated, balancing, after the first second
+  double tilt_max_rad = 0.0;
+  bool tilt_seen = false;
+  LatencyHistogram sensor_to_command;  ///< newest ARI kernel RX time -> commands sent
+};
+
+class ControlLoop {
+ public:
+  /// Set-up. The controller and estimator are used as they are in the lab.
+  ControlLoop(const Config& c, LoopDevices d, Controller& controller, LogRing& log);
+
+  /// Realtime, noexcept, allocation-free. Times: CLOCK_MONOTONIC and CLOCK_REALTIME (the clock
+  /// of the kernel's receive timestamps) at the start of the cycle.
+  void cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  /// Realtime, noexcept: zero duty to both motors (the safe-stop path every fault ends in).
+  void stop(std::int64_t mono_ns) noexcept;
+  void note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept;
+
+  [[nodiscard]] LoopState state() const noexcept { return state_; }
+  [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
+  [[nodiscard]] const EstimatedState& estimate() const noexcept { return estimate_; }
+  [[nodiscard]] bool fell() const noexcept { return state_ == LoopState::kFallen; }
+
+ private:
+  void log(std::int64_t t, LoopEvent e, std::int64_t a = 0, double x = 0.0) noexcept;
+  bool devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  void send_stop() noexcept;
+
+  const Config& c_;
+  LoopDevices d_;
+  Controller& controller_;
+  LogRing& log_;
+  StateEstimator estimator_;
+  EstimatedState estimate_;
+  LoopState state_ = LoopState::kWaiting;
+  LoopStats stats_;
+  std::int64_t warmup_start_ns_ = 0;
+  std::int64_t balancing_start_ns_ = 0;
+  int encoder_failures_ = 0;
+  double motor_angle_rad_ = 0.0;
+  bool have_angle_ = false;
+  CanErrorState::Level can_level_ = CanErrorState::Level::kActive;
+  bool stale_logged_ = false;
+};
+
+}  // namespace balancer

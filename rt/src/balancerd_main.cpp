@@ -1,0 +1,197 @@
+// balancerd: the 1 kHz balancing controller on the robot's CAN bus and SPI encoder.
+#include <spdlog/sinks/stdout_color_sinks.h>  // stderr_color_mt
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <csignal>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "balancer/config/controllers.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/realtime_setup.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) {
+  g_stop.store(true);
+}
+
+std::int64_t now_ns(clockid_t clock) {
+  timespec ts;
+  clock_gettime(clock, &ts);
+  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
+  return {{"p50", h.percentile_us(0.5)},
+          {"p99", h.percentile_us(0.99)},
+          {"p999", h.percentile_us(0.999)},
+          {"max", h.max_us()},
+          {"samples", h.count()}};
+}
+
+struct Options {
+  std::string config;
+  double duration_s = 0.0;
+  std::string stats_json;
+  std::string can;
+  std::string spi_socket;
+  std::string controller;
+};
+
+int run(const Options& o, spdlog::logger& log) {
+  balancer::Config c = balancer::load_config(o.config);
+  if (!o.can.empty()) c.devices.can_interface = o.can;
+  if (!o.spi_socket.empty()) {
+    c.devices.encoder_spi = "socket";
+    c.devices.spi_socket_path = o.spi_socket;
+  }
+  if (!o.controller.empty()) c.rt.controller = o.controller;
+  const balancer::DevicesConfig& dc = c.devices;
+
+  balancer::VescMotor left(dc.left_controller_id);
+  balancer::VescMotor right(dc.right_controller_id);
+  balancer::J1939Imu imu(dc.imu_source_address);
+  balancer::CanBusConfig bus_config;
+  bus_config.interface = dc.can_interface;
+  bus_config.bitrate_bps = dc.can_bitrate_bps;
+  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
+    bus_config.filters.insert(bus_config.filters.end(), f.begin(), f.end());
+  }
+  balancer::SocketCanBus bus(bus_config);
+  log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
+           bus_config.filters.size(), bus_config.error_mask);
+  std::unique_ptr<balancer::SpiDevice> spi;
+  if (dc.encoder_spi == "socket") {
+    spi = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, 500);
+    log.info("encoder: AS5047P over the simulator socket {}", dc.spi_socket_path);
+  } else {
+    balancer::SpidevConfig sc;
+    sc.device = dc.spidev_device;
+    sc.speed_hz = dc.spi_speed_hz;
+    sc.bits_per_word = dc.spi_bits_per_word;
+    spi = std::make_unique<balancer::LinuxSpidev>(sc);
+    log.info("encoder: AS5047P on {}", sc.device);
+  }
+  balancer::As5047pEncoder encoder(*spi);
+  auto controller = balancer::make_controller(balancer::parse_controller(c.rt.controller), c);
+  log.info("controller: {}", c.rt.controller);
+
+  auto ring = std::make_unique<balancer::LogRing>();
+  balancer::LogThread log_thread(*ring, log);
+  auto loop = std::make_unique<balancer::ControlLoop>(
+      c, balancer::LoopDevices{bus, left, right, imu, encoder}, *controller, *ring);
+  auto wake = std::make_unique<balancer::LatencyHistogram>();
+  auto compute = std::make_unique<balancer::LatencyHistogram>();
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  balancer::enter_realtime(c.rt, "balancerd-rt",
+                           [&](const std::string& s) { log.info("rt: {}", s); });
+
+  // The cycle: absolute deadlines, so that a late wake-up does not shift the schedule.
+  const auto period = static_cast<std::int64_t>(c.control.period_s * 1e9);
+  const std::int64_t start = now_ns(CLOCK_MONOTONIC);
+  const auto end =
+      o.duration_s > 0.0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
+  std::int64_t deadline = start;
+  std::uint64_t overruns = 0;
+  while (!g_stop.load(std::memory_order_relaxed)) {
+    deadline += period;
+    if (deadline > end) break;
+    timespec ts{static_cast<time_t>(deadline / 1000000000LL),
+                static_cast<long>(deadline % 1000000000LL)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
+           !g_stop.load()) {
+    }
+    const std::int64_t woke = now_ns(CLOCK_MONOTONIC);
+    wake->record_ns(woke - deadline);
+    loop->cycle(woke, now_ns(CLOCK_REALTIME));
+    const std::int64_t done = now_ns(CLOCK_MONOTONIC);
+    compute->record_ns(done - woke);
+    if (done > deadline + period) {
+      const std::int64_t missed = (done - deadline) / period;
+      overruns += static_cast<std::uint64_t>(missed);
+      deadline += missed * period;
+      loop->note_overrun(done, missed);
+    }
+  }
+  loop->stop(now_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
+  const double elapsed = (now_ns(CLOCK_MONOTONIC) - start) * 1e-9;
+
+  const balancer::LoopStats& s = loop->stats();
+  nlohmann::json j;
+  j["cycles"] = s.cycles;
+  j["rate_hz"] = elapsed > 0 ? s.cycles / elapsed : 0.0;
+  j["overruns"] = overruns;
+  j["latency_us"] = percentiles(*wake);
+  j["compute_us"] = percentiles(*compute);
+  j["sensor_to_command_us"] = percentiles(s.sensor_to_command);
+  j["bus_load"] = {{dc.can_interface, bus.load().load(elapsed)}};
+  j["fell"] = loop->fell();
+  j["tilt_p2p_rad"] = s.tilt_seen ? s.tilt_max_rad - s.tilt_min_rad : 0.0;
+  j["state"] = balancer::to_string(loop->state());
+  j["balancing_cycles"] = s.balancing_cycles;
+  j["stale_cycles"] = s.stale_cycles;
+  j["unknown_frames"] = s.unknown_frames;
+  j["send_failures"] = s.send_failures;
+  j["log_dropped"] = s.log_dropped;
+  const auto& bc = bus.counters();
+  j["can"] = {{"rx_frames", bc.rx_frames},
+              {"tx_frames", bc.tx_frames},
+              {"kernel_drops", bc.kernel_drops},
+              {"tx_enobufs", bc.tx_enobufs},
+              {"tx_eagain", bc.tx_eagain},
+              {"tx_errors", bc.tx_errors},
+              {"error_frames", bus.errors().error_frames},
+              {"level", balancer::to_string(bus.errors().level)}};
+  const auto& ec = encoder.counters();
+  j["encoder"] = {{"reads", ec.reads},
+                  {"transfer_failures", ec.transfer_failures},
+                  {"parity_errors", ec.parity_errors},
+                  {"error_flags", ec.error_flags}};
+  j["imu"] = {{"rate_frames", imu.counters().rate_frames},
+              {"accel_frames", imu.counters().accel_frames},
+              {"rejected", imu.counters().rejected}};
+  std::cout << j.dump(2) << std::endl;
+  if (!o.stats_json.empty()) {
+    std::ofstream out(o.stats_json);
+    if (!out) throw std::runtime_error(o.stats_json + ": cannot write the stats file");
+    out << j.dump(2) << '\n';
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"balancerd: real-time balancing controller (SocketCAN motors and IMU, SPI encoder)"};
+  Options o;
+  app.add_option("--config", o.config, "robot YAML file")->required()->check(CLI::ExistingFile);
+  app.add_option("--duration", o.duration_s, "stop after S seconds (default: until SIGINT/SIGTERM)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--stats-json", o.stats_json, "write the exit summary to FILE");
+  app.add_option("--can", o.can, "CAN interface (overrides devices.can_interface)");
+  app.add_option("--spi-socket", o.spi_socket, "use balancer-sim's SPI socket instead of spidev");
+  app.add_option("--controller", o.controller,
+                 "lqr, pid, switching or weighted (overrides rt.controller)")
+      ->check(CLI::IsMember({"lqr", "pid", "switching", "weighted"}));
+  CLI11_PARSE(app, argc, argv);
+  auto log = spdlog::stderr_color_mt("balancerd");  // stdout carries the JSON summary
+  try {
+    return run(o, *log);
+  } catch (const std::exception& e) {
+    log->error("{}", e.what());
+    return 1;
+  }
+}

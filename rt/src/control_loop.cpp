@@ -1,0 +1,185 @@
+#include "balancer/rt/control_loop.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <ctime>
+
+namespace balancer {
+namespace {
+
+std::int64_t realtime_ns() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+constexpr std::int64_t seconds_to_ns(double s) {
+  return static_cast<std::int64_t>(s * 1e9);
+}
+
+}  // namespace
+
+const char* to_string(LoopState s) noexcept {
+  switch (s) {
+    case LoopState::kWaiting:
+      return "waiting";
+    case LoopState::kWarmup:
+      return "warmup";
+    case LoopState::kBalancing:
+      return "balancing";
+    case LoopState::kFault:
+      return "fault";
+    case LoopState::kFallen:
+      return "fallen";
+  }
+  return "?";
+}
+
+ControlLoop::ControlLoop(const Config& c, LoopDevices d, Controller& controller, LogRing& log)
+    : c_(c), d_(d), controller_(controller), log_(log), estimator_(c.estimation) {}
+
+void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
+  if (!log_.push({t, e, a, x})) ++stats_.log_dropped;
+}
+
+void ControlLoop::send_stop() noexcept {
+  if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
+  if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
+}
+
+void ControlLoop::stop(std::int64_t mono_ns) noexcept {
+  send_stop();
+  log(mono_ns, LoopEvent::kStopSent, 2);
+}
+
+void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept {
+  log(mono_ns, LoopEvent::kOverrun, missed);
+}
+
+bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+  const DevicesConfig& dc = c_.devices;
+  const std::int64_t imu_age = real_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
+  bool fresh = true;
+  if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 ||
+      imu_age > seconds_to_ns(dc.imu_timeout_s)) {
+    if (!stale_logged_ && state_ != LoopState::kWaiting)
+      log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
+    fresh = false;
+  }
+  if (!have_angle_ || encoder_failures_ >= dc.encoder_max_failures) {
+    if (!stale_logged_ && state_ != LoopState::kWaiting)
+      log(mono_ns, LoopEvent::kEncoderStale, encoder_failures_);
+    fresh = false;
+  }
+  const MotorDriver* motors[2] = {&d_.left, &d_.right};
+  for (int i = 0; i < 2; ++i) {
+    const std::int64_t t = motors[i]->status().last_status_ns;
+    const std::int64_t age = real_ns - t;
+    if (t == 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
+      if (!stale_logged_ && state_ != LoopState::kWaiting)
+        log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
+      fresh = false;
+    }
+  }
+  return fresh;
+}
+
+void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+  ++stats_.cycles;
+  // 1. Everything received since the last cycle.
+  std::array<RxFrame, SocketCanBus::kMaxBatch> rx;
+  for (std::size_t n; (n = d_.bus.receive(rx)) > 0;) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const can_frame& f = rx[i].frame;
+      const std::int64_t t = rx[i].rx_time_ns;
+      if (!d_.imu.on_frame(f, t) && !d_.left.on_frame(f, t) && !d_.right.on_frame(f, t))
+        ++stats_.unknown_frames;
+    }
+    if (n < rx.size()) break;
+  }
+  if (d_.bus.errors().level != can_level_) {
+    can_level_ = d_.bus.errors().level;
+    log(mono_ns, LoopEvent::kCanErrorLevel, static_cast<std::int64_t>(can_level_));
+  }
+  // 2. The encoder, over SPI.
+  const As5047pEncoder::Reading enc = d_.encoder.read();
+  if (enc.valid) {
+    encoder_failures_ = 0;
+    motor_angle_rad_ = c_.devices.encoder_sign * enc.angle_rad;
+    have_angle_ = true;
+  } else {
+    ++encoder_failures_;
+  }
+
+  if (state_ == LoopState::kFallen) {
+    send_stop();
+    return;
+  }
+  // 3. No command from stale data: stop, and start over with a warm-up when all is fresh again.
+  if (!devices_fresh(mono_ns, real_ns)) {
+    if (state_ == LoopState::kWarmup || state_ == LoopState::kBalancing) state_ = LoopState::kFault;
+    stale_logged_ = state_ != LoopState::kWaiting;
+    ++stats_.stale_cycles;
+    send_stop();
+    return;
+  }
+  stale_logged_ = false;
+  if (state_ == LoopState::kWaiting || state_ == LoopState::kFault) {
+    state_ = LoopState::kWarmup;
+    warmup_start_ns_ = mono_ns;
+    estimator_.reset();
+    log(mono_ns, LoopEvent::kSensorsFresh);
+  }
+  // 4. Estimate, from the newest IMU sample (held if none arrived this cycle) and the encoder.
+  const DevicesConfig& dc = c_.devices;
+  Measurements m;
+  m.accel_x_mps2 = dc.imu_forward_sign * d_.imu.acceleration().longitudinal_mps2;
+  m.accel_z_mps2 = dc.imu_up_sign * d_.imu.acceleration().vertical_mps2;
+  m.gyro_rad_s = dc.imu_pitch_rate_sign * d_.imu.rate().pitch_rad_s;
+  m.motor_angle_rad = motor_angle_rad_;
+  estimate_ = estimator_.update(m);
+
+  if (state_ == LoopState::kWarmup) {
+    send_stop();
+    if (mono_ns - warmup_start_ns_ >= seconds_to_ns(c_.simulation.estimator_warmup_s)) {
+      state_ = LoopState::kBalancing;
+      balancing_start_ns_ = mono_ns;
+      controller_.reset();
+      log(mono_ns, LoopEvent::kBalancing);
+    }
+    return;
+  }
+  if (std::abs(estimate_.tilt_rad) > c_.rt.fall_tilt_rad) {
+    state_ = LoopState::kFallen;
+    log(mono_ns, LoopEvent::kFell, 0, estimate_.tilt_rad);
+    send_stop();
+    return;
+  }
+  // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
+  ControlInput in;
+  in.tilt_rad = estimate_.tilt_rad;
+  in.tilt_rate_rad_s = estimate_.tilt_rate_rad_s;
+  in.wheel_rad = estimate_.wheel_rad;
+  in.wheel_rate_rad_s = estimate_.wheel_rate_rad_s;
+  in.backlash_mode = estimate_.backlash.backlash_mode;
+  in.backlash_rad = estimate_.backlash.backlash_rad;
+  const ControlOutput out = controller_.step(in);
+  const double battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
+  const double duty = battery_V > 1.0 ? out.voltage_V / battery_V : 0.0;
+  const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
+  const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty));
+  stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
+  stats_.sensor_to_command.record_ns(realtime_ns() - d_.imu.rate_time_ns());
+  ++stats_.balancing_cycles;
+  if (mono_ns - balancing_start_ns_ >= seconds_to_ns(1.0)) {
+    if (!stats_.tilt_seen) {
+      stats_.tilt_min_rad = stats_.tilt_max_rad = estimate_.tilt_rad;
+      stats_.tilt_seen = true;
+    }
+    stats_.tilt_min_rad = std::min(stats_.tilt_min_rad, estimate_.tilt_rad);
+    stats_.tilt_max_rad = std::max(stats_.tilt_max_rad, estimate_.tilt_rad);
+  }
+}
+
+}  // namespace balancer
