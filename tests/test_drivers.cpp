@@ -21,7 +21,7 @@ can_frame make(canid_t id, std::vector<std::uint8_t> bytes) {
   can_frame f{};
   f.can_id = id;
   f.len = static_cast<std::uint8_t>(bytes.size());
-  std::memcpy(f.data, bytes.data(), bytes.size());
+  if (!bytes.empty()) std::memcpy(f.data, bytes.data(), bytes.size());
   return f;
 }
 

@@ -54,7 +54,13 @@ void ControlLoop::stop(std::int64_t mono_ns) noexcept {
 }
 
 void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept {
-  log(mono_ns, LoopEvent::kOverrun, missed);
+  // One log line per second at most, with the cycles missed since the last one.
+  overruns_unlogged_ += missed;
+  if (mono_ns - last_overrun_log_ns_ >= 1000000000LL) {
+    log(mono_ns, LoopEvent::kOverrun, overruns_unlogged_);
+    overruns_unlogged_ = 0;
+    last_overrun_log_ns_ = mono_ns;
+  }
 }
 
 bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept {

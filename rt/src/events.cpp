@@ -47,7 +47,7 @@ void LogThread::drain() noexcept {
         logger_.error("[{:.3f}] fell: tilt {:.3f} rad; motors stopped", t, r.x);
         break;
       case LoopEvent::kOverrun:
-        logger_.warn("[{:.3f}] overrun: {} cycle(s) missed", t, r.a);
+        logger_.warn("[{:.3f}] overruns: {} cycle(s) missed since the last report", t, r.a);
         break;
       case LoopEvent::kCanErrorLevel:
         logger_.warn("[{:.3f}] CAN controller state changed to level {}", t, r.a);

@@ -77,6 +77,8 @@ class ControlLoop {
   bool have_angle_ = false;
   CanErrorState::Level can_level_ = CanErrorState::Level::kActive;
   bool stale_logged_ = false;
+  std::int64_t overruns_unlogged_ = 0;
+  std::int64_t last_overrun_log_ns_ = 0;
 };
 
 }  // namespace balancer

@@ -21,7 +21,7 @@ enum class LoopEvent : std::uint8_t {
   kEncoderStale,   ///< a = consecutive failed reads
   kMotorStale,     ///< a = 0 left / 1 right, x = age in s
   kFell,           ///< x = tilt (rad)
-  kOverrun,        ///< a = cycles missed
+  kOverrun,        ///< a = cycles missed since the last such record (at most one a second)
   kCanErrorLevel,  ///< a = CanErrorState::Level
   kStopSent,       ///< a = stop frames sent
 };
