@@ -14,6 +14,7 @@
 #include "balancer/config/controllers.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 
 namespace {
@@ -21,12 +22,6 @@ namespace {
 std::atomic<bool> g_stop{false};
 extern "C" void on_signal(int) {
   g_stop.store(true);
-}
-
-std::int64_t now_ns(clockid_t clock) {
-  timespec ts;
-  clock_gettime(clock, &ts);
-  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
 nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
@@ -88,8 +83,6 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::LogThread log_thread(*ring, log);
   auto loop = std::make_unique<balancer::ControlLoop>(
       c, balancer::LoopDevices{bus, left, right, imu, encoder}, *controller, *ring);
-  auto wake = std::make_unique<balancer::LatencyHistogram>();
-  auto compute = std::make_unique<balancer::LatencyHistogram>();
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -99,43 +92,21 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::enter_realtime(c.rt, "balancerd-rt",
                            [&](const std::string& s) { log.info("rt: {}", s); });
 
-  // The cycle: absolute deadlines, so that a late wake-up does not shift the schedule.
-  const auto period = static_cast<std::int64_t>(c.control.period_s * 1e9);
-  const std::int64_t start = now_ns(CLOCK_MONOTONIC);
-  const auto end =
-      o.duration_s > 0.0 ? start + static_cast<std::int64_t>(o.duration_s * 1e9) : INT64_MAX;
-  std::int64_t deadline = start;
-  std::uint64_t overruns = 0;
-  while (!g_stop.load(std::memory_order_relaxed)) {
-    deadline += period;
-    if (deadline > end) break;
-    timespec ts{static_cast<time_t>(deadline / 1000000000LL),
-                static_cast<long>(deadline % 1000000000LL)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
-           !g_stop.load()) {
-    }
-    const std::int64_t woke = now_ns(CLOCK_MONOTONIC);
-    wake->record_ns(woke - deadline);
-    loop->cycle(woke, now_ns(CLOCK_REALTIME));
-    const std::int64_t done = now_ns(CLOCK_MONOTONIC);
-    compute->record_ns(done - woke);
-    if (done > deadline + period) {
-      const std::int64_t missed = (done - deadline) / period;
-      overruns += static_cast<std::uint64_t>(missed);
-      deadline += missed * period;
-      loop->note_overrun(done, missed);
-    }
-  }
-  loop->stop(now_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
-  const double elapsed = (now_ns(CLOCK_MONOTONIC) - start) * 1e-9;
+  auto timing = std::make_unique<balancer::CyclicStats>();
+  balancer::run_cyclic(
+      static_cast<std::int64_t>(c.control.period_s * 1e9), static_cast<std::int64_t>(o.duration_s * 1e9), g_stop,
+      *timing, [&](std::int64_t mono) { loop->cycle(mono, balancer::clock_ns(CLOCK_REALTIME)); },
+      [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
+  loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
+  const double elapsed = timing->elapsed_s;
 
   const balancer::LoopStats& s = loop->stats();
   nlohmann::json j;
   j["cycles"] = s.cycles;
   j["rate_hz"] = elapsed > 0 ? s.cycles / elapsed : 0.0;
-  j["overruns"] = overruns;
-  j["latency_us"] = percentiles(*wake);
-  j["compute_us"] = percentiles(*compute);
+  j["overruns"] = timing->overruns;
+  j["latency_us"] = percentiles(timing->wake);
+  j["compute_us"] = percentiles(timing->compute);
   j["sensor_to_command_us"] = percentiles(s.sensor_to_command);
   j["bus_load"] = {{dc.can_interface, bus.load().load(elapsed)}};
   j["fell"] = loop->fell();

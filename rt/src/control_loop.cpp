@@ -5,14 +5,10 @@
 #include <cmath>
 #include <ctime>
 
+#include "balancer/rt/cyclic.hpp"
+
 namespace balancer {
 namespace {
-
-std::int64_t realtime_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
 
 constexpr std::int64_t seconds_to_ns(double s) {
   return static_cast<std::int64_t>(s * 1e9);
@@ -176,7 +172,7 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
   const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty));
   stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
-  stats_.sensor_to_command.record_ns(realtime_ns() - d_.imu.rate_time_ns());
+  stats_.sensor_to_command.record_ns(clock_ns(CLOCK_REALTIME) - d_.imu.rate_time_ns());
   ++stats_.balancing_cycles;
   if (mono_ns - balancing_start_ns_ >= seconds_to_ns(1.0)) {
     if (!stats_.tilt_seen) {
