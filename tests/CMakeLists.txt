@@ -42,8 +42,10 @@ gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)
 gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
 
 # Tests that need a CAN bus (vcan0): label "vcan", run by scripts/test through scripts/with-vcan.
-add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)
-target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest_main balancer::warnings)
+add_executable(balancer_vcan_tests test_socketcan_vcan.cpp test_control_loop_vcan.cpp)
+target_link_libraries(balancer_vcan_tests PRIVATE balancer::rt balancer::sim balancer::drivers
+  balancer_alloc_counter GTest::gtest_main balancer::warnings)
+target_compile_definitions(balancer_vcan_tests PRIVATE BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)
 
 add_executable(balancer_e2e_tests test_e2e_vcan.cpp)
