@@ -31,8 +31,8 @@ int main(int argc, char** argv) {
     long k = 0;
     double sink = 0.0;
     balancer::run_cyclic(
-        static_cast<std::int64_t>(c.control.period_s * 1e9), static_cast<std::int64_t>(cycles * c.control.period_s * 1e9),
-        stop, *stats,
+        static_cast<std::int64_t>(c.control.period_s * 1e9),
+        static_cast<std::int64_t>(cycles * c.control.period_s * 1e9), stop, *stats,
         [&](std::int64_t) {
           balancer::Measurements m;
           m.accel_x_mps2 = 0.2 * std::sin(0.01 * k);
@@ -40,17 +40,21 @@ int main(int argc, char** argv) {
           m.motor_angle_rad = 0.5 * std::sin(0.2 * k++);
           const balancer::EstimatedState e = estimator.update(m);
           sink += controller
-                      ->step({e.tilt_rad, e.tilt_rate_rad_s, e.wheel_rad, e.wheel_rate_rad_s, e.backlash.backlash_mode,
-                              e.backlash.backlash_rad})
+                      ->step({e.tilt_rad, e.tilt_rate_rad_s, e.wheel_rad, e.wheel_rate_rad_s,
+                              e.backlash.backlash_mode, e.backlash.backlash_rad})
                       .voltage_V;
         },
         [](std::int64_t, std::int64_t) {});
     const auto& w = stats->wake;
-    std::printf("balancer loop  cycles %llu  overruns %llu  wake-up latency us: p50 %.0f  p99 %.0f  p999 %.0f  max %.1f"
-                "  | compute us: p50 %.0f p99 %.0f max %.1f  (sink %.3g)\n",
-                static_cast<unsigned long long>(stats->cycles), static_cast<unsigned long long>(stats->overruns),
-                w.percentile_us(0.5), w.percentile_us(0.99), w.percentile_us(0.999), w.max_us(),
-                stats->compute.percentile_us(0.5), stats->compute.percentile_us(0.99), stats->compute.max_us(), sink);
+    std::printf(
+        "balancer loop  cycles %llu  overruns %llu  wake-up latency us: p50 %.0f  p99 %.0f  p999 "
+        "%.0f  max %.1f"
+        "  | compute us: p50 %.0f p99 %.0f max %.1f  (sink %.3g)\n",
+        static_cast<unsigned long long>(stats->cycles),
+        static_cast<unsigned long long>(stats->overruns), w.percentile_us(0.5),
+        w.percentile_us(0.99), w.percentile_us(0.999), w.max_us(),
+        stats->compute.percentile_us(0.5), stats->compute.percentile_us(0.99),
+        stats->compute.max_us(), sink);
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "balancer_bench_loop: " << e.what() << '\n';

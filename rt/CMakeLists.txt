@@ -5,6 +5,7 @@ find_package(Threads REQUIRED)
 
 add_library(balancer_rt
   src/control_loop.cpp
+  src/emergency_stop.cpp
   src/events.cpp
   src/realtime_setup.cpp)
 add_library(balancer::rt ALIAS balancer_rt)

@@ -2,9 +2,13 @@
 // simulator's AS5047P model: stale data stops the motors, and the cycle does not allocate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "alloc_counter.hpp"
 #include "balancer/config/controllers.hpp"
@@ -13,6 +17,7 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
+#include "balancer/rt/emergency_stop.hpp"
 #include "balancer/sim/as5047p_server.hpp"
 
 namespace balancer {
@@ -57,7 +62,8 @@ struct Rig {
     wc.filters = {{CAN_EFF_FLAG, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFFFF00}};  // VESC commands only
     world = std::make_unique<SocketCanBus>(wc);
     controller = make_controller(ControllerKind::kWeighted, c);
-    loop = std::make_unique<ControlLoop>(c, LoopDevices{*bus, left, right, imu, encoder}, *controller, log);
+    loop = std::make_unique<ControlLoop>(c, LoopDevices{*bus, left, right, imu, encoder},
+                                         *controller, log);
   }
   void feed(bool with_imu) {
     const std::uint8_t sa = c.devices.imu_source_address;
@@ -143,6 +149,58 @@ TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocation) {
   }
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+}
+
+// A controller that drives the motors for 20 cycles, then throws out of its noexcept step:
+// the process terminates (a bug, as the handler must survive it).
+class ThrowingController final : public Controller {
+ public:
+  ControlOutput step(const ControlInput&) noexcept override {
+    if (++calls_ > 20) std::terminate();  // what a throw escaping a noexcept function does
+    return {6.0, ControlLaw::kLqr, 0.0};
+  }
+  void reset() noexcept override {}
+
+ private:
+  int calls_ = 0;
+};
+
+TEST(ControlLoopVcan, AnExceptionInTheLoopStillStopsTheMotors) {
+  CanBusConfig wc;
+  wc.interface = "vcan0";
+  wc.filters = {{CAN_EFF_FLAG, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFFFF00}};
+  SocketCanBus observer(wc);
+  const pid_t child = fork();
+  if (child == 0) {
+    Rig r;
+    ThrowingController throwing;
+    ControlLoop loop(r.c, LoopDevices{*r.bus, r.left, r.right, r.imu, r.encoder}, throwing, r.log);
+    arm_emergency_stop(r.bus->fd(), r.left.stop_command(), r.right.stop_command());
+    r.loop.reset();
+    for (int i = 0; i < 1000; ++i) {
+      r.feed(true);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      loop.cycle(clock_ns(CLOCK_MONOTONIC), clock_ns(CLOCK_REALTIME));  // terminates once balancing
+    }
+    _exit(0);  // not reached
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the child should have died of the exception";
+  EXPECT_EQ(WTERMSIG(status), SIGABRT);
+  // The last two duty frames on the bus are the stops the terminate handler sent.
+  std::array<RxFrame, 64> rx;
+  std::vector<double> duties;
+  for (std::size_t k; (k = observer.receive(rx)) > 0;) {
+    for (std::size_t i = 0; i < k; ++i) {
+      if (const auto d = vesc::decode_duty(rx[i].frame)) duties.push_back(*d);
+    }
+  }
+  ASSERT_GE(duties.size(), 2u);
+  EXPECT_GT(std::count_if(duties.begin(), duties.end(), [](double d) { return d != 0.0; }), 20)
+      << "the loop drove the motors before it died";
+  EXPECT_EQ(duties[duties.size() - 1], 0.0);
+  EXPECT_EQ(duties[duties.size() - 2], 0.0);
 }
 
 }  // namespace

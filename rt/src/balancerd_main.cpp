@@ -15,6 +15,7 @@
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
+#include "balancer/rt/emergency_stop.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 
 namespace {
@@ -94,8 +95,9 @@ int run(const Options& o, spdlog::logger& log) {
 
   auto timing = std::make_unique<balancer::CyclicStats>();
   balancer::run_cyclic(
-      static_cast<std::int64_t>(c.control.period_s * 1e9), static_cast<std::int64_t>(o.duration_s * 1e9), g_stop,
-      *timing, [&](std::int64_t mono) { loop->cycle(mono, balancer::clock_ns(CLOCK_REALTIME)); },
+      static_cast<std::int64_t>(c.control.period_s * 1e9),
+      static_cast<std::int64_t>(o.duration_s * 1e9), g_stop, *timing,
+      [&](std::int64_t mono) { loop->cycle(mono, balancer::clock_ns(CLOCK_REALTIME)); },
       [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
   loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
   const double elapsed = timing->elapsed_s;

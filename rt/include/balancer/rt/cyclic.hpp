@@ -38,7 +38,8 @@ void run_cyclic(std::int64_t period_ns, std::int64_t duration_ns, const std::ato
   while (!stop.load(std::memory_order_relaxed)) {
     deadline += period_ns;
     if (deadline > end) break;
-    const timespec ts{static_cast<time_t>(deadline / 1000000000LL), static_cast<long>(deadline % 1000000000LL)};
+    const timespec ts{static_cast<time_t>(deadline / 1000000000LL),
+                      static_cast<long>(deadline % 1000000000LL)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
            !stop.load(std::memory_order_relaxed)) {
     }
