@@ -143,3 +143,4 @@ rt:
   stack_prefault_bytes: 524288
   controller: weighted           # lqr | pid | switching | weighted
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
+  estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance

@@ -50,7 +50,7 @@ struct Rig {
   std::unique_ptr<ControlLoop> loop;
 
   Rig() {
-    c.simulation.estimator_warmup_s = 0.05;
+    c.rt.estimator_warmup_s = 0.05;
     CanBusConfig bc;
     bc.interface = "vcan0";
     for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {

@@ -304,6 +304,7 @@ RtConfig read_rt(Section s) {
     s.fail_key("controller", "must be lqr, pid, switching or weighted");
   }
   r.fall_tilt_rad = s.positive("fall_tilt_rad");
+  r.estimator_warmup_s = s.non_negative("estimator_warmup_s");
   s.finish();
   return r;
 }

@@ -144,7 +144,7 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
 
   if (state_ == LoopState::kWarmup) {
     send_stop();
-    if (mono_ns - warmup_start_ns_ >= seconds_to_ns(c_.simulation.estimator_warmup_s)) {
+    if (mono_ns - warmup_start_ns_ >= seconds_to_ns(c_.rt.estimator_warmup_s)) {
       state_ = LoopState::kBalancing;
       balancing_start_ns_ = mono_ns;
       controller_.reset();

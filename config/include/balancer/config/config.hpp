@@ -80,6 +80,7 @@ struct RtConfig {
   std::size_t stack_prefault_bytes = 512 * 1024;
   std::string controller = "weighted";  ///< lqr | pid | switching | weighted
   double fall_tilt_rad = 0.8;
+  double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
 };
 
 struct Config {
