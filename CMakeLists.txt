@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(balancer VERSION 0.1.0 LANGUAGES CXX)
+project(balancer VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -34,6 +34,7 @@ add_subdirectory(config)
 add_subdirectory(sim)
 add_subdirectory(lab)
 add_subdirectory(rt)
+add_subdirectory(dds_idl)
 
 if(BALANCER_BUILD_TESTS)
   enable_testing()

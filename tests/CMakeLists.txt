@@ -57,3 +57,8 @@ target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>")
 add_dependencies(balancer_e2e_tests balancerd balancer-sim)
 gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 300 DISCOVERY_MODE PRE_TEST)
+
+# DDS on loopback (the project's Cyclone config), label "unit".
+add_executable(balancer_dds_tests test_dds_roundtrip.cpp)
+target_link_libraries(balancer_dds_tests PRIVATE balancer::dds GTest::gtest_main balancer::warnings)
+gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60)

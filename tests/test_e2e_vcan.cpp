@@ -55,7 +55,13 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
                            "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
                            "--summary-json", dir + "/sim.json", "--truth-csv", dir + "/truth.csv"},
                           "/dev/null");
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // balancerd needs the simulator's encoder socket: wait for it (slow to appear in an emulated
+  // guest).
+  for (int i = 0; i < 300 && access(sock.c_str(), F_OK) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_EQ(access(sock.c_str(), F_OK), 0) << "balancer-sim did not create " << sock;
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // and let it open the bus
   const pid_t rt = spawn({BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket", sock,
                           "--controller", "weighted", "--stats-json", dir + "/rt.json"},
                          "/dev/null");

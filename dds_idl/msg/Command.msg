@@ -1,0 +1,8 @@
+# Commands to balancerd, off unless enabled in its config (topic /balancer/command). Mirrors Command_.
+uint8 ARM=0
+uint8 DISARM=1
+uint8 ESTOP=2
+uint8 SELECT_CONTROLLER=3
+uint64 sequence_number
+uint8 command
+string<=16 controller

@@ -1,0 +1,20 @@
+# balancerd's state, every cycle or decimated (topic /balancer/state). Mirrors State_ in balancer.idl.
+int64 stamp_ns
+uint64 sequence_number
+float64 tilt_rad
+float64 tilt_rate_rad_s
+float64 wheel_rad
+float64 wheel_rate_rad_s
+float64 motor_rad
+bool backlash_mode
+float64 backlash_rad
+float64 tilt_weight
+uint8 controller
+uint8 law
+uint8 loop_state
+float64 voltage_cmd_v
+float64 duty_left
+float64 duty_right
+float64 current_left_a
+float64 current_right_a
+float64 battery_v
