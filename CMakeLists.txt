@@ -35,6 +35,7 @@ add_subdirectory(sim)
 add_subdirectory(lab)
 add_subdirectory(rt)
 add_subdirectory(dds_idl)
+add_subdirectory(tools)
 
 if(BALANCER_BUILD_TESTS)
   enable_testing()

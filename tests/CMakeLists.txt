@@ -62,3 +62,10 @@ gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 300 DISCO
 add_executable(balancer_dds_tests test_dds_roundtrip.cpp)
 target_link_libraries(balancer_dds_tests PRIVATE balancer::dds GTest::gtest_main balancer::warnings)
 gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60)
+add_executable(balancer_echo_tests test_echo_cli.cpp)
+target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
+  balancer::warnings)
+target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
+add_dependencies(balancer_echo_tests balancer-echo)
+gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 60)

@@ -1,0 +1,197 @@
+// balancer-echo: print, record and count balancerd's DDS telemetry; send it commands.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+#include <type_traits>
+
+#include "fields.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) {
+  g_stop = true;
+}
+
+template <typename V>
+void put(std::ostream& o, const V& v) {
+  if constexpr (std::is_same_v<V, bool>) {
+    o << (v ? "true" : "false");
+  } else if constexpr (std::is_same_v<V, std::uint8_t>) {
+    o << static_cast<unsigned>(v);
+  } else if constexpr (std::is_same_v<V, std::string>) {
+    o << '"' << v << '"';
+  } else {
+    o << v;
+  }
+}
+
+struct Options {
+  std::string topic = "state";
+  long count = 0;
+  double duration_s = 0.0;
+  std::string csv;
+  bool stats = false;
+  bool quiet = false;
+  int domain = 0;
+  std::string cyclone_config;
+  std::string send;
+};
+
+template <typename T>
+int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_descriptor_t* type,
+         const char* topic, const balancer::dds::Qos& q) {
+  balancer::dds::Reader<T> reader(p, type, topic, q);
+  std::ofstream csv;
+  if (!o.csv.empty()) {
+    csv.open(o.csv);
+    if (!csv) throw std::runtime_error(o.csv + ": cannot write");
+    csv.precision(10);
+    bool first = true;
+    balancer::echo::for_each_field(T{}, [&](const char* name, const auto&) {
+      csv << (first ? "" : ",") << name;
+      first = false;
+    });
+    csv << '\n';
+  }
+  std::cout.precision(10);
+  long received = 0;
+  std::uint64_t first_seq = 0, last_seq = 0, out_of_order = 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto first_at = start, last_at = start;
+  T samples[64];
+  while (!g_stop && (o.count == 0 || received < o.count)) {
+    if (o.duration_s > 0 &&
+        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.duration_s))
+      break;
+    const std::size_t n = reader.take(std::span<T>(samples, 64));
+    if (n == 0) {
+      std::this_thread::sleep_for(1ms);
+      continue;
+    }
+    for (std::size_t i = 0; i < n && (o.count == 0 || received < o.count); ++i) {
+      const T& s = samples[i];
+      const auto now = std::chrono::steady_clock::now();
+      if (received == 0) {
+        first_seq = s.sequence_number;
+        first_at = now;
+      } else if (s.sequence_number <= last_seq) {
+        ++out_of_order;
+      }
+      last_seq = std::max(last_seq, static_cast<std::uint64_t>(s.sequence_number));
+      last_at = now;
+      ++received;
+      if (!o.quiet) {
+        balancer::echo::for_each_field(s, [&](const char* name, const auto& v) {
+          std::cout << name << ": ";
+          put(std::cout, v);
+          std::cout << '\n';
+        });
+        std::cout << "---\n";
+      }
+      if (csv.is_open()) {
+        bool first = true;
+        balancer::echo::for_each_field(s, [&](const char*, const auto& v) {
+          csv << (first ? "" : ",");
+          put(csv, v);
+          first = false;
+        });
+        csv << '\n';
+      }
+    }
+  }
+  if (o.stats) {
+    const double span = std::chrono::duration<double>(last_at - first_at).count();
+    const std::uint64_t expected = received ? last_seq - first_seq + 1 : 0;
+    const std::uint64_t lost =
+        expected > static_cast<std::uint64_t>(received) ? expected - received : 0;
+    std::cerr << "balancer-echo: " << topic << ": received " << received << ", rate "
+              << (span > 0 ? (received - 1) / span : 0.0) << " Hz, lost " << lost << " of "
+              << expected << " (from sequence numbers), out of order " << out_of_order << '\n';
+    std::cout.flush();
+    std::cout << "{\"received\": " << received << ", \"expected\": " << expected
+              << ", \"lost\": " << lost
+              << ", \"rate_hz\": " << (span > 0 ? (received - 1) / span : 0.0) << "}\n";
+  }
+  return 0;
+}
+
+int send(const Options& o, const balancer::dds::Participant& p) {
+  balancer_msg_dds__Command_ c{};
+  c.sequence_number =
+      static_cast<std::uint64_t>(std::chrono::system_clock::now().time_since_epoch().count());
+  if (o.send == "arm") {
+    c.command = 0;
+  } else if (o.send == "disarm") {
+    c.command = 1;
+  } else if (o.send == "estop") {
+    c.command = 2;
+  } else if (o.send.rfind("controller=", 0) == 0 && o.send.size() > 11 &&
+             o.send.size() - 11 < sizeof c.controller) {
+    c.command = 3;
+    std::strncpy(c.controller, o.send.c_str() + 11, sizeof c.controller - 1);
+  } else {
+    throw std::invalid_argument("--send '" + o.send +
+                                "': expected arm, disarm, estop or controller=NAME");
+  }
+  balancer::dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
+                                                      balancer::dds::kCommandTopic,
+                                                      balancer::dds::kCommandQos);
+  if (!w.wait_for_match(3s)) {
+    std::cerr << "balancer-echo: no subscriber on " << balancer::dds::kCommandTopic
+              << " (is balancerd running with commands enabled, on this domain?)\n";
+    return 3;
+  }
+  if (!w.write(c)) throw std::runtime_error("the command could not be written");
+  std::this_thread::sleep_for(200ms);  // reliable delivery before the participant goes
+  std::cerr << "balancer-echo: sent " << o.send << '\n';
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "balancer-echo: print, record and count balancerd's telemetry (DDS), or send a command"};
+  Options o;
+  app.add_option("topic", o.topic, "state, diagnostics or events")
+      ->check(CLI::IsMember({"state", "diagnostics", "events"}));
+  app.add_option("--count", o.count, "stop after N samples")->check(CLI::PositiveNumber);
+  app.add_option("--duration", o.duration_s, "stop after S seconds")->check(CLI::PositiveNumber);
+  app.add_option("--csv", o.csv, "record the samples to FILE (a header, one column per field)");
+  app.add_flag("--stats", o.stats,
+               "at the end, the received rate and the samples lost (sequence numbers)");
+  app.add_flag("--quiet", o.quiet, "do not print the samples");
+  app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
+  app.add_option("--cyclone-config", o.cyclone_config,
+                 "Cyclone DDS configuration file (default: CYCLONEDDS_URI)");
+  app.add_option("--send", o.send, "send a command: arm, disarm, estop, controller=NAME");
+  CLI11_PARSE(app, argc, argv);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  try {
+    if (!o.cyclone_config.empty()) balancer::dds::use_config_file(o.cyclone_config);
+    const balancer::dds::Participant p(o.domain);
+    if (!o.send.empty()) return send(o, p);
+    namespace d = balancer::dds;
+    if (o.topic == "state")
+      return echo<balancer_msg_dds__State_>(o, p, &balancer_msg_dds__State__desc, d::kStateTopic,
+                                            d::kStateQos);
+    if (o.topic == "diagnostics") {
+      return echo<balancer_msg_dds__Diagnostics_>(o, p, &balancer_msg_dds__Diagnostics__desc,
+                                                  d::kDiagnosticsTopic, d::kDiagnosticsQos);
+    }
+    return echo<balancer_msg_dds__Event_>(o, p, &balancer_msg_dds__Event__desc, d::kEventsTopic,
+                                          d::kEventsQos);
+  } catch (const std::exception& e) {
+    std::cerr << "balancer-echo: " << e.what() << '\n';
+    return 2;
+  }
+}

@@ -1,0 +1,74 @@
+#pragma once
+// One list of fields per DDS type, used for printing (ros2 topic echo style) and for CSV.
+
+#include <cstdint>
+#include <string>
+
+#include "balancer/dds/dds.hpp"
+
+namespace balancer::echo {
+
+template <typename F>
+void for_each_field(const balancer_msg_dds__State_& s, F&& f) {
+  f("stamp_ns", s.stamp_ns);
+  f("sequence_number", s.sequence_number);
+  f("tilt_rad", s.tilt_rad);
+  f("tilt_rate_rad_s", s.tilt_rate_rad_s);
+  f("wheel_rad", s.wheel_rad);
+  f("wheel_rate_rad_s", s.wheel_rate_rad_s);
+  f("motor_rad", s.motor_rad);
+  f("backlash_mode", s.backlash_mode);
+  f("backlash_rad", s.backlash_rad);
+  f("tilt_weight", s.tilt_weight);
+  f("controller", s.controller);
+  f("law", s.law);
+  f("loop_state", s.loop_state);
+  f("voltage_cmd_v", s.voltage_cmd_V);
+  f("duty_left", s.duty_left);
+  f("duty_right", s.duty_right);
+  f("current_left_a", s.current_left_A);
+  f("current_right_a", s.current_right_A);
+  f("battery_v", s.battery_V);
+}
+
+template <typename F>
+void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
+  f("stamp_ns", d.stamp_ns);
+  f("sequence_number", d.sequence_number);
+  f("loop_state", d.loop_state);
+  f("cycles", d.cycles);
+  f("overruns", d.overruns);
+  f("rate_hz", d.rate_hz);
+  f("latency_p50_us", d.latency_p50_us);
+  f("latency_p99_us", d.latency_p99_us);
+  f("latency_max_us", d.latency_max_us);
+  f("compute_p50_us", d.compute_p50_us);
+  f("compute_p99_us", d.compute_p99_us);
+  f("compute_max_us", d.compute_max_us);
+  f("imu_age_s", d.imu_age_s);
+  f("left_status_age_s", d.left_status_age_s);
+  f("right_status_age_s", d.right_status_age_s);
+  f("encoder_failures", d.encoder_failures);
+  f("encoder_parity_errors", d.encoder_parity_errors);
+  f("can_rx_frames", d.can_rx_frames);
+  f("can_tx_frames", d.can_tx_frames);
+  f("can_kernel_drops", d.can_kernel_drops);
+  f("can_tx_enobufs", d.can_tx_enobufs);
+  f("can_error_frames", d.can_error_frames);
+  f("can_error_level", d.can_error_level);
+  f("bus_load", d.bus_load);
+  f("state_samples_dropped", d.state_samples_dropped);
+  f("log_records_dropped", d.log_records_dropped);
+}
+
+template <typename F>
+void for_each_field(const balancer_msg_dds__Event_& e, F&& f) {
+  f("stamp_ns", e.stamp_ns);
+  f("sequence_number", e.sequence_number);
+  f("kind", e.kind);
+  f("value", e.value);
+  f("measure", e.measure);
+  f("text", std::string(e.text));
+}
+
+}  // namespace balancer::echo
