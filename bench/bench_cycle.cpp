@@ -24,11 +24,7 @@ void BM_EstimateAndControl(benchmark::State& st, balancer::ControllerKind kind) 
     m.accel_z_mps2 = 9.8;
     m.gyro_rad_s = 0.1 * std::cos(0.01 * k);
     m.motor_angle_rad = 0.5 * std::sin(0.2 * k);  // reversals: backlash mode comes and goes
-    const balancer::EstimatedState e = estimator.update(m);
-    balancer::ControlInput in{
-        e.tilt_rad,         e.tilt_rate_rad_s,        e.wheel_rad,
-        e.wheel_rate_rad_s, e.backlash.backlash_mode, e.backlash.backlash_rad};
-    benchmark::DoNotOptimize(controller->step(in));
+    benchmark::DoNotOptimize(controller->step(balancer::control_input(estimator.update(m))));
     ++k;
   }
 }

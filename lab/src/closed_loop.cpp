@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "balancer/config/controllers.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"
@@ -53,14 +54,7 @@ RunResult run_closed_loop(const Config& c, Controller& controller, const RunOpti
     const double push = o.disturbances ? pushes.torque_Nm(t) : 0.0;
     const RobotAccelerations acc = model.accelerations(s, {applied_V, push});
     const EstimatedState e = estimator.update(sensors.sample(s, acc, c.robot));
-    ControlInput in;
-    in.tilt_rad = e.tilt_rad;
-    in.tilt_rate_rad_s = e.tilt_rate_rad_s;
-    in.wheel_rad = e.wheel_rad;
-    in.wheel_rate_rad_s = e.wheel_rate_rad_s;
-    in.backlash_mode = e.backlash.backlash_mode;
-    in.backlash_rad = e.backlash.backlash_rad;
-    const ControlOutput out = controller.step(in);
+    const ControlOutput out = controller.step(control_input(e));
     applied_V = power.apply(out.voltage_V);
 
     TraceSample ts;

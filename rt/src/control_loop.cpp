@@ -5,6 +5,7 @@
 #include <cmath>
 #include <ctime>
 
+#include "balancer/config/controllers.hpp"
 #include "balancer/rt/cyclic.hpp"
 
 namespace balancer {
@@ -159,14 +160,7 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     return;
   }
   // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
-  ControlInput in;
-  in.tilt_rad = estimate_.tilt_rad;
-  in.tilt_rate_rad_s = estimate_.tilt_rate_rad_s;
-  in.wheel_rad = estimate_.wheel_rad;
-  in.wheel_rate_rad_s = estimate_.wheel_rate_rad_s;
-  in.backlash_mode = estimate_.backlash.backlash_mode;
-  in.backlash_rad = estimate_.backlash.backlash_rad;
-  const ControlOutput out = controller_.step(in);
+  const ControlOutput out = controller_.step(control_input(estimate_));
   const double battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
   const double duty = battery_V > 1.0 ? out.voltage_V / battery_V : 0.0;
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));

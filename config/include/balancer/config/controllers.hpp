@@ -24,4 +24,10 @@ inline constexpr std::array<ControllerKind, 4> kAllControllers = {
 /// Set-up: a ready controller. Throws on inconsistent parameters.
 [[nodiscard]] std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c);
 
+/// Realtime. What the controllers see of an estimate (the lab, balancerd and the benchmarks).
+[[nodiscard]] inline ControlInput control_input(const EstimatedState& e) noexcept {
+  return {e.tilt_rad,         e.tilt_rate_rad_s,        e.wheel_rad,
+          e.wheel_rate_rad_s, e.backlash.backlash_mode, e.backlash.backlash_rad};
+}
+
 }  // namespace balancer
