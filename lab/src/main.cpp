@@ -52,16 +52,8 @@ int cmd_compare(const Config& c, const CompareArgs& a) {
         "--duration must be at least steady_start_s + 1 = " + std::to_string(steady + 1.0) + " s");
   }
   const double fs = 1.0 / c.control.period_s;
-
-  std::vector<balancer::RunMetrics> metrics;
-  std::vector<balancer::RunResult> runs;
-  std::vector<std::string> names;
-  for (const auto kind : balancer::kAllControllers) {
-    auto controller = balancer::make_controller(kind, c);
-    runs.push_back(balancer::run_closed_loop(c, *controller, o));
-    names.emplace_back(balancer::to_string(kind));
-    metrics.push_back(balancer::summarize(names.back(), runs.back(), steady, fs));
-  }
+  const balancer::Comparison cmp = balancer::compare_controllers(c, o);
+  const auto& [names, runs, metrics] = cmp;
   if (!a.csv_dir.empty()) {
     std::filesystem::create_directories(a.csv_dir);
     for (std::size_t i = 0; i < runs.size(); ++i) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "balancer/config/controllers.hpp"
 #include "balancer/lab/spectrum.hpp"
 
 namespace balancer {
@@ -57,6 +58,18 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   m.resonance_amplitude_db = peak.amplitude_db;
   m.band_30_40hz_db = highest_peak(spectrum, 30.0, 40.0).amplitude_db;
   return m;
+}
+
+Comparison compare_controllers(const Config& c, const RunOptions& o) {
+  Comparison out;
+  for (const auto kind : kAllControllers) {
+    auto controller = make_controller(kind, c);
+    out.names.emplace_back(to_string(kind));
+    out.runs.push_back(run_closed_loop(c, *controller, o));
+    out.metrics.push_back(summarize(out.names.back(), out.runs.back(), c.simulation.steady_start_s,
+                                    1.0 / c.control.period_s));
+  }
+  return out;
 }
 
 }  // namespace balancer

@@ -34,13 +34,7 @@ std::vector<RunMetrics> compare(const Config& c, BacklashModelKind plant, std::u
   RunOptions o = default_run_options(c);
   o.plant = plant;
   o.seed = seed;
-  std::vector<RunMetrics> out;
-  for (const auto kind : kAllControllers) {
-    auto controller = make_controller(kind, c);
-    out.push_back(summarize(to_string(kind), run_closed_loop(c, *controller, o),
-                            c.simulation.steady_start_s, 1.0 / c.control.period_s));
-  }
-  return out;
+  return compare_controllers(c, o).metrics;
 }
 
 // Index in kAllControllers order.

@@ -2,6 +2,7 @@
 // Figures of merit of one run, as the paper compares its controllers (sec. V).
 
 #include <string>
+#include <vector>
 
 #include "balancer/lab/closed_loop.hpp"
 
@@ -27,5 +28,14 @@ struct RunMetrics {
 /// tilt_p2p_rad is infinite (null in JSON).
 [[nodiscard]] RunMetrics summarize(const std::string& controller, const RunResult& r,
                                    double steady_from_s, double sample_rate_hz);
+
+/// Every controller of kAllControllers on the same plant, pushes and seed, summarised over the
+/// configuration's steady part. Set-up code (allocates the traces).
+struct Comparison {
+  std::vector<std::string> names;
+  std::vector<RunResult> runs;
+  std::vector<RunMetrics> metrics;
+};
+[[nodiscard]] Comparison compare_controllers(const Config& c, const RunOptions& o);
 
 }  // namespace balancer
