@@ -71,7 +71,6 @@ EstimatedState StateEstimator::update(const Measurements& m) noexcept {
     previous_tilt_ = s.tilt_rad;
     have_previous_ = true;
   }
-  s.wheel_accel_rad_s2 = wheel_accel_;
   return s;
 }
 

@@ -40,7 +40,6 @@ struct EstimatedState {
   double motor_rate_rad_s = 0.0;
   double wheel_rad = 0.0;  ///< tilt + motor/Gr: the wheel, assuming the gear in contact
   double wheel_rate_rad_s = 0.0;
-  double wheel_accel_rad_s2 = 0.0;  ///< low-passed derivative (motion compensation)
   BacklashEstimate backlash;
 };
 
