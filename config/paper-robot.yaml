@@ -144,3 +144,4 @@ rt:
   controller: weighted           # lqr | pid | switching | weighted
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
+  fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again

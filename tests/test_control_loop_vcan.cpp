@@ -130,6 +130,40 @@ TEST(ControlLoopVcan, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   EXPECT_EQ(nonzero, 0);
 }
 
+TEST(ControlLoopVcan, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
+  Rig r;
+  for (int i = 0; i < 150; ++i) {
+    r.feed(true);
+    r.cycle();
+  }
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  // IMU silent for ~30 ms: stale after the 10 ms timeout, fresh again well within 100 ms.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    r.feed(false);
+    r.cycle();
+  }
+  ASSERT_EQ(r.loop->state(), LoopState::kFault);
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+  EXPECT_EQ(r.loop->stats().resumes, 1u);
+  // Silent for 300 ms: beyond rt.fault_resume_s, the loop warms up again before it drives.
+  const auto long_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+  while (std::chrono::steady_clock::now() < long_until) {
+    r.feed(false);
+    r.cycle();
+  }
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kWarmup);
+  EXPECT_EQ(r.loop->stats().resumes, 1u);
+  (void)r.commands();
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.commands().second, 0) << "no drive during the warm-up";
+}
+
 TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocation) {
   Rig r;
   for (int i = 0; i < 150; ++i) {

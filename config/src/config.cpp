@@ -305,6 +305,7 @@ RtConfig read_rt(Section s) {
   }
   r.fall_tilt_rad = s.positive("fall_tilt_rad");
   r.estimator_warmup_s = s.non_negative("estimator_warmup_s");
+  r.fault_resume_s = s.non_negative("fault_resume_s");
   s.finish();
   return r;
 }

@@ -116,6 +116,7 @@ int run(const Options& o, spdlog::logger& log) {
   j["state"] = balancer::to_string(loop->state());
   j["balancing_cycles"] = s.balancing_cycles;
   j["stale_cycles"] = s.stale_cycles;
+  j["resumes"] = s.resumes;
   j["unknown_frames"] = s.unknown_frames;
   j["send_failures"] = s.send_failures;
   j["log_dropped"] = s.log_dropped;

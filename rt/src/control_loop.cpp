@@ -119,15 +119,27 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     send_stop();
     return;
   }
-  // 3. No command from stale data: stop, and start over with a warm-up when all is fresh again.
+  // 3. No command from stale data: stop. When all is fresh again, a fault that interrupted
+  // balancing for at most rt.fault_resume_s resumes it (the estimate is still good and the robot
+  // still up); anything else starts over with a warm-up.
   if (!devices_fresh(mono_ns, real_ns)) {
-    if (state_ == LoopState::kWarmup || state_ == LoopState::kBalancing) state_ = LoopState::kFault;
+    if (state_ == LoopState::kWarmup || state_ == LoopState::kBalancing) {
+      fault_from_balancing_ = state_ == LoopState::kBalancing;
+      fault_start_ns_ = mono_ns;
+      state_ = LoopState::kFault;
+    }
     stale_logged_ = state_ != LoopState::kWaiting;
     ++stats_.stale_cycles;
     send_stop();
     return;
   }
   stale_logged_ = false;
+  if (state_ == LoopState::kFault && fault_from_balancing_ &&
+      mono_ns - fault_start_ns_ <= seconds_to_ns(c_.rt.fault_resume_s)) {
+    state_ = LoopState::kBalancing;
+    ++stats_.resumes;
+    log(mono_ns, LoopEvent::kResumed, (mono_ns - fault_start_ns_) / 1000);
+  }
   if (state_ == LoopState::kWaiting || state_ == LoopState::kFault) {
     state_ = LoopState::kWarmup;
     warmup_start_ns_ = mono_ns;

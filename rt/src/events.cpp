@@ -32,6 +32,9 @@ void LogThread::drain() noexcept {
       case LoopEvent::kBalancing:
         logger_.info("[{:.3f}] balancing", t);
         break;
+      case LoopEvent::kResumed:
+        logger_.info("[{:.3f}] devices fresh again after {} us: balancing resumed", t, r.a);
+        break;
       case LoopEvent::kImuStale:
         logger_.warn("[{:.3f}] IMU stale ({} us since the last angular rate): stop commands", t,
                      r.a);

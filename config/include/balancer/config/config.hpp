@@ -81,6 +81,7 @@ struct RtConfig {
   std::string controller = "weighted";  ///< lqr | pid | switching | weighted
   double fall_tilt_rad = 0.8;
   double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
+  double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
 };
 
 struct Config {

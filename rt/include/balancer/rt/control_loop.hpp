@@ -31,6 +31,7 @@ struct LoopStats {
   std::uint64_t cycles = 0;
   std::uint64_t balancing_cycles = 0;
   std::uint64_t stale_cycles = 0;    ///< cycles with stop commands for stale data
+  std::uint64_t resumes = 0;         ///< short faults after which balancing resumed
   std::uint64_t unknown_frames = 0;  ///< received frames no device claimed
   std::uint64_t send_failures = 0;
   std::uint64_t log_dropped = 0;
@@ -77,6 +78,8 @@ class ControlLoop {
   bool have_angle_ = false;
   CanErrorState::Level can_level_ = CanErrorState::Level::kActive;
   bool stale_logged_ = false;
+  bool fault_from_balancing_ = false;
+  std::int64_t fault_start_ns_ = 0;
   std::int64_t overruns_unlogged_ = 0;
   std::int64_t last_overrun_log_ns_ = 0;
 };

@@ -17,6 +17,7 @@ namespace balancer {
 enum class LoopEvent : std::uint8_t {
   kSensorsFresh,   ///< every device fresh: warm-up starts
   kBalancing,      ///< warm-up done: the controller drives the motors
+  kResumed,        ///< fresh again after a short fault: balancing resumes; a = fault length in us
   kImuStale,       ///< a = age in us
   kEncoderStale,   ///< a = consecutive failed reads
   kMotorStale,     ///< a = 0 left / 1 right, x = age in s
