@@ -1,14 +1,20 @@
 // End to end on vcan0 (label "vcan", through scripts/with-vcan): balancer-sim plays the robot,
-// the very balancerd binary balances it. candump records the bus independently of our decoders.
+// the very balancerd binary balances it. A plain CAN_RAW socket of the test (not the project's
+// code) checks the last frames on the bus.
 #include <gtest/gtest.h>
+#include <linux/can.h>
+#include <linux/can/raw.h>
+#include <net/if.h>
 #include <signal.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -41,15 +47,30 @@ nlohmann::json read_json(const std::string& file) {
   return nlohmann::json::parse(in);
 }
 
+// A raw socket on vcan0 that receives the duty commands to VESC 1 and 2 (IDs 0x00000001/2).
+int open_command_listener() {
+  const int fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+  if (fd < 0) return -1;
+  const can_filter filters[2] = {{CAN_EFF_FLAG | 0x1u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK},
+                                 {CAN_EFF_FLAG | 0x2u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}};
+  setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters, sizeof filters);
+  const int rcvbuf = 4 << 20;
+  setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf);
+  ifreq ifr{};
+  std::strcpy(ifr.ifr_name, "vcan0");
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  if (ioctl(fd, SIOCGIFINDEX, &ifr) != 0) return -1;
+  addr.can_ifindex = ifr.ifr_ifindex;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return -1;
+  return fd;
+}
+
 TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   const std::string dir = BALANCER_BINARY_DIR "/e2e";
   std::system(("mkdir -p " + dir).c_str());
   const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
   const std::string sock = "/tmp/balancer-e2e-" + std::to_string(getpid()) + ".sock";  // not on 9p
-  // candump -L: "(time) vcan0 ID#DATA". Only extended IDs 0x00000000-0x000000FF (VESC packet 0,
-  // SET_DUTY, to any controller), with a 4 MB socket buffer: candump must not drop what we check.
-  const pid_t dump =
-      spawn({"candump", "-L", "-r", "4194304", "vcan0,00000000:DFFFFF00"}, dir + "/candump.log");
   // The simulator on CPU 0, balancerd pinned to CPU 1 by the config (rt.cpu).
   const pid_t sim = spawn({"taskset", "-c", "0", BALANCER_SIM_EXE, "--config", cfg, "--can",
                            "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
@@ -66,13 +87,14 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
                           "--controller", "weighted", "--stats-json", dir + "/rt.json"},
                          "/dev/null");
   std::this_thread::sleep_for(std::chrono::seconds(23));  // ~2 s to arm and warm up, then 20 s up
+  const int listener = open_command_listener();
+  ASSERT_GE(listener, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   kill(rt, SIGTERM);
   EXPECT_EQ(wait_exit(rt), 0) << "balancerd must exit 0 on SIGTERM";
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   kill(sim, SIGTERM);
   EXPECT_EQ(wait_exit(sim), 0) << "balancer-sim must exit 0 on SIGTERM";
-  kill(dump, SIGINT);
-  wait_exit(dump);
 
   const auto r = read_json(dir + "/rt.json");
   const auto s = read_json(dir + "/sim.json");
@@ -86,20 +108,25 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   EXPECT_GT(s["released_at_s"].get<double>(), 0.0);
   EXPECT_LT(std::abs(s["final_tilt_rad"].get<double>()), 0.3);
   EXPECT_TRUE(s["motors_released_at_end"].get<bool>());
+  EXPECT_GT(s["vesc_commands"][0].get<double>(), 18000.0);  // ~1 kHz to each VESC for >= 18 s
+  EXPECT_GT(s["vesc_commands"][1].get<double>(), 18000.0);
 
-  // The last duty commands balancerd put on the bus are stops: packet 0 (SET_DUTY) to VESC 1 and
-  // 2, IDs 00000001 / 00000002, data 00000000 (read from candump's text, not our decoder).
-  std::ifstream log(dir + "/candump.log");
-  std::string line, last1, last2;
-  std::size_t frames = 0;
-  while (std::getline(log, line)) {
+  // The last duty command balancerd put on the bus for each VESC is a stop: SET_DUTY (packet 0)
+  // with data 00 00 00 00, read as raw bytes.
+  can_frame f{};
+  can_frame last[2]{};
+  int frames = 0;
+  while (recv(listener, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
     ++frames;
-    if (line.find(" vcan0 00000001#") != std::string::npos) last1 = line;
-    if (line.find(" vcan0 00000002#") != std::string::npos) last2 = line;
+    last[(f.can_id & CAN_EFF_MASK) == 1 ? 0 : 1] = f;
   }
-  EXPECT_GT(frames, 36000u);  // both motors' commands, ~1 kHz for >= 18 s
-  EXPECT_NE(last1.find("00000001#00000000"), std::string::npos) << last1;
-  EXPECT_NE(last2.find("00000002#00000000"), std::string::npos) << last2;
+  close(listener);
+  ASSERT_GT(frames, 2) << "the commands before the stop were seen too";
+  for (const can_frame& l : last) {
+    ASSERT_EQ(l.len, 4) << std::hex << l.can_id;
+    EXPECT_EQ(l.data[0] | l.data[1] | l.data[2] | l.data[3], 0)
+        << "the last command to " << std::hex << l.can_id << " is not zero duty";
+  }
 }
 
 }  // namespace
