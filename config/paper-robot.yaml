@@ -145,3 +145,15 @@ rt:
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
   fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again
+
+telemetry:                       # DDS (Cyclone): rt/balancer/state, diagnostics, events, command
+  enabled: true
+  domain_id: 0
+  cyclone_config: ../dds_idl/cyclonedds-loopback.xml  # relative to this file; "" = CYCLONEDDS_URI.
+                                 # Loopback only: tests and the demo. On a robot, the fleet's file.
+  state_decimation: 1            # publish every Nth cycle's state (1: 1 kHz)
+  diagnostics_rate_hz: 10
+  publisher_priority: 10         # SCHED_FIFO 10 (below the loop's 80): other programs cannot starve it
+  commands:
+    enabled: false               # accept rt/balancer/command (arm, disarm, estop, controller)
+    start_armed: true            # false: stay disarmed until an arm command

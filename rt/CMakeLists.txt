@@ -15,6 +15,12 @@ target_link_libraries(balancer_rt
   PUBLIC balancer::drivers balancer::config balancer::estimation balancer::control Threads::Threads
   PRIVATE spdlog::spdlog balancer::warnings)
 
+# The DDS side of telemetry, apart so that the loop itself never links DDS.
+add_library(balancer_telemetry src/telemetry_publisher.cpp)
+add_library(balancer::telemetry ALIAS balancer_telemetry)
+target_link_libraries(balancer_telemetry PUBLIC balancer::rt balancer::dds PRIVATE spdlog::spdlog
+  balancer::warnings)
+
 add_executable(balancerd src/balancerd_main.cpp)
-target_link_libraries(balancerd PRIVATE balancer::rt spdlog::spdlog CLI11::CLI11
+target_link_libraries(balancerd PRIVATE balancer::telemetry spdlog::spdlog CLI11::CLI11
   nlohmann_json::nlohmann_json balancer::warnings)

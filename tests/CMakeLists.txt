@@ -1,5 +1,6 @@
 find_package(GTest REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(spdlog REQUIRED)
 
 # Counts heap allocations (malloc and everything built on it) inside a scope.
 add_library(balancer_alloc_counter STATIC alloc_counter.cpp)
@@ -17,9 +18,10 @@ add_executable(balancer_unit_tests
   test_spectrum.cpp
   test_config.cpp
   test_no_allocation.cpp
-  test_drivers.cpp)
+  test_drivers.cpp
+  test_latest_ring.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
+  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
   balancer_alloc_counter GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
@@ -49,18 +51,22 @@ target_compile_definitions(balancer_vcan_tests PRIVATE BALANCER_CONFIG_DIR="${PR
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)
 
 add_executable(balancer_e2e_tests test_e2e_vcan.cpp)
-target_link_libraries(balancer_e2e_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main balancer::warnings)
+target_link_libraries(balancer_e2e_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json
+  GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCERD_EXE="$<TARGET_FILE:balancerd>"
-  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>")
-add_dependencies(balancer_e2e_tests balancerd balancer-sim)
+  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>"
+  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
+add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo)
 gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 300 DISCOVERY_MODE PRE_TEST)
 
 # DDS on loopback (the project's Cyclone config), label "unit".
-add_executable(balancer_dds_tests test_dds_roundtrip.cpp)
-target_link_libraries(balancer_dds_tests PRIVATE balancer::dds GTest::gtest_main balancer::warnings)
+add_executable(balancer_dds_tests test_dds_roundtrip.cpp test_telemetry_publisher.cpp)
+target_link_libraries(balancer_dds_tests PRIVATE balancer::telemetry spdlog::spdlog GTest::gtest_main
+  balancer::warnings)
+target_compile_definitions(balancer_dds_tests PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60)
 add_executable(balancer_echo_tests test_echo_cli.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main

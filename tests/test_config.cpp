@@ -71,6 +71,27 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
   EXPECT_NE(error_of("robot: [1, 2").find("not valid YAML"), std::string::npos);
 }
 
+TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
+  const std::string ok = paper_text();
+  const Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  EXPECT_FALSE(c.telemetry.commands_enabled) << "commands are off unless enabled";
+  EXPECT_NE(c.telemetry.cyclone_config.find("cyclonedds-loopback.xml"), std::string::npos);
+  EXPECT_EQ(c.telemetry.cyclone_config.front(), '/') << "resolved beside the robot's file";
+  EXPECT_NE(error_of(replaced(ok, "publisher_priority: 10", "publisher_priority: 80"))
+                .find("telemetry.publisher_priority: must be below rt.priority"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "start_armed: true", "start_armed: false"))
+                .find("telemetry.commands.start_armed: false needs"),
+            std::string::npos)
+      << "nothing could ever arm it";
+  EXPECT_NE(error_of(replaced(ok, "state_decimation: 1", "state_decimation: 0"))
+                .find("telemetry.state_decimation: must be within 1..1000"),
+            std::string::npos);
+  EXPECT_NE(error_of(replaced(ok, "  enabled: true\n  domain_id", "  enabled: yes\n  domain_id"))
+                .find("telemetry.enabled: must be true or false"),
+            std::string::npos);
+}
+
 TEST(Config, MissingFileIsNamed) {
   try {
     (void)load_config("/nonexistent/robot.yaml");

@@ -45,12 +45,17 @@ struct Rig {
   std::unique_ptr<SocketCanBus> world;  // the devices' side of the bus
   ModelSpi spi;
   As5047pEncoder encoder{spi};
-  std::unique_ptr<Controller> controller;
+  std::array<std::unique_ptr<Controller>, 4> controllers;
   LogRing log;
+  Telemetry telemetry;
+  CyclicStats timing;
   std::unique_ptr<ControlLoop> loop;
 
-  Rig() {
+  /// With telemetry: the loop publishes into `telemetry` and takes commands from it.
+  explicit Rig(bool with_telemetry = false, bool start_armed = true) {
     c.rt.estimator_warmup_s = 0.05;
+    c.telemetry.commands_enabled = with_telemetry;
+    c.telemetry.start_armed = start_armed;
     CanBusConfig bc;
     bc.interface = "vcan0";
     for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
@@ -61,9 +66,21 @@ struct Rig {
     wc.interface = "vcan0";
     wc.filters = {{CAN_EFF_FLAG, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFFFF00}};  // VESC commands only
     world = std::make_unique<SocketCanBus>(wc);
-    controller = make_controller(ControllerKind::kWeighted, c);
-    loop = std::make_unique<ControlLoop>(c, LoopDevices{*bus, left, right, imu, encoder},
-                                         *controller, log);
+    LoopControllers lc;
+    for (const ControllerKind k : kAllControllers) {
+      controllers[static_cast<std::size_t>(k)] = make_controller(k, c);
+      lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+    }
+    lc.active = ControllerKind::kWeighted;
+    loop = std::make_unique<ControlLoop>(c, LoopDevices{*bus, left, right, imu, encoder}, lc, log,
+                                         with_telemetry ? &telemetry : nullptr, &timing);
+  }
+  void warm_up() {
+    for (int i = 0; i < 150 && loop->state() != LoopState::kBalancing; ++i) {
+      feed(true);
+      spi.counts = static_cast<std::uint16_t>(1000 + (i % 7));
+      cycle();
+    }
   }
   void feed(bool with_imu) {
     const std::uint8_t sa = c.devices.imu_source_address;
@@ -164,16 +181,17 @@ TEST(ControlLoopVcan, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
   EXPECT_EQ(r.commands().second, 0) << "no drive during the warm-up";
 }
 
-TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocation) {
-  Rig r;
-  for (int i = 0; i < 150; ++i) {
-    r.feed(true);
-    r.cycle();
-  }
+TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
+  Rig r(true);
+  r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   std::size_t allocations = 0;
   for (int i = 0; i < 300; ++i) {
     r.feed(true);
+    if (i % 50 == 0) {  // a controller switch now and then, applied inside the measured cycle
+      ASSERT_TRUE(r.telemetry.commands.push(
+          {CommandKind::kSelectController, kAllControllers[static_cast<std::size_t>(i / 50 % 4)]}));
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
     const std::int64_t mono = clock_ns(CLOCK_MONOTONIC);
     const std::int64_t real = clock_ns(CLOCK_REALTIME);
@@ -182,6 +200,126 @@ TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocation) {
     allocations += guard.count();
   }
   EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+  EXPECT_EQ(r.loop->stats().commands_applied, 6u);
+  StateSample s;
+  std::uint64_t samples = 0;
+  while (r.telemetry.state.pop(s)) ++samples;
+  EXPECT_GT(samples, 300u) << "a state sample every cycle";
+}
+
+// The state a subscriber sees is what the loop did: the sequence is consecutive, the duty in the
+// sample is the one on the bus, and a ring nobody drains keeps the newest samples.
+TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.telemetry.state_decimation = 1;
+  StateSample s;
+  while (r.telemetry.state.pop(s)) {
+  }
+  const std::uint64_t dropped_before = r.telemetry.state.dropped();
+  (void)r.commands();
+  r.spi.counts = 3000;  // the wheel moved: a non-zero command
+  r.feed(true);
+  r.cycle();
+  std::array<RxFrame, 64> rx;
+  std::vector<double> duties;
+  for (std::size_t k; (k = r.world->receive(rx)) > 0;) {
+    for (std::size_t i = 0; i < k; ++i) {
+      if (const auto d = vesc::decode_duty(rx[i].frame)) duties.push_back(*d);
+    }
+  }
+  ASSERT_EQ(duties.size(), 2u);
+  ASSERT_TRUE(r.telemetry.state.pop(s));
+  EXPECT_EQ(s.loop_state, static_cast<std::uint8_t>(LoopState::kBalancing));
+  EXPECT_NE(s.duty_left, 0.0);
+  // VESC duty frames carry 1e-5 steps; left is VESC 1, right VESC 2, sent in that order.
+  EXPECT_NEAR(s.duty_left, duties[0], 1e-5);
+  EXPECT_NEAR(s.duty_right, duties[1], 1e-5);
+  EXPECT_NEAR(s.voltage_cmd_V, s.duty_left * s.battery_V, 1e-9);
+  EXPECT_DOUBLE_EQ(s.battery_V, 12.0);
+  const std::uint64_t first = s.sequence + 1;
+  const std::size_t n = decltype(r.telemetry.state)::capacity() + 40;
+  for (std::size_t i = 0; i < n; ++i) {
+    r.feed(true);
+    r.loop->cycle(clock_ns(CLOCK_MONOTONIC), clock_ns(CLOCK_REALTIME));
+  }
+  std::uint64_t expected = first + 40;  // the 40 oldest were overwritten
+  std::size_t got = 0;
+  while (r.telemetry.state.pop(s)) {
+    EXPECT_EQ(s.sequence, expected++);
+    ++got;
+  }
+  EXPECT_EQ(got, decltype(r.telemetry.state)::capacity());
+  EXPECT_EQ(r.telemetry.state.dropped() - dropped_before, 40u);
+  DiagnosticsSample g;
+  std::uint64_t diagnostics = 0, last_cycles = 0;
+  while (r.telemetry.diagnostics.pop(g)) {
+    ++diagnostics;
+    EXPECT_EQ(g.cycles % 100, 0u);
+    EXPECT_GT(g.cycles, last_cycles);
+    last_cycles = g.cycles;
+  }
+  // One every 100 cycles, the newest 8 kept.
+  EXPECT_EQ(diagnostics, std::min<std::uint64_t>(8, r.loop->stats().cycles / 100));
+  EXPECT_EQ(g.cycles, last_cycles);
+  EXPECT_GE(g.imu_age_s, 0.0);
+  EXPECT_LT(g.imu_age_s, 0.01);
+  EXPECT_EQ(g.encoder_failures, 0u);
+  EXPECT_GT(g.can_rx_frames, 0u);
+}
+
+TEST(ControlLoopVcan, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  ASSERT_EQ(r.loop->active_controller(), ControllerKind::kWeighted);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kLqr}));
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->active_controller(), ControllerKind::kLqr);
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing) << "switching does not interrupt balancing";
+  StateSample s, last;
+  while (r.telemetry.state.pop(s)) last = s;
+  EXPECT_EQ(last.controller, static_cast<std::uint8_t>(ControllerKind::kLqr));
+  EXPECT_EQ(last.law, static_cast<std::uint8_t>(ControlLaw::kLqr));
+  // E-stop: zero duty from the next cycle on, whatever the devices say, until armed.
+  r.telemetry.estop.store(true);
+  (void)r.commands();
+  int nonzero = 0;
+  for (int i = 0; i < 100; ++i) {
+    r.feed(true);
+    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.cycle();
+    nonzero += r.commands().second;
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kEstop);
+  EXPECT_EQ(nonzero, 0);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kDisarm, ControllerKind::kLqr}));
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kEstop) << "disarm does not clear an e-stop";
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kLqr}));
+  r.warm_up();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+  EXPECT_EQ(r.loop->active_controller(), ControllerKind::kLqr);
+}
+
+TEST(ControlLoopVcan, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
+  Rig r(true, false);
+  (void)r.commands();
+  int nonzero = 0;
+  for (int i = 0; i < 200; ++i) {
+    r.feed(true);
+    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.cycle();
+    nonzero += r.commands().second;
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kDisarmed);
+  EXPECT_EQ(nonzero, 0);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kLqr}));
+  r.warm_up();
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
 }
 
@@ -208,7 +346,8 @@ TEST(ControlLoopVcan, AnExceptionInTheLoopStillStopsTheMotors) {
   if (child == 0) {
     Rig r;
     ThrowingController throwing;
-    ControlLoop loop(r.c, LoopDevices{*r.bus, r.left, r.right, r.imu, r.encoder}, throwing, r.log);
+    ControlLoop loop(r.c, LoopDevices{*r.bus, r.left, r.right, r.imu, r.encoder},
+                     LoopControllers{{&throwing, &throwing, &throwing, &throwing}}, r.log);
     arm_emergency_stop(r.bus->fd(), r.left.stop_command(), r.right.stop_command());
     r.loop.reset();
     for (int i = 0; i < 1000; ++i) {

@@ -52,12 +52,12 @@ TEST_F(DdsRoundTrip, State) {
   s.controller = 3;
   s.law = 2;
   s.loop_state = 2;
-  s.voltage_cmd_V = 6.5;
+  s.voltage_cmd_v = 6.5;
   s.duty_left = 0.54;
   s.duty_right = -0.54;
-  s.current_left_A = 1.25;
-  s.current_right_A = -1.0;
-  s.battery_V = 12.1;
+  s.current_left_a = 1.25;
+  s.current_right_a = -1.0;
+  s.battery_v = 12.1;
   const auto r = round_trip(participant, &balancer_msg_dds__State__desc, kStateTopic, kStateQos, s);
   EXPECT_EQ(r.stamp_ns, s.stamp_ns);
   EXPECT_EQ(r.sequence_number, 42u);
@@ -72,12 +72,12 @@ TEST_F(DdsRoundTrip, State) {
   EXPECT_EQ(r.controller, 3);
   EXPECT_EQ(r.law, 2);
   EXPECT_EQ(r.loop_state, 2);
-  EXPECT_EQ(r.voltage_cmd_V, 6.5);
+  EXPECT_EQ(r.voltage_cmd_v, 6.5);
   EXPECT_EQ(r.duty_left, 0.54);
   EXPECT_EQ(r.duty_right, -0.54);
-  EXPECT_EQ(r.current_left_A, 1.25);
-  EXPECT_EQ(r.current_right_A, -1.0);
-  EXPECT_EQ(r.battery_V, 12.1);
+  EXPECT_EQ(r.current_left_a, 1.25);
+  EXPECT_EQ(r.current_right_a, -1.0);
+  EXPECT_EQ(r.battery_v, 12.1);
 }
 
 TEST_F(DdsRoundTrip, Diagnostics) {

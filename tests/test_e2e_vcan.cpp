@@ -12,12 +12,17 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "balancer/dds/dds.hpp"
 
 namespace {
 
@@ -66,23 +71,69 @@ int open_command_listener() {
   return fd;
 }
 
-TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
-  const std::string dir = BALANCER_BINARY_DIR "/e2e";
-  std::system(("mkdir -p " + dir).c_str());
-  const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
-  const std::string sock = "/tmp/balancer-e2e-" + std::to_string(getpid()) + ".sock";  // not on 9p
-  // The simulator on CPU 0, balancerd pinned to CPU 1 by the config (rt.cpu).
+// A CSV file with a header: column name -> values (numbers; a quoted text column reads as NaN).
+std::map<std::string, std::vector<double>> read_csv(const std::string& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::vector<std::string> names;
+  std::map<std::string, std::vector<double>> cols;
+  if (!std::getline(in, line)) return cols;
+  std::stringstream header(line);
+  for (std::string n; std::getline(header, n, ',');) names.push_back(n);
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::size_t i = 0;
+    for (std::string v; i < names.size() && std::getline(row, v, ','); ++i) {
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      cols[names[i]].push_back(end != v.c_str() ? x : std::nan(""));
+    }
+  }
+  return cols;
+}
+
+// Duty commands received on a raw listener since it was opened: (VESC id, duty).
+std::vector<std::pair<int, double>> read_duties(int fd) {
+  std::vector<std::pair<int, double>> out;
+  can_frame f{};
+  while (recv(fd, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
+    if (f.len != 4) continue;
+    const auto raw = static_cast<std::int32_t>(
+        (std::uint32_t{f.data[0]} << 24) | (std::uint32_t{f.data[1]} << 16) |
+        (std::uint32_t{f.data[2]} << 8) | std::uint32_t{f.data[3]});
+    out.emplace_back(static_cast<int>(f.can_id & CAN_EFF_MASK), raw / 100000.0);
+  }
+  return out;
+}
+
+// balancer-sim on CPU 0 with its summary and truth log in `dir`, its encoder socket at `sock`
+// (under /tmp: a Unix socket cannot live on the guest's 9p share). Returns once the socket is
+// there and the simulator has had time to open the bus (slow in an emulated guest); -1 if not.
+pid_t start_simulator(const std::string& cfg, const std::string& dir, const std::string& sock) {
   const pid_t sim = spawn({"taskset", "-c", "0", BALANCER_SIM_EXE, "--config", cfg, "--can",
                            "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
                            "--summary-json", dir + "/sim.json", "--truth-csv", dir + "/truth.csv"},
                           "/dev/null");
-  // balancerd needs the simulator's encoder socket: wait for it (slow to appear in an emulated
-  // guest).
   for (int i = 0; i < 300 && access(sock.c_str(), F_OK) != 0; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  ASSERT_EQ(access(sock.c_str(), F_OK), 0) << "balancer-sim did not create " << sock;
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // and let it open the bus
+  if (access(sock.c_str(), F_OK) != 0) {
+    kill(sim, SIGKILL);
+    wait_exit(sim);
+    return -1;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  return sim;
+}
+
+TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
+  const std::string dir = BALANCER_BINARY_DIR "/e2e";
+  std::system(("mkdir -p " + dir).c_str());
+  const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
+  const std::string sock = "/tmp/balancer-e2e-" + std::to_string(getpid()) + ".sock";
+  // The simulator on CPU 0, balancerd pinned to CPU 1 by the config (rt.cpu).
+  const pid_t sim = start_simulator(cfg, dir, sock);
+  ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
   const pid_t rt = spawn({BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket", sock,
                           "--controller", "weighted", "--stats-json", dir + "/rt.json"},
                          "/dev/null");
@@ -106,6 +157,7 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   EXPECT_GT(r["balancing_cycles"].get<double>(), 18000.0);  // >= 18 s of control at ~1 kHz
   EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);         // the model's own truth
   EXPECT_GT(s["released_at_s"].get<double>(), 0.0);
+  EXPECT_LT(s["max_lag_s"].get<double>(), 0.1) << "the simulator did not keep real time";
   EXPECT_LT(std::abs(s["final_tilt_rad"].get<double>()), 0.3);
   EXPECT_TRUE(s["motors_released_at_end"].get<bool>());
   EXPECT_GT(s["vesc_commands"][0].get<double>(), 18000.0);  // ~1 kHz to each VESC for >= 18 s
@@ -127,6 +179,170 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
     EXPECT_EQ(l.data[0] | l.data[1] | l.data[2] | l.data[3], 0)
         << "the last command to " << std::hex << l.can_id << " is not zero duty";
   }
+}
+
+// Telemetry through DDS while the robot balances: balancer-echo records 10 s of 1 kHz state,
+// commands switch the controller live, a malformed one is rejected with an event, and an e-stop
+// stops the motors on the bus.
+TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
+  namespace dds = balancer::dds;
+  // Recordings in /tmp (a tmpfs in the QEMU guest: writing megabytes onto the 9p share stalls the
+  // emulated CPUs), copied to build/e2e-dds at the end for a look afterwards.
+  const std::string dir = "/tmp/balancer-e2e-dds-" + std::to_string(getpid());
+  const std::string keep = BALANCER_BINARY_DIR "/e2e-dds";
+  std::system(("rm -rf " + dir + " " + keep + " && mkdir -p " + dir).c_str());
+  const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
+  const std::string echo = BALANCER_ECHO_EXE;
+  const std::string dds_cfg = dds::kLoopbackConfig;
+  const std::string sock = "/tmp/balancer-e2e-dds-" + std::to_string(getpid()) + ".sock";
+  const pid_t sim = start_simulator(cfg, dir, sock);
+  ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
+  // All of balancerd on CPU 1: its loop (rt.cpu), its SCHED_FIFO publisher and Cyclone's threads
+  // (taskset), so that neither preempts anything else. The simulator, the recorders and the
+  // command senders share CPU 0 (the simulator needs little CPU; a recorder starved behind
+  // balancerd's FIFO threads would lose samples the robot did send).
+  const pid_t rt =
+      spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
+             sock, "--controller", "weighted", "--commands", "--stats-json", dir + "/rt.json"},
+            "/dev/null");
+  const pid_t events = spawn({"taskset", "-c", "0", echo, "events", "--duration", "30", "--csv",
+                              dir + "/events.csv", "--quiet", "--cyclone-config", dds_cfg},
+                             "/dev/null");
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // armed, warmed up, balancing
+  const pid_t state = spawn({"taskset", "-c", "0", echo, "state", "--duration", "10", "--csv",
+                             dir + "/state.csv", "--stats", "--quiet", "--cyclone-config", dds_cfg},
+                            dir + "/echo-stats.json");
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  EXPECT_EQ(wait_exit(spawn({"taskset", "-c", "0", echo, "--send", "controller=lqr",
+                             "--cyclone-config", dds_cfg},
+                            "")),
+            0);
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  {  // A command no CLI would send: unknown command number, written by the test's own writer.
+    dds::use_config_file(dds_cfg);
+    dds::Participant p(0);
+    dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
+                                              dds::kCommandTopic, dds::kCommandQos);
+    ASSERT_TRUE(w.wait_for_match(std::chrono::seconds(5)));
+    balancer_msg_dds__Command_ bad{};
+    bad.sequence_number = 777001;
+    bad.command = 9;
+    ASSERT_TRUE(w.write(bad));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  EXPECT_EQ(wait_exit(state), 0);
+  const int listener = open_command_listener();
+  ASSERT_GE(listener, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(wait_exit(spawn(
+                {"taskset", "-c", "0", echo, "--send", "estop", "--cyclone-config", dds_cfg}, "")),
+            0);
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const auto duties = read_duties(listener);
+  close(listener);
+  kill(rt, SIGTERM);
+  EXPECT_EQ(wait_exit(rt), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  kill(events, SIGTERM);
+  EXPECT_EQ(wait_exit(events), 0);
+  kill(sim, SIGTERM);
+  EXPECT_EQ(wait_exit(sim), 0);
+
+  std::system(("cp -r " + dir + " " + keep).c_str());
+  const auto r = read_json(dir + "/rt.json");
+  const auto sim_summary = read_json(dir + "/sim.json");
+  // The simulator's log stamps each step with when it ran, so the comparison below holds even
+  // when the emulated machine made it late (it then played the robot late for balancerd too).
+  std::cerr << "simulator: max lag " << sim_summary["max_lag_s"] << " s, late cycles "
+            << sim_summary["late_cycles"] << '\n';
+  EXPECT_EQ(r["state"], "estop") << r.dump(2);
+  EXPECT_EQ(r["controller"], "lqr");
+  EXPECT_FALSE(r["fell"].get<bool>());
+  EXPECT_EQ(r["telemetry"]["commands_rejected"], 1) << r.dump(2);
+
+  // >= 99.9 % of the 1 kHz state samples arrived, counted from their sequence numbers.
+  const auto stats = read_json(dir + "/echo-stats.json");
+  const double expected = stats["expected"].get<double>();
+  EXPECT_GT(expected, 9000.0) << stats.dump();  // 10 s at ~1 kHz
+  EXPECT_LE(stats["lost"].get<double>(), 0.001 * expected) << stats.dump();
+  std::cerr << "state over DDS: " << stats.dump() << '\n';
+
+  // The recording is the robot's: against the simulator's own log at the same instant. The tilt
+  // rate (gyro-based, hardly filtered) must follow the simulator's closely; the tilt estimate is
+  // noisier than the truth under the 30 Hz gear chatter, so it gets the estimator's accuracy bound.
+  auto st = read_csv(dir + "/state.csv");
+  auto truth = read_csv(dir + "/truth.csv");
+  ASSERT_GT(st["stamp_ns"].size(), 9000u);
+  ASSERT_GT(truth["mono_ns"].size(), 1000u);
+  std::vector<double> est_tilt, true_tilt, est_rate, true_rate;
+  std::size_t j = 0, lqr_from = 0, weighted = 0;
+  const auto& tm = truth["mono_ns"];
+  for (std::size_t i = 0; i < st["stamp_ns"].size(); ++i) {
+    const double t = st["stamp_ns"][i];
+    while (j + 1 < tm.size() && tm[j + 1] <= t) ++j;
+    if (st["loop_state"][i] != 2 || t - tm[j] > 2e6) continue;  // balancing, truth within 2 ms
+    est_tilt.push_back(st["tilt_rad"][i]);
+    true_tilt.push_back(truth["tilt_rad"][j]);
+    est_rate.push_back(st["tilt_rate_rad_s"][i]);
+    true_rate.push_back(truth["tilt_rate_rad_s"][j]);
+    if (st["controller"][i] == 3) ++weighted;
+    if (st["controller"][i] == 0 && lqr_from == 0) lqr_from = i;
+  }
+  ASSERT_GT(est_tilt.size(), 0.9 * expected);
+  const auto rms_diff = [](const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(s / static_cast<double>(a.size()));
+  };
+  const auto correlation = [](const std::vector<double>& a, const std::vector<double>& b) {
+    const double n = static_cast<double>(a.size());
+    double ma = 0.0, mb = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) ma += a[i] / n, mb += b[i] / n;
+    double ab = 0.0, aa = 0.0, bb = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ab += (a[i] - ma) * (b[i] - mb);
+      aa += (a[i] - ma) * (a[i] - ma);
+      bb += (b[i] - mb) * (b[i] - mb);
+    }
+    return ab / std::sqrt(aa * bb);
+  };
+  const double rate_corr = correlation(est_rate, true_rate);
+  const double tilt_err = rms_diff(est_tilt, true_tilt);
+  std::cerr << "over " << est_tilt.size() << " samples: tilt rate correlation " << rate_corr
+            << ", RMS difference " << rms_diff(est_rate, true_rate)
+            << " rad/s; tilt RMS difference " << tilt_err << " rad\n";
+  EXPECT_GT(rate_corr, 0.95);
+  EXPECT_LT(tilt_err, 0.05);
+  // The controller switch is in the recording: weighted first, lqr from the switch to the end.
+  EXPECT_GT(weighted, 1000u);
+  ASSERT_GT(lqr_from, 0u);
+  for (std::size_t i = lqr_from; i < st["controller"].size(); ++i) {
+    ASSERT_EQ(st["controller"][i], 0) << "row " << i;
+  }
+
+  // Events: the switch, the rejection (with the test's sequence number) and the e-stop.
+  auto ev = read_csv(dir + "/events.csv");
+  bool selected = false, rejected = false, estop = false, started = false;
+  for (std::size_t i = 0; i < ev["kind"].size(); ++i) {
+    const auto kind = static_cast<int>(ev["kind"][i]);
+    started |= kind == 10;
+    selected |= kind == 15 && ev["value"][i] == 0;
+    rejected |= kind == 16 && ev["value"][i] == 777001;
+    estop |= kind == 14;
+  }
+  EXPECT_TRUE(selected);
+  EXPECT_TRUE(rejected);
+  EXPECT_TRUE(estop);
+
+  // E-stop on the bus: from some frame on, every duty command to both VESCs is zero, and the
+  // loop kept sending them (about 1 kHz each) for the second that followed.
+  ASSERT_GT(duties.size(), 100u);
+  std::size_t last_nonzero = 0;
+  for (std::size_t i = 0; i < duties.size(); ++i) {
+    if (duties[i].second != 0.0) last_nonzero = i + 1;
+  }
+  EXPECT_GT(last_nonzero, 0u) << "the robot was driven before the e-stop";
+  EXPECT_GT(duties.size() - last_nonzero, 1000u) << "zero duty after the e-stop";
 }
 
 }  // namespace

@@ -150,8 +150,11 @@ int send(const Options& o, const balancer::dds::Participant& p) {
     return 3;
   }
   if (!w.write(c)) throw std::runtime_error("the command could not be written");
-  std::this_thread::sleep_for(200ms);  // reliable delivery before the participant goes
-  std::cerr << "balancer-echo: sent " << o.send << '\n';
+  if (!w.wait_for_acks(5s)) {  // reliable: balancerd has it once it acknowledged
+    std::cerr << "balancer-echo: " << o.send << " was not acknowledged within 5 s\n";
+    return 4;
+  }
+  std::cerr << "balancer-echo: sent " << o.send << " (acknowledged)\n";
   return 0;
 }
 

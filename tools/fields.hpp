@@ -23,12 +23,12 @@ void for_each_field(const balancer_msg_dds__State_& s, F&& f) {
   f("controller", s.controller);
   f("law", s.law);
   f("loop_state", s.loop_state);
-  f("voltage_cmd_v", s.voltage_cmd_V);
+  f("voltage_cmd_v", s.voltage_cmd_v);
   f("duty_left", s.duty_left);
   f("duty_right", s.duty_right);
-  f("current_left_a", s.current_left_A);
-  f("current_right_a", s.current_right_A);
-  f("battery_v", s.battery_V);
+  f("current_left_a", s.current_left_a);
+  f("current_right_a", s.current_right_a);
+  f("battery_v", s.battery_v);
 }
 
 template <typename F>

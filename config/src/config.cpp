@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <set>
 #include <stdexcept>
 
@@ -51,6 +52,11 @@ class Section {
     return x;
   }
   std::string text(const std::string& key) { return get(key).as<std::string>(); }
+  bool boolean(const std::string& key) {
+    const std::string v = text(key);
+    if (v != "true" && v != "false") fail_key(key, "must be true or false, got '" + v + "'");
+    return v == "true";
+  }
   Section section(const std::string& key) { return Section(get(key), name(key), source_); }
 
   /// Every key of the map must have been read.
@@ -293,9 +299,7 @@ RtConfig read_rt(Section s) {
     s.fail_key("scheduling", "must be 'fifo' or 'other'");
   r.priority = static_cast<int>(s.integer("priority", 1, 99));
   r.cpu = static_cast<int>(s.integer("cpu", -1, 1023));
-  const std::string lock = s.text("lock_memory");
-  if (lock != "true" && lock != "false") s.fail_key("lock_memory", "must be true or false");
-  r.lock_memory = lock == "true";
+  r.lock_memory = s.boolean("lock_memory");
   r.stack_prefault_bytes =
       static_cast<std::size_t>(s.integer("stack_prefault_bytes", 0, 64L << 20));
   r.controller = s.text("controller");
@@ -308,6 +312,37 @@ RtConfig read_rt(Section s) {
   r.fault_resume_s = s.non_negative("fault_resume_s");
   s.finish();
   return r;
+}
+
+TelemetryConfig read_telemetry(Section s, const std::string& source, double period_s,
+                               const RtConfig& rt) {
+  TelemetryConfig t;
+  t.enabled = s.boolean("enabled");
+  t.domain_id = static_cast<int>(s.integer("domain_id", 0, 232));
+  t.cyclone_config = s.text("cyclone_config");
+  if (!t.cyclone_config.empty() && t.cyclone_config.front() != '/') {
+    // Relative to the robot's file, so a configuration and its Cyclone file travel together.
+    t.cyclone_config = (std::filesystem::path(source).parent_path() / t.cyclone_config).string();
+  }
+  t.state_decimation = static_cast<int>(s.integer("state_decimation", 1, 1000));
+  t.diagnostics_rate_hz = s.positive("diagnostics_rate_hz");
+  if (t.diagnostics_rate_hz > 1.0 / period_s)
+    s.fail_key("diagnostics_rate_hz", "must not exceed the control rate");
+  t.publisher_priority = static_cast<int>(s.integer("publisher_priority", 0, 98));
+  if (t.publisher_priority > 0 && rt.scheduling != "fifo")
+    s.fail_key("publisher_priority", "must be 0 when rt.scheduling is not fifo");
+  if (t.publisher_priority >= rt.priority)
+    s.fail_key("publisher_priority", "must be below rt.priority (the loop preempts telemetry)");
+  Section cmd = s.section("commands");
+  t.commands_enabled = cmd.boolean("enabled");
+  t.start_armed = cmd.boolean("start_armed");
+  if (!t.start_armed && !(t.enabled && t.commands_enabled)) {
+    cmd.fail_key("start_armed",
+                 "false needs telemetry.enabled and commands.enabled true (else nothing can arm)");
+  }
+  cmd.finish();
+  s.finish();
+  return t;
 }
 
 Config read(const YAML::Node& root, const std::string& source) {
@@ -323,6 +358,7 @@ Config read(const YAML::Node& root, const std::string& source) {
   c.simulation = read_simulation(top.section("simulation"), c.control.period_s);
   c.devices = read_devices(top.section("devices"));
   c.rt = read_rt(top.section("rt"));
+  c.telemetry = read_telemetry(top.section("telemetry"), source, c.control.period_s, c.rt);
   c.robot.battery_V = c.power.battery_V;
   c.robot.pwm_bits = c.power.pwm_bits;
   top.finish();

@@ -1,4 +1,10 @@
 # Loop and device health, about 10 Hz (topic /balancer/diagnostics). Mirrors Diagnostics_.
+# Latency and compute percentiles are since start; bus_load is over the last interval; a device
+# age of -1 means nothing received yet. loop_state as in State.msg.
+uint8 CAN_ERROR_ACTIVE=0
+uint8 CAN_ERROR_WARNING=1
+uint8 CAN_ERROR_PASSIVE=2
+uint8 CAN_BUS_OFF=3
 int64 stamp_ns
 uint64 sequence_number
 uint8 loop_state

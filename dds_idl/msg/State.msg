@@ -1,4 +1,20 @@
 # balancerd's state, every cycle or decimated (topic /balancer/state). Mirrors State_ in balancer.idl.
+# sequence_number counts published samples: a gap is samples lost on the way.
+uint8 CONTROLLER_LQR=0
+uint8 CONTROLLER_PID=1
+uint8 CONTROLLER_SWITCHING=2
+uint8 CONTROLLER_WEIGHTED=3
+uint8 LAW_LQR=0
+uint8 LAW_PID=1
+uint8 LAW_BACKLASH=2
+uint8 LAW_BLENDED=3
+uint8 STATE_WAITING=0
+uint8 STATE_WARMUP=1
+uint8 STATE_BALANCING=2
+uint8 STATE_FAULT=3
+uint8 STATE_FALLEN=4
+uint8 STATE_DISARMED=5
+uint8 STATE_ESTOP=6
 int64 stamp_ns
 uint64 sequence_number
 float64 tilt_rad

@@ -38,7 +38,11 @@ Endpoint::Endpoint(const Participant& p, const dds_topic_descriptor_t* type, con
                        DDS_MSECS(100));
   dds_qset_durability(qos,
                       q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
+  if (q.depth > 0) {
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
+  } else {
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, DDS_LENGTH_UNLIMITED);
+  }
   topic_ = dds_create_topic(p.handle(), type, topic, qos, nullptr);
   if (topic_ < 0) {
     dds_delete_qos(qos);

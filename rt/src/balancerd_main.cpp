@@ -4,12 +4,16 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <ctime>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "balancer/config/controllers.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -17,6 +21,7 @@
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/emergency_stop.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/telemetry_publisher.hpp"
 
 namespace {
 
@@ -40,6 +45,7 @@ struct Options {
   std::string can;
   std::string spi_socket;
   std::string controller;
+  bool commands = false;
 };
 
 int run(const Options& o, spdlog::logger& log) {
@@ -50,6 +56,11 @@ int run(const Options& o, spdlog::logger& log) {
     c.devices.spi_socket_path = o.spi_socket;
   }
   if (!o.controller.empty()) c.rt.controller = o.controller;
+  if (o.commands) {
+    if (!c.telemetry.enabled)
+      throw std::runtime_error("--commands needs telemetry.enabled: true in " + o.config);
+    c.telemetry.commands_enabled = true;
+  }
   const balancer::DevicesConfig& dc = c.devices;
 
   balancer::VescMotor left(dc.left_controller_id);
@@ -77,13 +88,38 @@ int run(const Options& o, spdlog::logger& log) {
     log.info("encoder: AS5047P on {}", sc.device);
   }
   balancer::As5047pEncoder encoder(*spi);
-  auto controller = balancer::make_controller(balancer::parse_controller(c.rt.controller), c);
+  // All four, so that a command can switch live; the configured one starts.
+  std::array<std::unique_ptr<balancer::Controller>, 4> controllers;
+  balancer::LoopControllers lc;
+  lc.active = balancer::parse_controller(c.rt.controller);
+  for (const balancer::ControllerKind k : balancer::kAllControllers) {
+    const auto i = static_cast<std::size_t>(k);
+    controllers[i] = balancer::make_controller(k, c);
+    lc.by_kind[i] = controllers[i].get();
+  }
   log.info("controller: {}", c.rt.controller);
 
+  auto timing = std::make_unique<balancer::CyclicStats>();
+  auto telemetry = std::make_unique<balancer::Telemetry>();
+  telemetry->state_decimation = c.telemetry.state_decimation;
+  telemetry->diagnostics_every = std::max(
+      1,
+      static_cast<int>(std::lround(1.0 / (c.telemetry.diagnostics_rate_hz * c.control.period_s))));
+  std::unique_ptr<balancer::TelemetryPublisher> publisher;
+  balancer::LogThread::Sink sink;
+  if (c.telemetry.enabled) {
+    publisher = std::make_unique<balancer::TelemetryPublisher>(*telemetry, c.telemetry, log);
+    sink = [p = publisher.get()](const balancer::LogRecord& r, const balancer::EventText& e) {
+      p->publish_event(r, e);
+    };
+  } else {
+    log.info("telemetry off (telemetry.enabled: false)");
+  }
   auto ring = std::make_unique<balancer::LogRing>();
-  balancer::LogThread log_thread(*ring, log);
+  std::optional<balancer::LogThread> log_thread(std::in_place, *ring, log, sink);
   auto loop = std::make_unique<balancer::ControlLoop>(
-      c, balancer::LoopDevices{bus, left, right, imu, encoder}, *controller, *ring);
+      c, balancer::LoopDevices{bus, left, right, imu, encoder}, lc, *ring,
+      c.telemetry.enabled ? telemetry.get() : nullptr, timing.get());
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -93,7 +129,6 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::enter_realtime(c.rt, "balancerd-rt",
                            [&](const std::string& s) { log.info("rt: {}", s); });
 
-  auto timing = std::make_unique<balancer::CyclicStats>();
   balancer::run_cyclic(
       static_cast<std::int64_t>(c.control.period_s * 1e9),
       static_cast<std::int64_t>(o.duration_s * 1e9), g_stop, *timing,
@@ -101,6 +136,8 @@ int run(const Options& o, spdlog::logger& log) {
       [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
   loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
   const double elapsed = timing->elapsed_s;
+  log_thread.reset();  // the last records, also to the event topic
+  if (publisher) publisher->stop();
 
   const balancer::LoopStats& s = loop->stats();
   nlohmann::json j;
@@ -120,6 +157,18 @@ int run(const Options& o, spdlog::logger& log) {
   j["unknown_frames"] = s.unknown_frames;
   j["send_failures"] = s.send_failures;
   j["log_dropped"] = s.log_dropped;
+  j["commands_applied"] = s.commands_applied;
+  j["controller"] = balancer::to_string(loop->active_controller());
+  if (publisher) {
+    const balancer::PublisherCounters pc = publisher->counters();
+    j["telemetry"] = {{"state_written", pc.state_written},
+                      {"state_dropped", pc.state_dropped},
+                      {"diagnostics_written", pc.diagnostics_written},
+                      {"events_written", pc.events_written},
+                      {"write_failures", pc.write_failures},
+                      {"commands_received", pc.commands_received},
+                      {"commands_rejected", pc.commands_rejected}};
+  }
   const auto& bc = bus.counters();
   j["can"] = {{"rx_frames", bc.rx_frames},
               {"tx_frames", bc.tx_frames},
@@ -160,6 +209,8 @@ int main(int argc, char** argv) {
   app.add_option("--controller", o.controller,
                  "lqr, pid, switching or weighted (overrides rt.controller)")
       ->check(CLI::IsMember({"lqr", "pid", "switching", "weighted"}));
+  app.add_flag("--commands", o.commands,
+               "accept rt/balancer/command (overrides telemetry.commands.enabled)");
   CLI11_PARSE(app, argc, argv);
   auto log = spdlog::stderr_color_mt("balancerd");  // stdout carries the JSON summary
   try {

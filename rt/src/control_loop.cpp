@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <ctime>
+#include <stdexcept>
 
 #include "balancer/config/controllers.hpp"
 #include "balancer/rt/cyclic.hpp"
@@ -29,18 +30,38 @@ const char* to_string(LoopState s) noexcept {
       return "fault";
     case LoopState::kFallen:
       return "fallen";
+    case LoopState::kDisarmed:
+      return "disarmed";
+    case LoopState::kEstop:
+      return "estop";
   }
   return "?";
 }
 
-ControlLoop::ControlLoop(const Config& c, LoopDevices d, Controller& controller, LogRing& log)
-    : c_(c), d_(d), controller_(controller), log_(log), estimator_(c.estimation) {}
+ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
+                         Telemetry* telemetry, const CyclicStats* timing)
+    : c_(c),
+      d_(d),
+      controllers_(controllers.by_kind),
+      active_(controllers.active),
+      log_(log),
+      telemetry_(telemetry),
+      timing_(timing),
+      estimator_(c.estimation) {
+  for (const ControllerKind k : kAllControllers) {
+    if (controllers_[static_cast<std::size_t>(k)] == nullptr)
+      throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
+  }
+  if (!c.telemetry.start_armed) state_ = LoopState::kDisarmed;
+}
 
 void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
   if (!log_.push({t, e, a, x})) ++stats_.log_dropped;
 }
 
 void ControlLoop::send_stop() noexcept {
+  out_ = ControlOutput{};
+  duty_ = 0.0;
   if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
   if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
 }
@@ -88,7 +109,59 @@ bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noex
   return fresh;
 }
 
+bool ControlLoop::armed() const noexcept {
+  return state_ != LoopState::kDisarmed && state_ != LoopState::kEstop &&
+         state_ != LoopState::kFallen;
+}
+
 void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+  if (stats_.cycles == 0) first_cycle_ns_ = last_diagnostics_ns_ = mono_ns;
+  apply_commands(mono_ns);
+  control(mono_ns, real_ns);
+  if (telemetry_ != nullptr) publish(mono_ns, real_ns);
+}
+
+void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {
+  if (telemetry_ == nullptr) return;
+  if (telemetry_->estop.exchange(false, std::memory_order_acq_rel))
+    apply({CommandKind::kEstop, active_}, mono_ns);
+  LoopCommand cmd;
+  while (telemetry_->commands.pop(cmd)) apply(cmd, mono_ns);
+}
+
+void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
+  ++stats_.commands_applied;
+  switch (cmd.kind) {
+    case CommandKind::kArm:
+      if (armed()) {
+        log(mono_ns, LoopEvent::kArmed, 0);
+      } else {
+        state_ = LoopState::kWaiting;  // warm-up again once every device is fresh
+        log(mono_ns, LoopEvent::kArmed, 1);
+      }
+      return;
+    case CommandKind::kDisarm:
+      if (state_ != LoopState::kEstop) {  // an e-stop stays latched until armed
+        state_ = LoopState::kDisarmed;
+        log(mono_ns, LoopEvent::kDisarmed);
+      }
+      return;
+    case CommandKind::kEstop:
+      state_ = LoopState::kEstop;
+      send_stop();
+      log(mono_ns, LoopEvent::kEmergencyStop);
+      return;
+    case CommandKind::kSelectController:
+      if (cmd.controller != active_) {
+        active_ = cmd.controller;
+        controllers_[static_cast<std::size_t>(active_)]->reset();  // no stale integrator
+      }
+      log(mono_ns, LoopEvent::kControllerSelected, static_cast<std::int64_t>(active_));
+      return;
+  }
+}
+
+void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   ++stats_.cycles;
   // 1. Everything received since the last cycle.
   std::array<RxFrame, SocketCanBus::kMaxBatch> rx;
@@ -115,7 +188,7 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     ++encoder_failures_;
   }
 
-  if (state_ == LoopState::kFallen) {
+  if (!armed()) {  // fallen, disarmed or e-stopped: zero duty every cycle
     send_stop();
     return;
   }
@@ -160,7 +233,7 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     if (mono_ns - warmup_start_ns_ >= seconds_to_ns(c_.rt.estimator_warmup_s)) {
       state_ = LoopState::kBalancing;
       balancing_start_ns_ = mono_ns;
-      controller_.reset();
+      controllers_[static_cast<std::size_t>(active_)]->reset();
       log(mono_ns, LoopEvent::kBalancing);
     }
     return;
@@ -172,9 +245,12 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     return;
   }
   // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
-  const ControlOutput out = controller_.step(control_input(estimate_));
+  const ControlOutput out =
+      controllers_[static_cast<std::size_t>(active_)]->step(control_input(estimate_));
   const double battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
   const double duty = battery_V > 1.0 ? out.voltage_V / battery_V : 0.0;
+  out_ = out;
+  duty_ = duty;
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
   const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty));
   stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
@@ -188,6 +264,74 @@ void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     stats_.tilt_min_rad = std::min(stats_.tilt_min_rad, estimate_.tilt_rad);
     stats_.tilt_max_rad = std::max(stats_.tilt_max_rad, estimate_.tilt_rad);
   }
+}
+
+void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+  Telemetry& t = *telemetry_;
+  const DevicesConfig& dc = c_.devices;
+  if ((stats_.cycles - 1) % static_cast<std::uint64_t>(t.state_decimation) == 0) {
+    StateSample s;
+    s.stamp_ns = mono_ns;
+    s.sequence = state_sequence_++;
+    s.tilt_rad = estimate_.tilt_rad;
+    s.tilt_rate_rad_s = estimate_.tilt_rate_rad_s;
+    s.wheel_rad = estimate_.wheel_rad;
+    s.wheel_rate_rad_s = estimate_.wheel_rate_rad_s;
+    s.motor_rad = motor_angle_rad_;
+    s.backlash_mode = estimate_.backlash.backlash_mode;
+    s.backlash_rad = estimate_.backlash.backlash_rad;
+    s.tilt_weight = out_.backlash_weight;
+    s.controller = static_cast<std::uint8_t>(active_);
+    s.law = static_cast<std::uint8_t>(out_.law);
+    s.loop_state = static_cast<std::uint8_t>(state_);
+    s.voltage_cmd_V = out_.voltage_V;
+    s.duty_left = dc.left_sign * duty_;
+    s.duty_right = dc.right_sign * duty_;
+    s.current_left_A = d_.left.status().current_A;
+    s.current_right_A = d_.right.status().current_A;
+    s.battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
+    t.state.push(s);
+  }
+  if (stats_.cycles % static_cast<std::uint64_t>(t.diagnostics_every) != 0) return;
+  DiagnosticsSample g;
+  g.stamp_ns = mono_ns;
+  g.sequence = diagnostics_sequence_++;
+  g.loop_state = static_cast<std::uint8_t>(state_);
+  g.cycles = stats_.cycles;
+  const double elapsed = (mono_ns - first_cycle_ns_) * 1e-9;
+  g.rate_hz = elapsed > 0.0 ? (stats_.cycles - 1) / elapsed : 0.0;
+  if (timing_ != nullptr) {  // percentiles since start; cheap: the walk stops at the percentile
+    g.overruns = timing_->overruns;
+    g.latency_p50_us = timing_->wake.percentile_us(0.5);
+    g.latency_p99_us = timing_->wake.percentile_us(0.99);
+    g.latency_max_us = timing_->wake.max_us();
+    g.compute_p50_us = timing_->compute.percentile_us(0.5);
+    g.compute_p99_us = timing_->compute.percentile_us(0.99);
+    g.compute_max_us = timing_->compute.max_us();
+  }
+  const auto age = [real_ns](std::int64_t t_ns) {
+    return t_ns == 0 ? -1.0 : (real_ns - t_ns) * 1e-9;
+  };
+  g.imu_age_s = age(d_.imu.rate_time_ns());
+  g.left_status_age_s = age(d_.left.status().last_status_ns);
+  g.right_status_age_s = age(d_.right.status().last_status_ns);
+  g.encoder_failures = static_cast<std::uint32_t>(encoder_failures_);
+  g.encoder_parity_errors = d_.encoder.counters().parity_errors;
+  const CanCounters& cc = d_.bus.counters();
+  g.can_rx_frames = cc.rx_frames;
+  g.can_tx_frames = cc.tx_frames;
+  g.can_kernel_drops = cc.kernel_drops;
+  g.can_tx_enobufs = cc.tx_enobufs;
+  g.can_error_frames = d_.bus.errors().error_frames;
+  g.can_error_level = static_cast<std::uint8_t>(d_.bus.errors().level);
+  const std::uint64_t bits = d_.bus.load().bits();
+  const double window = (mono_ns - last_diagnostics_ns_) * 1e-9;
+  g.bus_load =
+      window > 0.0 ? (bits - last_bus_bits_) / (d_.bus.load().bitrate_bps() * window) : 0.0;
+  last_bus_bits_ = bits;
+  last_diagnostics_ns_ = mono_ns;
+  g.log_records_dropped = stats_.log_dropped;
+  t.diagnostics.push(g);
 }
 
 }  // namespace balancer

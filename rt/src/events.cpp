@@ -4,9 +4,58 @@
 
 #include <chrono>
 
+#include "balancer/config/controllers.hpp"
+
 namespace balancer {
 
-LogThread::LogThread(LogRing& ring, spdlog::logger& logger) : ring_(ring), logger_(logger) {
+EventText describe(const LogRecord& r) {
+  switch (r.event) {
+    case LoopEvent::kSensorsFresh:
+      return {"all devices fresh: estimator warm-up, motors held at zero duty", false};
+    case LoopEvent::kBalancing:
+      return {"balancing", false};
+    case LoopEvent::kResumed:
+      return {fmt::format("devices fresh again after {} us: balancing resumed", r.a), false};
+    case LoopEvent::kImuStale:
+      return {fmt::format("IMU stale ({} us since the last angular rate): stop commands", r.a),
+              true};
+    case LoopEvent::kEncoderStale:
+      return {fmt::format("encoder stale ({} failed reads in a row): stop commands", r.a), true};
+    case LoopEvent::kMotorStale:
+      return {fmt::format("{} motor status stale ({:.3f} s): stop commands",
+                          r.a == 0 ? "left" : "right", r.x),
+              true};
+    case LoopEvent::kFell:
+      return {fmt::format("fell: tilt {:.3f} rad; motors stopped", r.x), true};
+    case LoopEvent::kOverrun:
+      return {fmt::format("overruns: {} cycle(s) missed since the last report", r.a), true};
+    case LoopEvent::kCanErrorLevel:
+      return {fmt::format("CAN controller state changed to level {}", r.a), true};
+    case LoopEvent::kStopSent:
+      return {fmt::format("stop commands sent ({} frames)", r.a), false};
+    case LoopEvent::kStarted:
+      return {fmt::format("balancerd started (state every {} cycle(s))", r.a), false};
+    case LoopEvent::kStopping:
+      return {"balancerd stopping: zero duty", false};
+    case LoopEvent::kArmed:
+      return {r.a ? "armed: balancing once all devices are fresh" : "arm: already armed", false};
+    case LoopEvent::kDisarmed:
+      return {"disarmed: zero duty until armed", false};
+    case LoopEvent::kEmergencyStop:
+      return {"EMERGENCY STOP: zero duty, latched until armed", true};
+    case LoopEvent::kControllerSelected:
+      return {fmt::format("controller {} selected", to_string(static_cast<ControllerKind>(r.a))),
+              false};
+    case LoopEvent::kCommandRejected:
+      return {fmt::format("command {} rejected", r.a), true};
+    case LoopEvent::kCommandQueueFull:
+      return {fmt::format("command {} rejected: the loop's command queue is full", r.a), true};
+  }
+  return {fmt::format("event {}", static_cast<int>(r.event)), true};
+}
+
+LogThread::LogThread(LogRing& ring, spdlog::logger& logger, Sink sink)
+    : ring_(ring), logger_(logger), sink_(std::move(sink)) {
   thread_ = std::thread([this] {
     while (running_.load(std::memory_order_relaxed)) {
       drain();
@@ -24,40 +73,15 @@ LogThread::~LogThread() {
 void LogThread::drain() noexcept {
   LogRecord r;
   while (ring_.pop(r)) {
-    const double t = r.time_ns * 1e-9;
-    switch (r.event) {
-      case LoopEvent::kSensorsFresh:
-        logger_.info("[{:.3f}] all devices fresh: estimator warm-up, motors held at zero duty", t);
-        break;
-      case LoopEvent::kBalancing:
-        logger_.info("[{:.3f}] balancing", t);
-        break;
-      case LoopEvent::kResumed:
-        logger_.info("[{:.3f}] devices fresh again after {} us: balancing resumed", t, r.a);
-        break;
-      case LoopEvent::kImuStale:
-        logger_.warn("[{:.3f}] IMU stale ({} us since the last angular rate): stop commands", t,
-                     r.a);
-        break;
-      case LoopEvent::kEncoderStale:
-        logger_.warn("[{:.3f}] encoder stale ({} failed reads in a row): stop commands", t, r.a);
-        break;
-      case LoopEvent::kMotorStale:
-        logger_.warn("[{:.3f}] {} motor status stale ({:.3f} s): stop commands", t,
-                     r.a == 0 ? "left" : "right", r.x);
-        break;
-      case LoopEvent::kFell:
-        logger_.error("[{:.3f}] fell: tilt {:.3f} rad; motors stopped", t, r.x);
-        break;
-      case LoopEvent::kOverrun:
-        logger_.warn("[{:.3f}] overruns: {} cycle(s) missed since the last report", t, r.a);
-        break;
-      case LoopEvent::kCanErrorLevel:
-        logger_.warn("[{:.3f}] CAN controller state changed to level {}", t, r.a);
-        break;
-      case LoopEvent::kStopSent:
-        logger_.info("[{:.3f}] stop commands sent ({} frames)", t, r.a);
-        break;
+    try {
+      const EventText e = describe(r);
+      if (e.warning) {
+        logger_.warn("[{:.3f}] {}", r.time_ns * 1e-9, e.text);
+      } else {
+        logger_.info("[{:.3f}] {}", r.time_ns * 1e-9, e.text);
+      }
+      if (sink_) sink_(r, e);
+    } catch (...) {  // a log line that cannot be formatted must not end the process
     }
   }
 }

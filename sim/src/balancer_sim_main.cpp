@@ -99,7 +99,7 @@ int run(const Options& o, spdlog::logger& log) {
   if (!o.truth_csv.empty()) {
     truth.open(o.truth_csv);
     if (!truth) throw std::runtime_error(o.truth_csv + ": cannot write");
-    truth << "t_s,tilt_rad,tilt_rate_rad_s,wheel_rad,motor_rad,voltage_V\n";
+    truth << "t_s,tilt_rad,tilt_rate_rad_s,wheel_rad,motor_rad,voltage_V,mono_ns\n";
   }
   log.info(
       "robot on {} (VESC {} and {}, IMU SA {}), encoder on {}; held at {:.3f} rad until the motors "
@@ -128,12 +128,19 @@ int run(const Options& o, spdlog::logger& log) {
   double tilt_min = 0.0, tilt_max = 0.0;
   bool tilt_seen = false;
   std::uint64_t sim_cycles = 0;
+  std::int64_t max_lag_ns = 0;
+  std::uint64_t late_cycles = 0;  ///< woke more than one period after the deadline
   double last_V = 0.0;
   while (!g_stop.load()) {
     deadline += static_cast<std::int64_t>(period * 1e9);
     timespec ts{static_cast<time_t>(deadline / 1000000000LL),
                 static_cast<long>(deadline % 1000000000LL)};
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    const std::int64_t woke = now_ns();
+    // A simulator that cannot keep up runs its physics late: the robot it plays is then not
+    // the one balancerd sees in real time. Measured, reported, never hidden.
+    max_lag_ns = std::max(max_lag_ns, woke - deadline);
+    if (woke - deadline > static_cast<std::int64_t>(period * 1e9)) ++late_cycles;
     const double t = (deadline - start) * 1e-9;
     if (o.duration_s > 0.0 && t > o.duration_s) break;
     ++sim_cycles;
@@ -222,12 +229,14 @@ int run(const Options& o, spdlog::logger& log) {
     }
     if (truth.is_open()) {
       truth << t << ',' << s.tilt_rad << ',' << s.tilt_rate_rad_s << ',' << s.wheel_rad << ','
-            << s.motor_rad << ',' << last_V << '\n';
+            << s.motor_rad << ',' << last_V << ',' << woke << '\n';
     }
   }
   const double elapsed = (now_ns() - start) * 1e-9;
   nlohmann::json j;
   j["sim_cycles"] = sim_cycles;
+  j["max_lag_s"] = max_lag_ns * 1e-9;
+  j["late_cycles"] = late_cycles;
   j["released_at_s"] = released_at;
   j["fell"] = fell;
   j["tilt_p2p_rad"] = tilt_seen ? tilt_max - tilt_min : 0.0;
@@ -267,7 +276,9 @@ int main(int argc, char** argv) {
   app.add_option("--push", o.pushes,
                  "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)");
   app.add_option("--summary-json", o.summary_json, "write the exit summary to FILE");
-  app.add_option("--truth-csv", o.truth_csv, "write the model's state every millisecond to FILE");
+  app.add_option("--truth-csv", o.truth_csv,
+                 "write the model's state every millisecond to FILE (mono_ns: when that step ran, "
+                 "CLOCK_MONOTONIC like balancerd's stamps)");
   CLI11_PARSE(app, argc, argv);
   auto log = spdlog::stderr_color_mt("balancer-sim");
   try {

@@ -84,6 +84,20 @@ struct RtConfig {
   double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
 };
 
+/// balancerd's DDS telemetry and commands (rt/balancer/...).
+struct TelemetryConfig {
+  bool enabled = true;
+  int domain_id = 0;
+  std::string cyclone_config;  ///< Cyclone XML (relative to the robot's file); "": CYCLONEDDS_URI
+  int state_decimation = 1;    ///< publish the state every Nth cycle
+  double diagnostics_rate_hz = 10.0;
+  /// The publisher thread: 0 SCHED_OTHER; 1..rt.priority-1 SCHED_FIFO, so that other programs on
+  /// the robot cannot starve telemetry and commands (the loop still preempts it).
+  int publisher_priority = 0;
+  bool commands_enabled = false;  ///< accept rt/balancer/command at all
+  bool start_armed = true;        ///< false: wait for an arm command before balancing
+};
+
 struct Config {
   std::string source;  ///< the file it came from, for messages
   RobotParams robot;
@@ -94,6 +108,7 @@ struct Config {
   SimulationConfig simulation;
   DevicesConfig devices;
   RtConfig rt;
+  TelemetryConfig telemetry;
 };
 
 /// Set-up. Throws std::runtime_error naming the file and the key that is missing, of the wrong

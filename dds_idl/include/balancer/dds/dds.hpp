@@ -28,15 +28,23 @@ inline constexpr const char* kLoopbackConfig = BALANCER_DDS_LOOPBACK_CONFIG;
 /// participant. Throws std::runtime_error if the file does not exist.
 void use_config_file(const std::string& path);
 
+/// Collect written samples until Writer::flush (for the whole process): one packet for several
+/// samples instead of one each. Every writer must then be flushed after writing.
+inline void use_write_batching() noexcept {
+  dds_write_set_batch(true);
+}
+
 struct Qos {
   bool reliable = false;
   bool transient_local = false;
-  int depth = 1;  ///< keep-last depth
+  int depth = 1;  ///< keep-last depth; 0: keep all
 };
-inline constexpr Qos kStateQos{false, false, 16};     ///< best effort, keep last
+/// Best effort, keep last; the depth is the reader's: a recorder stalled for up to a second at
+/// 1 kHz loses nothing.
+inline constexpr Qos kStateQos{false, false, 1024};
 inline constexpr Qos kDiagnosticsQos{true, true, 1};  ///< late subscribers get the last one
 inline constexpr Qos kEventsQos{true, false, 64};
-inline constexpr Qos kCommandQos{true, false, 8};
+inline constexpr Qos kCommandQos{true, false, 0};  ///< keep all: no command is overwritten
 
 class Participant {
  public:
@@ -75,6 +83,12 @@ class Writer {
       : e_(p, type, topic, q, true) {}
   /// Non-RT thread. False (counted by the caller) when Cyclone refuses the sample.
   bool write(const T& sample) noexcept { return dds_write(e_.handle(), &sample) == DDS_RETCODE_OK; }
+  /// Set-up/tools: wait until every matched reliable reader acknowledged what was written.
+  [[nodiscard]] bool wait_for_acks(std::chrono::milliseconds t) const noexcept {
+    return dds_wait_for_acks(e_.handle(), DDS_MSECS(t.count())) == DDS_RETCODE_OK;
+  }
+  /// With batching on (use_write_batching), sends what write() has collected.
+  void flush() noexcept { dds_write_flush(e_.handle()); }
   [[nodiscard]] bool wait_for_match(std::chrono::milliseconds t) const {
     return e_.wait_for_match(t);
   }

@@ -2,17 +2,21 @@
 // One 1 kHz cycle of balancerd: read everything received, estimate, control, send both motor
 // commands, account. Devices and controller are built by the caller; the loop owns no I/O set-up.
 
+#include <array>
 #include <cstdint>
 
 #include "balancer/config/config.hpp"
+#include "balancer/config/controllers.hpp"
 #include "balancer/control/controller.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/j1939_imu_driver.hpp"
 #include "balancer/drivers/motor_driver.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/estimation/state_estimator.hpp"
+#include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/events.hpp"
 #include "balancer/rt/latency_histogram.hpp"
+#include "balancer/rt/telemetry.hpp"
 
 namespace balancer {
 
@@ -24,7 +28,22 @@ struct LoopDevices {
   As5047pEncoder& encoder;
 };
 
-enum class LoopState : std::uint8_t { kWaiting, kWarmup, kBalancing, kFault, kFallen };
+/// Every controller the loop can switch to live, by ControllerKind, and the one that starts.
+struct LoopControllers {
+  std::array<Controller*, 4> by_kind{};  ///< none may be null
+  ControllerKind active = ControllerKind::kWeighted;
+};
+
+/// The numbers are State_.loop_state (dds_idl/msg/State.msg): append, never renumber.
+enum class LoopState : std::uint8_t {
+  kWaiting,    ///< armed, waiting for every device to be fresh
+  kWarmup,     ///< estimator converging, zero duty
+  kBalancing,  ///< the controller drives the motors
+  kFault,      ///< stale data: zero duty
+  kFallen,     ///< tilt beyond rt.fall_tilt_rad: zero duty until armed again
+  kDisarmed,   ///< disarm command (or telemetry.commands.start_armed false): zero duty
+  kEstop,      ///< emergency stop: zero duty, latched until armed
+};
 [[nodiscard]] const char* to_string(LoopState s) noexcept;
 
 struct LoopStats {
@@ -35,6 +54,7 @@ struct LoopStats {
   std::uint64_t unknown_frames = 0;  ///< received frames no device claimed
   std::uint64_t send_failures = 0;
   std::uint64_t log_dropped = 0;
+  std::uint64_t commands_applied = 0;
   double tilt_min_rad = 0.0;  ///< estimated, balancing, after the first second
   double tilt_max_rad = 0.0;
   bool tilt_seen = false;
@@ -43,8 +63,11 @@ struct LoopStats {
 
 class ControlLoop {
  public:
-  /// Set-up. The controller and estimator are used as they are in the lab.
-  ControlLoop(const Config& c, LoopDevices d, Controller& controller, LogRing& log);
+  /// Set-up; throws std::invalid_argument if a controller is missing. The controllers and the
+  /// estimator are used as they are in the lab. With `telemetry` the loop publishes its state and
+  /// diagnostics (timing from `timing`, if given) and takes commands; without, it never looks.
+  ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
+              Telemetry* telemetry = nullptr, const CyclicStats* timing = nullptr);
 
   /// Realtime, noexcept, allocation-free. Times: CLOCK_MONOTONIC and CLOCK_REALTIME (the clock
   /// of the kernel's receive timestamps) at the start of the cycle.
@@ -57,16 +80,25 @@ class ControlLoop {
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const EstimatedState& estimate() const noexcept { return estimate_; }
   [[nodiscard]] bool fell() const noexcept { return state_ == LoopState::kFallen; }
+  [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
 
  private:
+  void control(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  void apply_commands(std::int64_t mono_ns) noexcept;
+  void apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept;
+  void publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  [[nodiscard]] bool armed() const noexcept;
   void log(std::int64_t t, LoopEvent e, std::int64_t a = 0, double x = 0.0) noexcept;
   bool devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
   void send_stop() noexcept;
 
   const Config& c_;
   LoopDevices d_;
-  Controller& controller_;
+  std::array<Controller*, 4> controllers_;
+  ControllerKind active_;
   LogRing& log_;
+  Telemetry* telemetry_;
+  const CyclicStats* timing_;
   StateEstimator estimator_;
   EstimatedState estimate_;
   LoopState state_ = LoopState::kWaiting;
@@ -82,6 +114,15 @@ class ControlLoop {
   std::int64_t fault_start_ns_ = 0;
   std::int64_t overruns_unlogged_ = 0;
   std::int64_t last_overrun_log_ns_ = 0;
+  // What the motors were last told, for the state sample.
+  ControlOutput out_;
+  double duty_ = 0.0;
+  // Telemetry bookkeeping.
+  std::uint64_t state_sequence_ = 0;
+  std::uint64_t diagnostics_sequence_ = 0;
+  std::int64_t first_cycle_ns_ = 0;
+  std::int64_t last_diagnostics_ns_ = 0;
+  std::uint64_t last_bus_bits_ = 0;
 };
 
 }  // namespace balancer

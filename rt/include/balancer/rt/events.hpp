@@ -1,9 +1,12 @@
 #pragma once
 // What the RT thread tells the log: fixed-size records through an SPSC ring, formatted and
-// written by spdlog on a non-RT thread.
+// written by spdlog on a non-RT thread, and published as rt/balancer/events when telemetry is on.
+// The event numbers are the Event_ kinds of dds_idl/msg/Event.msg: append, never renumber.
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
+#include <string>
 #include <thread>
 
 #include "balancer/rt/spsc_ring.hpp"
@@ -25,6 +28,14 @@ enum class LoopEvent : std::uint8_t {
   kOverrun,        ///< a = cycles missed since the last such record (at most one a second)
   kCanErrorLevel,  ///< a = CanErrorState::Level
   kStopSent,       ///< a = stop frames sent
+  kStarted,        ///< balancerd is up (publisher thread; a = state decimation)
+  kStopping,       ///< balancerd is shutting down (publisher thread)
+  kArmed,          ///< arm command applied; a = 0 if it was armed already
+  kDisarmed,       ///< disarm command: zero duty until armed
+  kEmergencyStop,  ///< e-stop command: zero duty, latched until armed
+  kControllerSelected,  ///< a = ControllerKind now driving the motors
+  kCommandRejected,     ///< publisher thread: a = the command's sequence number; text says why
+  kCommandQueueFull,    ///< publisher thread: a valid command the RT thread could not take yet
 };
 
 struct LogRecord {
@@ -34,12 +45,22 @@ struct LogRecord {
   double x;
 };
 
+/// Human-readable text of a record (the log line and the Event_ text) and whether it is a
+/// warning or worse. Not realtime (formats a string).
+struct EventText {
+  std::string text;
+  bool warning = false;
+};
+[[nodiscard]] EventText describe(const LogRecord& r);
+
 using LogRing = SpscRing<LogRecord, 1024>;
 
-/// Drains the ring every 10 ms into an spdlog logger. Start after set-up, stop before exit.
+/// Drains the ring every 10 ms into an spdlog logger and, if given, an event sink (the DDS
+/// publisher). Start after set-up, stop before exit.
 class LogThread {
  public:
-  LogThread(LogRing& ring, spdlog::logger& logger);
+  using Sink = std::function<void(const LogRecord&, const EventText&)>;
+  LogThread(LogRing& ring, spdlog::logger& logger, Sink sink = {});
   ~LogThread();
   LogThread(const LogThread&) = delete;
   LogThread& operator=(const LogThread&) = delete;
@@ -48,6 +69,7 @@ class LogThread {
  private:
   LogRing& ring_;
   spdlog::logger& logger_;
+  Sink sink_;
   std::atomic<bool> running_{true};
   std::thread thread_;
 };

@@ -1,0 +1,77 @@
+#pragma once
+// What the RT thread hands to the telemetry publisher and receives from it. No DDS here: the loop
+// only fills fixed-size samples into lock-free rings and reads commands from one; the publisher
+// thread (telemetry_publisher.hpp) does everything else.
+
+#include <atomic>
+#include <cstdint>
+
+#include "balancer/config/controllers.hpp"
+#include "balancer/rt/latest_ring.hpp"
+#include "balancer/rt/spsc_ring.hpp"
+
+namespace balancer {
+
+/// One cycle's state (rt/balancer/state). Field meanings: dds_idl/msg/State.msg.
+struct StateSample {
+  std::int64_t stamp_ns = 0;   ///< CLOCK_MONOTONIC at the start of the cycle
+  std::uint64_t sequence = 0;  ///< consecutive per published sample, whatever the decimation
+  double tilt_rad = 0.0;
+  double tilt_rate_rad_s = 0.0;
+  double wheel_rad = 0.0;
+  double wheel_rate_rad_s = 0.0;
+  double motor_rad = 0.0;
+  bool backlash_mode = false;
+  double backlash_rad = 0.0;
+  double tilt_weight = 0.0;
+  std::uint8_t controller = 0;  ///< ControllerKind
+  std::uint8_t law = 0;         ///< ControlLaw
+  std::uint8_t loop_state = 0;  ///< LoopState
+  double voltage_cmd_V = 0.0;
+  double duty_left = 0.0;
+  double duty_right = 0.0;
+  double current_left_A = 0.0;
+  double current_right_A = 0.0;
+  double battery_V = 0.0;
+};
+
+/// About 10 Hz (rt/balancer/diagnostics). Percentiles are since start; bus load over the last
+/// interval. Field meanings: dds_idl/msg/Diagnostics.msg.
+struct DiagnosticsSample {
+  std::int64_t stamp_ns = 0;
+  std::uint64_t sequence = 0;
+  std::uint8_t loop_state = 0;
+  std::uint64_t cycles = 0;
+  std::uint64_t overruns = 0;
+  double rate_hz = 0.0;
+  double latency_p50_us = 0.0, latency_p99_us = 0.0, latency_max_us = 0.0;
+  double compute_p50_us = 0.0, compute_p99_us = 0.0, compute_max_us = 0.0;
+  double imu_age_s = 0.0, left_status_age_s = 0.0, right_status_age_s = 0.0;
+  std::uint32_t encoder_failures = 0;
+  std::uint64_t encoder_parity_errors = 0;
+  std::uint64_t can_rx_frames = 0, can_tx_frames = 0, can_kernel_drops = 0, can_tx_enobufs = 0;
+  std::uint64_t can_error_frames = 0;
+  std::uint8_t can_error_level = 0;
+  double bus_load = 0.0;
+  std::uint64_t log_records_dropped = 0;
+};
+
+/// A validated command on its way to the RT thread (the publisher rejects anything else).
+enum class CommandKind : std::uint8_t { kArm, kDisarm, kEstop, kSelectController };
+struct LoopCommand {
+  CommandKind kind = CommandKind::kArm;
+  ControllerKind controller = ControllerKind::kLqr;  ///< with kSelectController
+};
+
+/// Shared by the RT thread (producer of samples, consumer of commands) and the publisher thread.
+struct Telemetry {
+  LatestRing<StateSample, 512> state;  ///< a full ring drops the oldest, counted by the reader
+  LatestRing<DiagnosticsSample, 8> diagnostics;
+  SpscRing<LoopCommand, 16> commands;
+  /// E-stop does not queue: a flag the RT thread reads every cycle, so it cannot be lost.
+  std::atomic<bool> estop{false};
+  int state_decimation = 1;     ///< publish every Nth cycle's state
+  int diagnostics_every = 100;  ///< cycles between diagnostics samples
+};
+
+}  // namespace balancer

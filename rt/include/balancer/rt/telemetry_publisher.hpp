@@ -1,0 +1,80 @@
+#pragma once
+// balancerd's DDS side: a non-RT thread that drains the loop's telemetry rings into the
+// rt/balancer/{state,diagnostics} writers, publishes events, and (if enabled) takes commands from
+// rt/balancer/command, validates them and hands the valid ones to the RT thread.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "balancer/config/config.hpp"
+#include "balancer/dds/dds.hpp"
+#include "balancer/rt/events.hpp"
+#include "balancer/rt/telemetry.hpp"
+
+namespace spdlog {
+class logger;
+}
+
+namespace balancer {
+
+/// A received command checked field by field: what to apply, or why not.
+struct CommandCheck {
+  bool accepted = false;
+  LoopCommand command;
+  std::string note;  ///< the reason when rejected; a remark when accepted (e-stop with junk)
+};
+/// E-stop is accepted whatever else the sample holds; everything else must be exact.
+[[nodiscard]] CommandCheck check_command(const balancer_msg_dds__Command_& c);
+
+struct PublisherCounters {
+  std::uint64_t state_written = 0;
+  std::uint64_t state_dropped = 0;  ///< overwritten in the ring before the publisher got to them
+  std::uint64_t diagnostics_written = 0;
+  std::uint64_t events_written = 0;
+  std::uint64_t write_failures = 0;  ///< samples Cyclone refused
+  std::uint64_t commands_received = 0;
+  std::uint64_t commands_rejected = 0;
+};
+
+class TelemetryPublisher {
+ public:
+  /// Set-up: the participant on c.domain_id (Cyclone configured by c.cyclone_config, if set), the
+  /// writers, the command reader if c.commands_enabled, and the thread. Throws what DDS refused.
+  TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, spdlog::logger& log);
+  ~TelemetryPublisher();
+  TelemetryPublisher(const TelemetryPublisher&) = delete;
+  TelemetryPublisher& operator=(const TelemetryPublisher&) = delete;
+
+  /// Any non-RT thread (the log thread's sink): one Event_ sample.
+  void publish_event(const LogRecord& r, const EventText& e) noexcept;
+  /// Publishes what is left and a stopping event, then ends the thread. Idempotent.
+  void stop() noexcept;
+  [[nodiscard]] PublisherCounters counters() const;
+
+ private:
+  void run() noexcept;
+  void drain() noexcept;
+  void take_commands() noexcept;
+  void event_now(LoopEvent kind, std::int64_t value, const std::string& text) noexcept;
+
+  Telemetry& t_;
+  const TelemetryConfig c_;
+  spdlog::logger& log_;
+  dds::Participant participant_;
+  dds::Writer<balancer_msg_dds__State_> state_;
+  dds::Writer<balancer_msg_dds__Diagnostics_> diagnostics_;
+  dds::Writer<balancer_msg_dds__Event_> events_;
+  std::unique_ptr<dds::Reader<balancer_msg_dds__Command_>> commands_;
+  std::atomic<std::uint64_t> event_sequence_{0};
+  std::mutex events_mutex_;            // write + flush of one event stay together
+  mutable std::mutex counters_mutex_;  // never taken by the RT thread
+  PublisherCounters counters_;
+  std::atomic<bool> running_{true};
+  std::thread thread_;
+};
+
+}  // namespace balancer

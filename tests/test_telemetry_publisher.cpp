@@ -1,0 +1,229 @@
+// balancerd's publisher thread against DDS peers on loopback in the same process: what the loop
+// pushes arrives field by field, commands are validated before the loop sees them, and every
+// rejection is an event. The .msg contract's constants match the C++ enumerations.
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <thread>
+
+#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/telemetry_publisher.hpp"
+
+namespace balancer {
+namespace {
+
+using namespace std::chrono_literals;
+
+balancer_msg_dds__Command_ command(std::uint8_t kind, const char* controller = "") {
+  balancer_msg_dds__Command_ c{};
+  c.sequence_number = 7;
+  c.command = kind;
+  std::strncpy(c.controller, controller, sizeof c.controller - 1);
+  return c;
+}
+
+TEST(CheckCommand, AcceptsExactlyTheDocumentedCommands) {
+  EXPECT_TRUE(check_command(command(0)).accepted);
+  EXPECT_EQ(check_command(command(0)).command.kind, CommandKind::kArm);
+  EXPECT_EQ(check_command(command(1)).command.kind, CommandKind::kDisarm);
+  const CommandCheck sel = check_command(command(3, "pid"));
+  ASSERT_TRUE(sel.accepted);
+  EXPECT_EQ(sel.command.kind, CommandKind::kSelectController);
+  EXPECT_EQ(sel.command.controller, ControllerKind::kPid);
+  EXPECT_EQ(check_command(command(3, "weighted")).command.controller, ControllerKind::kWeighted);
+}
+
+TEST(CheckCommand, RejectsWithAReason) {
+  const CommandCheck unknown = check_command(command(9));
+  EXPECT_FALSE(unknown.accepted);
+  EXPECT_NE(unknown.note.find("unknown command 9"), std::string::npos) << unknown.note;
+  const CommandCheck bad_name = check_command(command(3, "fast"));
+  EXPECT_FALSE(bad_name.accepted);
+  EXPECT_NE(bad_name.note.find("fast"), std::string::npos) << bad_name.note;
+  EXPECT_FALSE(check_command(command(3, "")).accepted);
+  EXPECT_FALSE(check_command(command(0, "lqr")).accepted) << "arm takes no controller";
+  balancer_msg_dds__Command_ unterminated = command(3);
+  std::memset(unterminated.controller, 'x', sizeof unterminated.controller);
+  EXPECT_FALSE(check_command(unterminated).accepted);
+}
+
+TEST(CheckCommand, EstopIsHonouredEvenWithJunkInTheOtherFields) {
+  balancer_msg_dds__Command_ c = command(2);
+  std::memset(c.controller, 'x', sizeof c.controller);
+  const CommandCheck r = check_command(c);
+  EXPECT_TRUE(r.accepted);
+  EXPECT_EQ(r.command.kind, CommandKind::kEstop);
+  EXPECT_FALSE(r.note.empty());
+}
+
+// NAME=value constants of a .msg file.
+std::map<std::string, int> msg_constants(const std::string& file) {
+  std::ifstream in(std::string(BALANCER_SOURCE_DIR "/dds_idl/msg/") + file);
+  EXPECT_TRUE(in) << file;
+  std::map<std::string, int> out;
+  const std::regex re(R"(^uint8 ([A-Z_]+)=(\d+)$)");
+  std::smatch m;
+  for (std::string line; std::getline(in, line);) {
+    if (std::regex_match(line, m, re)) out[m[1]] = std::stoi(m[2]);
+  }
+  return out;
+}
+
+TEST(MsgContract, ConstantsMatchTheEnumerations) {
+  const auto state = msg_constants("State.msg");
+  EXPECT_EQ(state.at("CONTROLLER_LQR"), static_cast<int>(ControllerKind::kLqr));
+  EXPECT_EQ(state.at("CONTROLLER_PID"), static_cast<int>(ControllerKind::kPid));
+  EXPECT_EQ(state.at("CONTROLLER_SWITCHING"), static_cast<int>(ControllerKind::kSwitching));
+  EXPECT_EQ(state.at("CONTROLLER_WEIGHTED"), static_cast<int>(ControllerKind::kWeighted));
+  EXPECT_EQ(state.at("LAW_BACKLASH"), static_cast<int>(ControlLaw::kBacklash));
+  EXPECT_EQ(state.at("LAW_BLENDED"), static_cast<int>(ControlLaw::kBlended));
+  EXPECT_EQ(state.at("STATE_BALANCING"), static_cast<int>(LoopState::kBalancing));
+  EXPECT_EQ(state.at("STATE_FALLEN"), static_cast<int>(LoopState::kFallen));
+  EXPECT_EQ(state.at("STATE_ESTOP"), static_cast<int>(LoopState::kEstop));
+  const auto event = msg_constants("Event.msg");
+  EXPECT_EQ(event.size(), 18u) << "one constant per LoopEvent";
+  EXPECT_EQ(event.at("SENSORS_FRESH"), static_cast<int>(LoopEvent::kSensorsFresh));
+  EXPECT_EQ(event.at("FELL"), static_cast<int>(LoopEvent::kFell));
+  EXPECT_EQ(event.at("EMERGENCY_STOP"), static_cast<int>(LoopEvent::kEmergencyStop));
+  EXPECT_EQ(event.at("COMMAND_REJECTED"), static_cast<int>(LoopEvent::kCommandRejected));
+  EXPECT_EQ(event.at("COMMAND_QUEUE_FULL"), static_cast<int>(LoopEvent::kCommandQueueFull));
+  const auto cmd = msg_constants("Command.msg");
+  EXPECT_EQ(cmd.at("ESTOP"), 2);
+  EXPECT_EQ(cmd.at("SELECT_CONTROLLER"), 3);
+}
+
+class Publisher : public ::testing::Test {
+ protected:
+  Publisher() {
+    config.domain_id = static_cast<int>(100 + getpid() % 100);
+    config.cyclone_config = dds::kLoopbackConfig;
+    config.commands_enabled = true;
+  }
+  TelemetryConfig config;
+  Telemetry telemetry;
+  std::shared_ptr<spdlog::logger> log =
+      std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+};
+
+template <typename T, typename Pred>
+bool take_until(dds::Reader<T>& r, Pred done, std::chrono::milliseconds timeout = 5s) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  T buf[64];
+  while (std::chrono::steady_clock::now() < end) {
+    const std::size_t n = r.take(std::span<T>(buf, 64));
+    for (std::size_t i = 0; i < n; ++i) {
+      if (done(buf[i])) return true;
+    }
+    std::this_thread::sleep_for(2ms);
+  }
+  return false;
+}
+
+TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
+  TelemetryPublisher pub(telemetry, config, *log);
+  dds::Participant peer(config.domain_id);
+  dds::Reader<balancer_msg_dds__State_> state(peer, &balancer_msg_dds__State__desc,
+                                              dds::kStateTopic, dds::kStateQos);
+  ASSERT_TRUE(state.wait_for_match(5s));
+  StateSample s;
+  s.stamp_ns = 99;
+  s.sequence = 5;
+  s.tilt_rad = 0.0625;
+  s.backlash_mode = true;
+  s.controller = 2;
+  s.loop_state = static_cast<std::uint8_t>(LoopState::kBalancing);
+  s.duty_right = -0.25;
+  s.battery_V = 11.5;
+  telemetry.state.push(s);
+  balancer_msg_dds__State_ got{};
+  ASSERT_TRUE(take_until(state, [&](const auto& x) {
+    got = x;
+    return true;
+  }));
+  EXPECT_EQ(got.stamp_ns, 99);
+  EXPECT_EQ(got.sequence_number, 5u);
+  EXPECT_EQ(got.tilt_rad, 0.0625);
+  EXPECT_TRUE(got.backlash_mode);
+  EXPECT_EQ(got.controller, 2);
+  EXPECT_EQ(got.loop_state, 2);
+  EXPECT_EQ(got.duty_right, -0.25);
+  EXPECT_EQ(got.battery_v, 11.5);
+
+  // Diagnostics are transient-local: a subscriber that comes later still gets the last one.
+  DiagnosticsSample g;
+  g.cycles = 1234;
+  g.bus_load = 0.5;
+  telemetry.diagnostics.push(g);
+  std::this_thread::sleep_for(100ms);
+  dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
+                                                   dds::kDiagnosticsTopic, dds::kDiagnosticsQos);
+  EXPECT_TRUE(
+      take_until(late, [](const auto& x) { return x.cycles == 1234 && x.bus_load == 0.5; }));
+  EXPECT_EQ(pub.counters().state_written, 1u);
+}
+
+TEST_F(Publisher, ValidCommandsReachTheLoopRejectedOnesBecomeEventsEstopAlwaysGetsThrough) {
+  TelemetryPublisher pub(telemetry, config, *log);
+  dds::Participant peer(config.domain_id);
+  dds::Writer<balancer_msg_dds__Command_> cmd(peer, &balancer_msg_dds__Command__desc,
+                                              dds::kCommandTopic, dds::kCommandQos);
+  dds::Reader<balancer_msg_dds__Event_> events(peer, &balancer_msg_dds__Event__desc,
+                                               dds::kEventsTopic, dds::kEventsQos);
+  ASSERT_TRUE(cmd.wait_for_match(5s));
+  ASSERT_TRUE(events.wait_for_match(5s));
+  ASSERT_TRUE(cmd.write(command(3, "pid")));
+  LoopCommand lc;
+  const auto until = std::chrono::steady_clock::now() + 5s;
+  bool got = false;
+  while (!got && std::chrono::steady_clock::now() < until) {
+    got = telemetry.commands.pop(lc);
+    std::this_thread::sleep_for(2ms);
+  }
+  ASSERT_TRUE(got);
+  EXPECT_EQ(lc.kind, CommandKind::kSelectController);
+  EXPECT_EQ(lc.controller, ControllerKind::kPid);
+
+  balancer_msg_dds__Command_ bad = command(3, "fast");
+  bad.sequence_number = 4242;
+  ASSERT_TRUE(cmd.write(bad));
+  std::string text;
+  EXPECT_TRUE(take_until(events, [&](const balancer_msg_dds__Event_& e) {
+    text = e.text;
+    return e.kind == static_cast<std::uint8_t>(LoopEvent::kCommandRejected) && e.value == 4242;
+  }));
+  EXPECT_NE(text.find("fast"), std::string::npos) << text;
+  EXPECT_FALSE(telemetry.commands.pop(lc)) << "a rejected command never reaches the loop";
+
+  // Fill the loop's queue (nobody drains it here): the e-stop must still get through.
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(cmd.write(command(1)));
+  ASSERT_TRUE(cmd.write(command(2)));
+  const auto until2 = std::chrono::steady_clock::now() + 5s;
+  while (!telemetry.estop.load() && std::chrono::steady_clock::now() < until2)
+    std::this_thread::sleep_for(2ms);
+  EXPECT_TRUE(telemetry.estop.load());
+  EXPECT_TRUE(take_until(events, [](const balancer_msg_dds__Event_& e) {
+    return e.kind == static_cast<std::uint8_t>(LoopEvent::kCommandQueueFull);
+  })) << "the commands the queue could not take are reported";
+  const PublisherCounters c = pub.counters();
+  EXPECT_EQ(c.commands_received, 23u);
+  EXPECT_GE(c.commands_rejected, 1u + (20u - decltype(telemetry.commands)::capacity()));
+}
+
+TEST_F(Publisher, CommandsAreNotEvenSubscribedWhenDisabled) {
+  config.commands_enabled = false;
+  TelemetryPublisher pub(telemetry, config, *log);
+  dds::Participant peer(config.domain_id);
+  dds::Writer<balancer_msg_dds__Command_> cmd(peer, &balancer_msg_dds__Command__desc,
+                                              dds::kCommandTopic, dds::kCommandQos);
+  EXPECT_FALSE(cmd.wait_for_match(500ms));
+}
+
+}  // namespace
+}  // namespace balancer
