@@ -131,12 +131,13 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   std::system(("mkdir -p " + dir).c_str());
   const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
   const std::string sock = "/tmp/balancer-e2e-" + std::to_string(getpid()) + ".sock";
-  // The simulator on CPU 0, balancerd pinned to CPU 1 by the config (rt.cpu).
+  // The simulator on CPU 0, all of balancerd on CPU 1 (its telemetry thread is SCHED_FIFO too).
   const pid_t sim = start_simulator(cfg, dir, sock);
   ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
-  const pid_t rt = spawn({BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket", sock,
-                          "--controller", "weighted", "--stats-json", dir + "/rt.json"},
-                         "/dev/null");
+  const pid_t rt =
+      spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
+             sock, "--controller", "weighted", "--stats-json", dir + "/rt.json"},
+            "/dev/null");
   std::this_thread::sleep_for(std::chrono::seconds(23));  // ~2 s to arm and warm up, then 20 s up
   const int listener = open_command_listener();
   ASSERT_GE(listener, 0);
