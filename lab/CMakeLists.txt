@@ -6,12 +6,16 @@ add_library(balancer_lab
   src/spectrum.cpp
   src/metrics.cpp
   src/report.cpp
-  src/results.cpp)
+  src/results.cpp
+  src/servo.cpp
+  src/servo_commands.cpp
+  src/servo_report.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(balancer_lab
   PUBLIC balancer::config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
+  CLI11::CLI11
   PRIVATE balancer::warnings)
 
 add_executable(balancer-lab src/main.cpp)

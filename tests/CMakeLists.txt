@@ -19,7 +19,9 @@ add_executable(balancer_unit_tests
   test_config.cpp
   test_no_allocation.cpp
   test_drivers.cpp
-  test_latest_ring.cpp)
+  test_latest_ring.cpp
+  test_frequency_analysis.cpp
+  test_tf_plant.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
   balancer_alloc_counter GTest::gtest_main balancer::warnings)
@@ -30,7 +32,8 @@ target_compile_definitions(balancer_unit_tests PRIVATE
 add_executable(balancer_sim_tests
   test_closed_loop.cpp
   test_lab_cli.cpp
-  test_results_doc.cpp)
+  test_results_doc.cpp
+  test_servo.cpp)
 target_link_libraries(balancer_sim_tests PRIVATE
   balancer::lab balancer::config GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_sim_tests PRIVATE

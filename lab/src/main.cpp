@@ -11,6 +11,7 @@
 #include "balancer/lab/metrics.hpp"
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
+#include "balancer/lab/servo_commands.hpp"
 
 namespace {
 
@@ -85,7 +86,9 @@ int cmd_compare(const Config& c, const CompareArgs& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"balancer-lab: offline experiments on the balancing robot's models and controllers"};
+  CLI::App app{
+      "balancer-lab: offline experiments on the balancing robot's models and controllers, and on "
+      "servo loops with backlash"};
   app.require_subcommand(1);
   std::string config_path = BALANCER_DEFAULT_CONFIG;
 
@@ -112,7 +115,19 @@ int main(int argc, char** argv) {
   auto* results = app.add_subcommand("results", "the generated part of docs/results.md (Markdown)");
   results->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
 
-  CLI11_PARSE(app, argc, argv);
+  const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
+
+  try {
+    app.parse(argc, argv);  // the servo verbs run here, from their callbacks
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "balancer-lab: " << e.what() << '\n';
+    return 2;
+  }
+  for (const CLI::App* v : servo) {
+    if (v->parsed()) return 0;
+  }
   try {
     const Config c = balancer::load_config(config_path);
     if (*lqr) return cmd_lqr(c, lqr_json);

@@ -65,6 +65,8 @@ void write_spectrum_csv(const std::filesystem::path& file, const RunResult& r, d
   }
 }
 
+}  // namespace
+
 void run_gnuplot(const std::filesystem::path& script) {
   const std::string cmd = "gnuplot '" + script.string() + "' 2>&1";
   const int rc = std::system(cmd.c_str());
@@ -73,8 +75,6 @@ void run_gnuplot(const std::filesystem::path& script) {
                              " (is gnuplot installed? scripts/setup installs gnuplot-nox)");
   }
 }
-
-}  // namespace
 
 nlohmann::json to_json(const LqrDesign& d) {
   nlohmann::json j;

@@ -13,6 +13,9 @@
 
 namespace balancer {
 
+/// Runs gnuplot on a script; throws naming the script (and the package) when it fails.
+void run_gnuplot(const std::filesystem::path& script);
+
 [[nodiscard]] nlohmann::json to_json(const LqrDesign& d);
 [[nodiscard]] nlohmann::json to_json(const RunMetrics& m);
 
