@@ -9,10 +9,14 @@ add_library(balancer_lab
   src/results.cpp
   src/servo.cpp
   src/servo_commands.cpp
-  src/servo_report.cpp)
+  src/servo_report.cpp
+  src/servo_results.cpp
+  src/ball_screw_study.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_compile_definitions(balancer_lab PRIVATE
+  BALANCER_BALL_SCREW_CONFIG="${PROJECT_SOURCE_DIR}/config/ball-screw.yaml")
 target_link_libraries(balancer_lab
   PUBLIC balancer::config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11

@@ -5,7 +5,8 @@ add_library(balancer_sim
   src/disturbance.cpp
   src/vesc_model.cpp
   src/as5047p_server.cpp
-  src/tf_plant.cpp)
+  src/tf_plant.cpp
+  src/ball_screw.cpp)
 add_library(balancer::sim ALIAS balancer_sim)
 target_include_directories(balancer_sim PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -21,7 +21,8 @@ add_executable(balancer_unit_tests
   test_drivers.cpp
   test_latest_ring.cpp
   test_frequency_analysis.cpp
-  test_tf_plant.cpp)
+  test_tf_plant.cpp
+  test_ball_screw.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
   balancer_alloc_counter GTest::gtest_main balancer::warnings)

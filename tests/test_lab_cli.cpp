@@ -112,3 +112,73 @@ TEST(LabCli, BadArgumentsAreNamed) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(LabCli, ZnJsonOfTheSeedsStablePlant) {
+  const Output o = run("zn --num 1 --den 1,4,6,4,1 --json");
+  ASSERT_EQ(o.status, 0) << o.text;
+  const auto j = nlohmann::json::parse(o.text);
+  EXPECT_NEAR(j.at("wu").get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(j.at("ku").get<double>(), 4.0, 1e-9);
+  EXPECT_NEAR(j.at("tu").get<double>(), 2.0 * M_PI, 1e-9);
+  const auto& pid = j.at("rules").at("pid");
+  EXPECT_NEAR(pid.at("kp").get<double>(), 2.4, 1e-9);
+  EXPECT_NEAR(pid.at("ti").get<double>(), M_PI, 1e-9);
+  EXPECT_NEAR(pid.at("td").get<double>(), M_PI / 4.0, 1e-9);
+  EXPECT_NEAR(pid.at("ki").get<double>(), 2.4 / M_PI, 1e-9);
+  EXPECT_NEAR(pid.at("kd").get<double>(), 2.4 * M_PI / 4.0, 1e-9);
+  EXPECT_EQ(j.at("rules").at("p").size(), 1u);
+  EXPECT_EQ(j.at("rules").at("pi").size(), 3u);
+}
+
+TEST(LabCli, ServoVerbsNameWhatIsWrong) {
+  const Output none = run("zn --num 1 --den 1,1 --json");
+  EXPECT_EQ(none.status, 2);
+  EXPECT_NE(none.text.find("no phase crossover"), std::string::npos) << none.text;
+  const Output bad = run("zn --num 1,a --den 1,1");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.text.find("--num: 'a'"), std::string::npos) << bad.text;
+  const Output small = run("df --deadband 0.2 --amplitude 0.05 --json");
+  EXPECT_EQ(small.status, 2);
+  EXPECT_NE(small.text.find("below d/2"), std::string::npos) << small.text;
+  const Output pid = run("step --num 1 --den 1,1 --pid 1,2");
+  EXPECT_EQ(pid.status, 2);
+  EXPECT_NE(pid.text.find("KP,KI,KD"), std::string::npos) << pid.text;
+  const Output load = run("step --num 1 --den 1,1 --pid 1,1,0 --load-step 5");
+  EXPECT_EQ(load.status, 2);
+  EXPECT_NE(load.text.find("--load-step"), std::string::npos) << load.text;
+}
+
+TEST(LabCli, DfStepAndLimitCycleJson) {
+  const Output df = run("df --deadband 0.1 --amplitude 0.1 --json");
+  ASSERT_EQ(df.status, 0) << df.text;
+  const auto d = nlohmann::json::parse(df.text);
+  // d/a = 1: Re = 1/2, Im = -1/pi (eq. 3 by hand).
+  EXPECT_NEAR(d.at("re").get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(d.at("im").get<double>(), -1.0 / M_PI, 1e-12);
+  EXPECT_NEAR(d.at("gain").get<double>(), std::hypot(0.5, 1.0 / M_PI), 1e-12);
+  EXPECT_NEAR(d.at("phase_deg").get<double>(), std::atan2(-1.0 / M_PI, 0.5) * 180.0 / M_PI, 1e-9);
+  const Output st =
+      run("step --num 1 --den 1,4,6,4,1 --pid zn --backlash 0.05 --noise 0.01 --json");
+  ASSERT_EQ(st.status, 0) << st.text;
+  const auto s = nlohmann::json::parse(st.text);
+  for (const char* k : {"rise_time_s", "peak_time_s", "overshoot_pct", "settling_time_s", "iae",
+                        "steady_state_error", "peak_error_after_load_step"}) {
+    EXPECT_TRUE(s.contains(k)) << k;
+  }
+  EXPECT_GT(s.at("overshoot_pct").get<double>(), 0.0);
+  const Output lc =
+      run("limit-cycle --num 1 --den 0.8,1,0 --delay 0.2 --pid zn --deadband 0.1 --json");
+  ASSERT_EQ(lc.status, 0) << lc.text;
+  const auto l = nlohmann::json::parse(lc.text);
+  ASSERT_TRUE(l.at("predicted").is_array());
+  ASSERT_TRUE(l.at("simulated").is_object());
+  EXPECT_NEAR(l["simulated"]["period_s"].get<double>(), l["predicted"][0]["period_s"].get<double>(),
+              0.02 * l["predicted"][0]["period_s"].get<double>());
+  const Output stable = run("limit-cycle --num 1 --den 1,4,6,4,1 --pid zn --deadband 0.05 --json");
+  ASSERT_EQ(stable.status, 0) << stable.text;
+  EXPECT_EQ(nlohmann::json::parse(stable.text).at("predicted"), "none");
+}
+
+}  // namespace

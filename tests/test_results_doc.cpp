@@ -1,4 +1,5 @@
-// docs/results.md cannot go stale: its generated block must match a fresh `balancer-lab results`.
+// The docs cannot go stale: the generated blocks of docs/results.md and docs/servo-results.md
+// must match a fresh `balancer-lab results` and `balancer-lab servo-results`.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -24,9 +25,9 @@ bool number(const std::string& t, double& v) {
   return end != t.c_str() && *end == '\0';
 }
 
-TEST(ResultsDoc, GeneratedBlockMatchesAFreshRun) {
-  std::ifstream doc(BALANCER_SOURCE_DIR "/docs/results.md");
-  ASSERT_TRUE(doc) << "docs/results.md missing";
+void check_generated_block(const std::string& doc_path, const std::string& lab_args) {
+  std::ifstream doc(doc_path);
+  ASSERT_TRUE(doc) << doc_path << " missing";
   std::stringstream all;
   all << doc.rdbuf();
   const std::string text = all.str();
@@ -38,8 +39,7 @@ TEST(ResultsDoc, GeneratedBlockMatchesAFreshRun) {
   ASSERT_NE(e, std::string::npos);
   const std::string committed = text.substr(b + begin.size(), e - b - begin.size());
 
-  const std::string cmd = std::string(BALANCER_LAB_EXE) + " results --config " BALANCER_SOURCE_DIR
-                                                          "/config/paper-robot.yaml";
+  const std::string cmd = std::string(BALANCER_LAB_EXE) + " " + lab_args;
   FILE* pipe = popen(cmd.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string fresh;
@@ -62,6 +62,15 @@ TEST(ResultsDoc, GeneratedBlockMatchesAFreshRun) {
       EXPECT_EQ(want[i], got[i]) << "token " << i << " (regenerate with scripts/results)";
     }
   }
+}
+
+TEST(ResultsDoc, GeneratedBlockMatchesAFreshRun) {
+  check_generated_block(BALANCER_SOURCE_DIR "/docs/results.md",
+                        "results --config " BALANCER_SOURCE_DIR "/config/paper-robot.yaml");
+}
+
+TEST(ResultsDoc, ServoBlockMatchesAFreshRun) {
+  check_generated_block(BALANCER_SOURCE_DIR "/docs/servo-results.md", "servo-results");
 }
 
 }  // namespace

@@ -87,3 +87,23 @@ TEST(Servo, HarmonicBalancePredictsTheSimulatedLimitCycle) {
 
 }  // namespace
 }  // namespace balancer
+
+#include "balancer/config/config.hpp"
+#include "balancer/lab/ball_screw_study.hpp"
+
+namespace balancer {
+namespace {
+
+TEST(Servo, TheBallScrewAxisHuntsWithBacklashAndSettlesWithout) {
+  const BallScrewParams p = load_ball_screw(BALANCER_CONFIG_DIR "/ball-screw.yaml");
+  const BallScrewStudy st = ball_screw_study(p, {});
+  EXPECT_FALSE(st.rigid.hunting.has_value());
+  ASSERT_TRUE(st.backlash.hunting.has_value());
+  // Of the order of half the gap (the describing-function argument), well below the whole gap.
+  EXPECT_GT(st.backlash.hunting->amplitude, 0.25 * p.backlash_m);
+  EXPECT_LT(st.backlash.hunting->amplitude, 1.0 * p.backlash_m);
+  EXPECT_NEAR(st.backlash.metrics.steady_state_error, 0.0, p.backlash_m);
+}
+
+}  // namespace
+}  // namespace balancer

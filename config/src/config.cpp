@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <set>
 #include <stdexcept>
 
@@ -366,6 +367,58 @@ Config read(const YAML::Node& root, const std::string& source) {
 }
 
 }  // namespace
+
+BallScrewParams load_ball_screw(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the ball-screw file");
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": not valid YAML: " + e.what());
+  }
+  Section top(root, "", path);
+  BallScrewParams p;
+  Section m = top.section("motor");
+  p.resistance_ohm = m.positive("resistance_ohm");
+  p.inductance_H = m.positive("inductance_H");
+  p.torque_constant_Nm_per_A = m.positive("torque_constant_Nm_per_A");
+  p.back_emf_V_s_per_rad = m.positive("back_emf_V_s_per_rad");
+  p.rotor_inertia_kgm2 = m.positive("rotor_inertia_kgm2");
+  p.motor_viscous_Nm_s_per_rad = m.non_negative("viscous_Nm_s_per_rad");
+  p.supply_V = m.positive("supply_V");
+  m.finish();
+  Section sc = top.section("screw");
+  p.lead_m = sc.positive("lead_m");
+  const double d = sc.positive("diameter_m");
+  const double len = sc.positive("length_m");
+  const double rho = sc.positive("density_kg_per_m3");
+  const double e = sc.positive("youngs_modulus_Pa");
+  const double zeta = sc.non_negative("contact_damping_ratio");
+  p.backlash_m = sc.non_negative("backlash_m");
+  sc.finish();
+  const double area = std::numbers::pi * d * d / 4.0;
+  const double screw_mass = rho * area * len;
+  p.screw_inertia_kgm2 = 0.5 * screw_mass * (d / 2.0) * (d / 2.0);
+  p.axial_stiffness_N_per_m = e * area / len;
+  Section t = top.section("table");
+  p.table_mass_kg = t.positive("mass_kg");
+  p.table_viscous_N_s_per_m = t.non_negative("viscous_N_s_per_m");
+  t.finish();
+  // Contact damping from the ratio of the nut-table mode: motor side reflected to the table.
+  const double to_rot = 2.0 * std::numbers::pi / p.lead_m;
+  const double m_motor = (p.rotor_inertia_kgm2 + p.screw_inertia_kgm2) * to_rot * to_rot;
+  const double m_reduced = m_motor * p.table_mass_kg / (m_motor + p.table_mass_kg);
+  p.contact_damping_N_s_per_m = 2.0 * zeta * std::sqrt(p.axial_stiffness_N_per_m * m_reduced);
+  Section me = top.section("measurement");
+  p.period_s = me.positive("period_s");
+  p.substeps = static_cast<int>(me.integer("substeps", 1, 10000));
+  p.encoder_resolution_m = me.non_negative("scale_resolution_m");
+  p.noise_std_m = me.non_negative("noise_std_m");
+  me.finish();
+  top.finish();
+  return p;
+}
 
 Config parse_config(const std::string& yaml_text, const std::string& source) {
   YAML::Node root;

@@ -12,6 +12,7 @@
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
 #include "balancer/lab/servo_commands.hpp"
+#include "balancer/lab/servo_results.hpp"
 
 namespace {
 
@@ -116,6 +117,10 @@ int main(int argc, char** argv) {
   results->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
 
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
+  auto* servo_results =
+      app.add_subcommand("servo-results", "the generated part of docs/servo-results.md (Markdown)");
+  std::string figures;
+  servo_results->add_option("--figures", figures, "also write its PNG figures to DIR");
 
   try {
     app.parse(argc, argv);  // the servo verbs run here, from their callbacks
@@ -129,6 +134,10 @@ int main(int argc, char** argv) {
     if (v->parsed()) return 0;
   }
   try {
+    if (*servo_results) {
+      std::cout << balancer::servo_results_markdown(figures);
+      return 0;
+    }
     const Config c = balancer::load_config(config_path);
     if (*lqr) return cmd_lqr(c, lqr_json);
     if (*results) {

@@ -23,14 +23,10 @@ PidParams pid_from(const ZnGains& z, double period_s) {
   return p;
 }
 
-ServoTrace run_servo(const TransferFunction& g, const ServoSetup& s) {
+ServoTrace run_servo(ServoPlant& plant, const ServoSetup& s) {
   if (!(s.duration_s > 0.0)) throw std::invalid_argument("duration must be > 0");
-  TfPlantOptions po;
-  po.period_s = s.pid.period_s;
-  po.backlash_deadband = s.backlash_deadband;
-  po.noise_std = s.noise_std;
-  po.seed = s.seed;
-  TfPlant plant(g, po);
+  if (std::abs(plant.period_s() - s.pid.period_s) > 1e-12)
+    throw std::invalid_argument("the PID's period differs from the plant's");
   Pid pid(s.pid);
   ServoTrace tr;
   const auto n = static_cast<std::size_t>(std::lround(s.duration_s / s.pid.period_s));
@@ -48,6 +44,16 @@ ServoTrace run_servo(const TransferFunction& g, const ServoSetup& s) {
     tr.ub.push_back(plant.backlash_output());
   }
   return tr;
+}
+
+ServoTrace run_servo(const TransferFunction& g, const ServoSetup& s) {
+  TfPlantOptions po;
+  po.period_s = s.pid.period_s;
+  po.backlash_deadband = s.backlash_deadband;
+  po.noise_std = s.noise_std;
+  po.seed = s.seed;
+  TfPlant plant(g, po);
+  return run_servo(plant, s);
 }
 
 StepMetrics step_metrics(const ServoTrace& tr, const ServoSetup& s) {
@@ -156,16 +162,10 @@ Oscillation first_harmonic(const std::vector<double>& t, const std::vector<doubl
   return o;
 }
 
-RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s) {
+RelayResult relay_experiment(ServoPlant& plant, const RelaySetup& s) {
   if (!(s.relay > 0.0)) throw std::invalid_argument("relay amplitude h must be > 0");
   if (!(s.hysteresis >= 0.0)) throw std::invalid_argument("hysteresis must be >= 0");
-  TfPlantOptions po;
-  po.period_s = s.period_s;
-  po.backlash_deadband = s.backlash_deadband;
-  po.noise_std = s.noise_std;
-  po.seed = s.seed;
-  TfPlant plant(g, po);
-  const auto n = static_cast<std::size_t>(std::lround(s.duration_s / s.period_s));
+  const auto n = static_cast<std::size_t>(std::lround(s.duration_s / plant.period_s()));
   std::vector<double> t, y;
   t.reserve(n);
   y.reserve(n);
@@ -175,9 +175,9 @@ RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s) {
     const double e = -measured;  // setpoint 0
     if (e > s.hysteresis) u = s.relay;
     if (e < -s.hysteresis) u = -s.relay;
-    t.push_back(static_cast<double>(k) * s.period_s);
+    t.push_back(static_cast<double>(k) * plant.period_s());
     y.push_back(measured);  // what an experiment on hardware sees, noise and all
-    plant.step(u);
+    plant.step(u, 0.0);
   }
   const auto peak = measure_oscillation(t, y, 1e-12);
   if (!peak) throw std::runtime_error("relay experiment: no steady oscillation formed");
@@ -189,6 +189,16 @@ RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s) {
   r.ku = 4.0 * s.relay / (std::numbers::pi * f.amplitude);
   r.tu_s = f.period_s;
   return r;
+}
+
+RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s) {
+  TfPlantOptions po;
+  po.period_s = s.period_s;
+  po.backlash_deadband = s.backlash_deadband;
+  po.noise_std = s.noise_std;
+  po.seed = s.seed;
+  TfPlant plant(g, po);
+  return relay_experiment(plant, s);
 }
 
 }  // namespace balancer

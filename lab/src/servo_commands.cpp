@@ -7,7 +7,9 @@
 #include <memory>
 #include <string>
 
+#include "balancer/config/config.hpp"
 #include "balancer/control/frequency_analysis.hpp"
+#include "balancer/lab/ball_screw_study.hpp"
 #include "balancer/lab/servo.hpp"
 #include "balancer/lab/servo_report.hpp"
 
@@ -68,6 +70,20 @@ json zn_json(const UltimatePoint& u) {
            {{"p", gains_json(r.p, false, false)},
             {"pi", gains_json(r.pi, true, false)},
             {"pid", gains_json(r.pid, true, true)}}}};
+}
+
+json oscillation_json(const std::optional<Oscillation>& o) {
+  if (!o) return "none";
+  return {{"amplitude", o->amplitude}, {"period_s", o->period_s}};
+}
+
+json metrics_json(const StepMetrics& m);
+
+json ball_screw_case_json(const BallScrewCase& c) {
+  return {{"relay", {{"ku", c.relay.ku}, {"tu", c.relay.tu_s}, {"amplitude", c.relay.amplitude}}},
+          {"pid", {{"kp", c.pid.kp}, {"ki", c.pid.ki}, {"kd", c.pid.kd}}},
+          {"step", metrics_json(c.metrics)},
+          {"hunting", oscillation_json(c.hunting)}};
 }
 
 json metrics_json(const StepMetrics& m) {
@@ -279,6 +295,44 @@ std::vector<CLI::App*> add_servo_commands(CLI::App& app) {
       const TransferFunction g = p->plant();
       plot_nyquist(*out, "Nyquist: G(s) = (" + p->num + ")/(" + p->den + ")", g,
                    pid_option(*pid, g, p->period_s), *d);
+    });
+  }
+  {
+    auto file = std::make_shared<std::string>(BALANCER_BALL_SCREW_CONFIG);
+    auto backlash = std::make_shared<double>(-1.0);
+    auto s = std::make_shared<BallScrewSetup>();
+    auto plot = std::make_shared<std::string>();
+    auto json_out = std::make_shared<bool>(false);
+    auto* c = app.add_subcommand(
+        "ball-screw", "the seed's table: relay-tuned Z-N PID, step with and without backlash");
+    c->add_option("--config", *file, "ball-screw YAML file")->check(CLI::ExistingFile);
+    c->add_option("--backlash", *backlash, "gap between nut and table (m; default: the file's)")
+        ->check(CLI::NonNegativeNumber);
+    c->add_option("--setpoint", s->setpoint_m, "table step (m)")->check(CLI::PositiveNumber);
+    c->add_option("--relay", s->relay_V, "relay amplitude of the tuning experiment (V)")
+        ->check(CLI::PositiveNumber);
+    c->add_option("--duration", s->duration_s, "each step run (s)")->check(CLI::PositiveNumber);
+    c->add_option("--plot", *plot, "PNG of the table's step responses");
+    c->add_flag("--json", *json_out, "one line of JSON");
+    verbs.push_back(c);
+    c->callback([file, backlash, s, plot, json_out] {
+      BallScrewParams p = load_ball_screw(*file);
+      if (*backlash >= 0.0) p.backlash_m = *backlash;
+      const BallScrewStudy st = ball_screw_study(p, *s);
+      if (!plot->empty()) {
+        plot_step_responses(*plot, "ball-screw table, relay-tuned Z-N PID",
+                            {{"no backlash", st.rigid.trace},
+                             {"backlash, retuned", st.backlash.trace},
+                             {"backlash, PID of the rigid axis", st.worn_trace}});
+      }
+      print({{"backlash_m", p.backlash_m},
+             {"setpoint_m", s->setpoint_m},
+             {"rigid", ball_screw_case_json(st.rigid)},
+             {"backlash", ball_screw_case_json(st.backlash)},
+             {"backlash_with_rigid_pid",
+              {{"step", metrics_json(st.worn_metrics)},
+               {"hunting", oscillation_json(st.worn_hunting)}}}},
+            *json_out);
     });
   }
   return verbs;

@@ -66,9 +66,10 @@ void plot_nyquist(const std::filesystem::path& png, const std::string& title,
       out << n.real() << ',' << n.imag() << '\n';
     }
   }
+  const std::vector<LimitCycle> cycles = predict_limit_cycles(g, pid, deadband);
   {
     std::ofstream out = open_data(marks);
-    for (const LimitCycle& c : predict_limit_cycles(g, pid, deadband)) {
+    for (const LimitCycle& c : cycles) {
       const auto l = g.at_frequency(c.w_rad_s) * pid_at_frequency(pid, c.w_rad_s);
       out << l.real() << ',' << l.imag() << '\n';
     }
@@ -79,9 +80,11 @@ void plot_nyquist(const std::filesystem::path& png, const std::string& title,
      << "set xrange [-6:2]\nset yrange [-6:2]\nset size ratio -1\nset key bottom left\n"
      << "set datafile separator ','\n"
      << "plot '" << loop << "' using 1:2 with lines lw 2 title 'G(jw) C(jw)', '" << locus
-     << "' using 1:2 with lines lw 2 dashtype 2 title '-1/N(a) (backlash)', '" << marks
-     << "' using 1:2 with points pt 7 ps 2 title 'predicted limit cycle', '-' with points pt 3 "
-        "ps 2 lc 'black' title '-1'\n-1 0\ne\n";
+     << "' using 1:2 with lines lw 2 dashtype 2 title '-1/N(a) (backlash)', ";
+  if (!cycles.empty()) {
+    gp << "'" << marks << "' using 1:2 with points pt 7 ps 2 title 'predicted limit cycle', ";
+  }
+  gp << "'-' with points pt 3 ps 2 lc 'black' title '-1'\n-1,0\ne\n";
   gp.close();
   run_gnuplot(base.string() + ".gp");
 }

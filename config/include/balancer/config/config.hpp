@@ -8,6 +8,7 @@
 #include "balancer/control/pid.hpp"
 #include "balancer/control/robot_params.hpp"
 #include "balancer/estimation/state_estimator.hpp"
+#include "balancer/sim/ball_screw.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"
 #include "balancer/sim/robot_model.hpp"
@@ -116,6 +117,10 @@ struct Config {
 [[nodiscard]] Config load_config(const std::string& path);
 /// The same from YAML text (tests); `source` names it in messages.
 [[nodiscard]] Config parse_config(const std::string& yaml_text, const std::string& source);
+
+/// config/ball-screw.yaml -> the table's parameters (inertia and stiffness of the screw from its
+/// geometry, the contact damping from its ratio). Throws like load_config.
+[[nodiscard]] BallScrewParams load_ball_screw(const std::string& path);
 
 [[nodiscard]] BacklashModelKind parse_backlash_model(const std::string& name);  ///< throws
 [[nodiscard]] const char* to_string(BacklashModelKind kind) noexcept;

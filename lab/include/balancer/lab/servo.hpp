@@ -9,6 +9,7 @@
 #include "balancer/control/frequency_analysis.hpp"
 #include "balancer/control/pid.hpp"
 #include "balancer/control/transfer_function.hpp"
+#include "balancer/sim/servo_plant.hpp"
 #include "balancer/sim/tf_plant.hpp"
 
 namespace balancer {
@@ -27,7 +28,10 @@ struct ServoSetup {
 struct ServoTrace {
   std::vector<double> t, r, y, y_true, u, ub;  ///< y: measured (with noise)
 };
-/// Set-up errors throw; the run itself is deterministic for a seed.
+/// The loop around any plant (its own backlash and noise; those of the setup are not used).
+[[nodiscard]] ServoTrace run_servo(ServoPlant& plant, const ServoSetup& s);
+/// The loop around G(s) as a TfPlant with the setup's backlash, noise and seed. Set-up errors
+/// throw; the run is deterministic for a seed.
 [[nodiscard]] ServoTrace run_servo(const TransferFunction& g, const ServoSetup& s);
 
 /// Step-response figures on the noiseless output. Definitions: rise time 10 % -> 90 % of the
@@ -63,9 +67,9 @@ struct Oscillation {
 /// the plant's backlash, with measurement noise. Ku = 4 h / (pi a), Tu = the oscillation period,
 /// a and Tu from the first harmonic of the measured output.
 struct RelaySetup {
-  double relay = 1.0;       ///< h
-  double hysteresis = 0.0;  ///< e
-  double backlash_deadband = 0.0;
+  double relay = 1.0;              ///< h
+  double hysteresis = 0.0;         ///< e
+  double backlash_deadband = 0.0;  ///< these four: for the TfPlant the setup builds
   double noise_std = 0.0;
   std::uint64_t seed = 1;
   double period_s = 0.01;
@@ -78,7 +82,10 @@ struct RelayResult {
   double ku = 0.0;
   double tu_s = 0.0;
 };
-/// Throws std::runtime_error if no steady oscillation forms.
+/// On any plant (relay, hysteresis and duration of the setup; the plant has its own backlash,
+/// noise and period). Throws std::runtime_error if no steady oscillation forms.
+[[nodiscard]] RelayResult relay_experiment(ServoPlant& plant, const RelaySetup& s);
+/// On G(s) as a TfPlant with the setup's backlash, noise, seed and period.
 [[nodiscard]] RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s);
 
 /// The PID of a Z-N rule with the derivative filtered (Tf = Td / 10) for a sample period.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "balancer/control/transfer_function.hpp"
+#include "balancer/sim/servo_plant.hpp"
 
 namespace balancer {
 
@@ -40,20 +41,21 @@ struct TfPlantOptions {
   std::uint64_t seed = 1;
 };
 
-class TfPlant {
+class TfPlant final : public ServoPlant {
  public:
   /// Set-up: throws std::invalid_argument for an invalid transfer function or options.
   TfPlant(const TransferFunction& g, const TfPlantOptions& o);
 
   /// The measurement at the current sample: C x (+ D times the input held until now), + noise.
-  [[nodiscard]] double measure() noexcept;
+  [[nodiscard]] double measure() noexcept override;
   /// The noiseless output at the current sample.
-  [[nodiscard]] double output() const noexcept;
+  [[nodiscard]] double output() const noexcept override;
   /// Applies u (through the backlash, plus the load) for one period; advances to the next sample.
-  void step(double u, double load = 0.0) noexcept;
+  void step(double u, double load) noexcept override;
+  void step(double u) noexcept { step(u, 0.0); }
   /// What the backlash passed on at the last step (the process input before the load).
-  [[nodiscard]] double backlash_output() const noexcept { return backlash_.output(); }
-  [[nodiscard]] double period_s() const noexcept { return o_.period_s; }
+  [[nodiscard]] double backlash_output() const noexcept override { return backlash_.output(); }
+  [[nodiscard]] double period_s() const noexcept override { return o_.period_s; }
 
  private:
   TfPlantOptions o_;
