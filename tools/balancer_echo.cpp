@@ -1,6 +1,7 @@
 // balancer-echo: print, record and count balancerd's DDS telemetry; send it commands.
 #include <CLI/CLI.hpp>
 
+#include <charconv>
 #include <chrono>
 #include <csignal>
 #include <cstring>
@@ -20,16 +21,18 @@ extern "C" void on_signal(int) {
   g_stop = true;
 }
 
+// Numbers with std::to_chars (shortest form that reads back exactly, no locale): a 1 kHz
+// recorder spends most of its time formatting, and ostream's << is several times slower.
 template <typename V>
 void put(std::ostream& o, const V& v) {
   if constexpr (std::is_same_v<V, bool>) {
     o << (v ? "true" : "false");
-  } else if constexpr (std::is_same_v<V, std::uint8_t>) {
-    o << static_cast<unsigned>(v);
   } else if constexpr (std::is_same_v<V, std::string>) {
     o << '"' << v << '"';
   } else {
-    o << v;
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    o.write(buf, r.ptr - buf);
   }
 }
 
@@ -53,7 +56,6 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
   if (!o.csv.empty()) {
     csv.open(o.csv);
     if (!csv) throw std::runtime_error(o.csv + ": cannot write");
-    csv.precision(10);
     bool first = true;
     balancer::echo::for_each_field(T{}, [&](const char* name, const auto&) {
       csv << (first ? "" : ",") << name;
@@ -61,7 +63,6 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
     });
     csv << '\n';
   }
-  std::cout.precision(10);
   long received = 0;
   std::uint64_t first_seq = 0, last_seq = 0, out_of_order = 0;
   const auto start = std::chrono::steady_clock::now();
