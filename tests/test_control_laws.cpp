@@ -141,3 +141,39 @@ TEST(Switching, WeightedBlendsByTilt) {
 
 }  // namespace
 }  // namespace balancer
+
+namespace balancer {
+namespace {
+
+TEST(Pid, SetpointWeightsMoveOnlyTheSetpointPath) {
+  PidParams p;
+  p.kp = 2.0;
+  p.ki = 0.5;
+  p.kd = 0.3;
+  p.derivative_filter_s = 0.01;
+  p.output_min = -100.0;
+  p.output_max = 100.0;
+  p.period_s = 0.01;
+  Pid error_form(p), weighted(p);
+  // b = c = 1 is the error form, sample for sample.
+  for (int k = 0; k < 50; ++k) {
+    const double r = k < 10 ? 0.0 : 1.0, y = 0.02 * k;
+    EXPECT_DOUBLE_EQ(weighted.step_weighted(r, y), error_form.step(r - y)) << k;
+  }
+  // b = c = 0 (seed eq. 4): a setpoint step moves only the integrator; a change of the
+  // measurement is answered as by the error form.
+  p.setpoint_weight_p = 0.0;
+  p.setpoint_weight_d = 0.0;
+  Pid eq4(p);
+  EXPECT_DOUBLE_EQ(eq4.step_weighted(0.0, 0.0), 0.0);
+  EXPECT_NEAR(eq4.step_weighted(1.0, 0.0), 0.0, 1e-15) << "the first sample after the step: "
+                                                          "no P, no D kick, integral not yet";
+  EXPECT_NEAR(eq4.step_weighted(1.0, 0.0), p.ki * p.period_s * 1.0, 1e-15);
+  Pid a(p), b(p);
+  (void)a.step_weighted(0.0, 0.0);
+  (void)b.step(0.0);
+  EXPECT_DOUBLE_EQ(a.step_weighted(0.0, 0.1), b.step(-0.1)) << "with r = 0 both forms agree";
+}
+
+}  // namespace
+}  // namespace balancer

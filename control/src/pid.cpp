@@ -27,17 +27,26 @@ Pid::Pid(const PidParams& p) : p_(p) {
 }
 
 double Pid::step(double error, double feedforward) noexcept {
+  return update(error, error, error, feedforward);
+}
+
+double Pid::step_weighted(double setpoint, double measurement) noexcept {
+  return update(p_.setpoint_weight_p * setpoint - measurement, setpoint - measurement,
+                p_.setpoint_weight_d * setpoint - measurement, 0.0);
+}
+
+double Pid::update(double p_error, double i_error, double d_error, double feedforward) noexcept {
   if (first_) {
-    previous_error_ = error;  // no derivative kick on the first sample
+    previous_error_ = d_error;  // no derivative kick on the first sample
     first_ = false;
   }
   const double dt = p_.period_s;
   const double tf = p_.derivative_filter_s;
-  derivative_ = (tf * derivative_ + p_.kd * (error - previous_error_)) / (tf + dt);
-  previous_error_ = error;
-  const double unlimited = p_.kp * error + integral_ + derivative_ + feedforward;
+  derivative_ = (tf * derivative_ + p_.kd * (d_error - previous_error_)) / (tf + dt);
+  previous_error_ = d_error;
+  const double unlimited = p_.kp * p_error + integral_ + derivative_ + feedforward;
   const double limited = std::clamp(unlimited, p_.output_min, p_.output_max);
-  integral_ += dt * (p_.ki * error + (limited - unlimited) / tracking_s_);
+  integral_ += dt * (p_.ki * i_error + (limited - unlimited) / tracking_s_);
   return limited;
 }
 

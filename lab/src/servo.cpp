@@ -34,7 +34,7 @@ ServoTrace run_servo(ServoPlant& plant, const ServoSetup& s) {
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * s.pid.period_s;
     const double y = plant.measure();
-    const double u = pid.step(s.setpoint - y);  // seed eq. 1: the PID acts on the error
+    const double u = pid.step_weighted(s.setpoint, y);  // eq. 1 (b = c = 1) or eq. 4 (b = c = 0)
     tr.t.push_back(t);
     tr.r.push_back(s.setpoint);
     tr.y.push_back(y);

@@ -247,14 +247,21 @@ std::vector<CLI::App*> add_servo_commands(CLI::App& app) {
     c->add_option("--noise", s->noise_std, "measurement noise, standard deviation")
         ->check(CLI::NonNegativeNumber);
     c->add_option("--load-step", *load, "T:V, a load V added at the process input from time T");
+    auto weights = std::make_shared<std::string>("1,1");
+    c->add_option("--setpoint-weights", *weights,
+                  "B,C: P on B r - y, D on C r - y (1,1: eq. 1, the error form; 0,0: eq. 4)");
     c->add_option("--duration", s->duration_s, "simulated time (s)")->check(CLI::PositiveNumber);
     c->add_option("--seed", s->seed, "noise seed");
     c->add_option("--plot", *plot, "PNG of the response with and without the backlash");
     c->add_flag("--json", *json_out, "one line of JSON");
     verbs.push_back(c);
-    c->callback([p, pid, s, load, plot, json_out] {
+    c->callback([p, pid, s, load, plot, json_out, weights] {
       const TransferFunction g = p->plant();
       s->pid = pid_option(*pid, g, p->period_s);
+      const std::vector<double> bc = parse_coefficients(*weights, "--setpoint-weights");
+      if (bc.size() != 2) throw std::invalid_argument("--setpoint-weights: expected B,C");
+      s->pid.setpoint_weight_p = bc[0];
+      s->pid.setpoint_weight_d = bc[1];
       if (!load->empty()) {
         const auto colon = load->find(':');
         std::vector<double> tv;

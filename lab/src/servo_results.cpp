@@ -92,12 +92,15 @@ void step_section(std::ostringstream& md, const std::filesystem::path& figures) 
   std::vector<LabelledTrace> traces;
   struct Case {
     const char* name;
-    double d, noise;
+    double d, noise, weight;
   };
-  for (const Case c : {Case{"no backlash", 0.0, 0.0}, Case{"5 % backlash", 0.05, 0.0},
-                       Case{"5 % backlash + noise", 0.05, kNoise}}) {
+  for (const Case c : {Case{"no backlash", 0.0, 0.0, 1.0}, Case{"5 % backlash", 0.05, 0.0, 1.0},
+                       Case{"5 % backlash + noise", 0.05, kNoise, 1.0},
+                       Case{"eq. 4 (P, D on y), no backlash", 0.0, 0.0, 0.0},
+                       Case{"eq. 4, 5 % backlash + noise", 0.05, kNoise, 0.0}}) {
     s.backlash_deadband = c.d;
     s.noise_std = c.noise;
+    s.pid.setpoint_weight_p = s.pid.setpoint_weight_d = c.weight;
     const ServoTrace tr = run_servo(kP2, s);
     const StepMetrics m = step_metrics(tr, s);
     md << "| " << c.name << " | " << f(m.rise_time_s, 2) << " | " << f(m.peak_time_s, 2) << " | "
@@ -108,7 +111,9 @@ void step_section(std::ostringstream& md, const std::filesystem::path& figures) 
   md << "\nZ-N's quarter-decay tuning overshoots by almost 40 % with or without the backlash. The "
         "5 % backlash leaves the controller output inside the gap near the end, where only the "
         "integrator moves it: the last 2 % take longer. The noise dithers the backlash and "
-        "removes most of that.\n\n";
+        "removes most of that. The seed's eq. 4 structure (proportional and derivative action on "
+        "the measurement, set-point weights 0) takes the kick out of a setpoint step: far less "
+        "overshoot for a slower rise, the same loop otherwise.\n\n";
   if (!figures.empty()) plot_step_responses(figures / "step-p2.png", "1/(1+s)^4, Z-N PID", traces);
 }
 

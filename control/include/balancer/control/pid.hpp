@@ -15,6 +15,11 @@ struct PidParams {
   double output_max = 1.0;
   double antiwindup_tracking_s = 0.0;  ///< Tt of back-calculation; 0 = sqrt(Ti*Td) or Ti
   double period_s = 0.001;
+  /// Set-point weights of step_weighted: P acts on b r - y, D on c r - y, I always on r - y.
+  /// b = c = 1 is the error form (seed 001, eq. 1); b = c = 0 the seed's eq. 4 (P and D on the
+  /// measurement only: no kick on a setpoint step). They do not change the loop's stability.
+  double setpoint_weight_p = 1.0;
+  double setpoint_weight_d = 1.0;
 };
 
 /// Discrete PID on an error signal. Derivative: backward Euler of kd*s/(Tf*s+1).
@@ -25,6 +30,8 @@ class Pid {
   /// Realtime. Returns the limited output of kp*e + I + D + feedforward; the anti-windup sees
   /// the whole sum, so a feedforward that saturates the output also stops the integrator.
   double step(double error, double feedforward = 0.0) noexcept;
+  /// Realtime. The two-degree-of-freedom form with the set-point weights of the parameters.
+  double step_weighted(double setpoint, double measurement) noexcept;
   void reset() noexcept;
   [[nodiscard]] double integral() const noexcept { return integral_; }
   [[nodiscard]] const PidParams& params() const noexcept { return p_; }
@@ -34,8 +41,10 @@ class Pid {
   double tracking_s_;
   double integral_ = 0.0;
   double derivative_ = 0.0;
-  double previous_error_ = 0.0;
+  double previous_error_ = 0.0;  ///< of the derivative's input
   bool first_ = true;
+  [[nodiscard]] double update(double p_error, double i_error, double d_error,
+                              double feedforward) noexcept;
 };
 
 /// Balancing PID on the tilt: voltage = PID(tilt) + k_w * wheel_rate.
