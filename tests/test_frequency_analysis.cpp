@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "balancer/control/frequency_analysis.hpp"
+#include "balancer/lab/servo.hpp"
 
 namespace balancer {
 namespace {
@@ -144,13 +145,7 @@ TEST(LimitCycles, PredictedForTheIntegratingProcessNotForTheStableOne) {
   const TransferFunction p1{{1.0}, {0.8, 1.0, 0.0}, 0.2};
   const TransferFunction p2{{1.0}, {1.0, 4.0, 6.0, 4.0, 1.0}, 0.0};
   const auto pid_for = [](const TransferFunction& g) {
-    const ZnGains z = ziegler_nichols(ultimate_point(g)).pid;
-    PidParams p;
-    p.kp = z.kp;
-    p.ki = z.ki;
-    p.kd = z.kd;
-    p.derivative_filter_s = z.td_s / 10.0;
-    return p;
+    return pid_from(ziegler_nichols(ultimate_point(g)).pid, 0.01);
   };
   const auto c1 = predict_limit_cycles(p1, pid_for(p1), 0.1);
   ASSERT_EQ(c1.size(), 1u);

@@ -1,5 +1,7 @@
 #include "balancer/lab/ball_screw_study.hpp"
 
+#include <numbers>
+
 namespace balancer {
 namespace {
 
@@ -12,7 +14,7 @@ BallScrewCase tune_and_step(const BallScrewParams& p, const BallScrewSetup& s) {
     r.duration_s = s.relay_duration_s;
     c.relay = relay_experiment(table, r);
   }
-  const UltimatePoint u{2.0 * 3.141592653589793 / c.relay.tu_s, c.relay.ku, c.relay.tu_s};
+  const UltimatePoint u{2.0 * std::numbers::pi / c.relay.tu_s, c.relay.ku, c.relay.tu_s};
   c.pid = pid_from(ziegler_nichols(u).pid, p.period_s);
   c.pid.output_min = -p.supply_V;
   c.pid.output_max = p.supply_V;

@@ -47,12 +47,7 @@ ServoTrace run_servo(ServoPlant& plant, const ServoSetup& s) {
 }
 
 ServoTrace run_servo(const TransferFunction& g, const ServoSetup& s) {
-  TfPlantOptions po;
-  po.period_s = s.pid.period_s;
-  po.backlash_deadband = s.backlash_deadband;
-  po.noise_std = s.noise_std;
-  po.seed = s.seed;
-  TfPlant plant(g, po);
+  TfPlant plant(g, {s.pid.period_s, s.backlash_deadband, s.noise_std, s.seed});
   return run_servo(plant, s);
 }
 
@@ -192,12 +187,7 @@ RelayResult relay_experiment(ServoPlant& plant, const RelaySetup& s) {
 }
 
 RelayResult relay_experiment(const TransferFunction& g, const RelaySetup& s) {
-  TfPlantOptions po;
-  po.period_s = s.period_s;
-  po.backlash_deadband = s.backlash_deadband;
-  po.noise_std = s.noise_std;
-  po.seed = s.seed;
-  TfPlant plant(g, po);
+  TfPlant plant(g, {s.period_s, s.backlash_deadband, s.noise_std, s.seed});
   return relay_experiment(plant, s);
 }
 

@@ -109,6 +109,10 @@ bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noex
   return fresh;
 }
 
+double ControlLoop::battery_V() const noexcept {
+  return 0.5 * (d_.left.status().input_V + d_.right.status().input_V);  // the VESCs' STATUS_5
+}
+
 bool ControlLoop::armed() const noexcept {
   return state_ != LoopState::kDisarmed && state_ != LoopState::kEstop &&
          state_ != LoopState::kFallen;
@@ -247,8 +251,8 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
   const ControlOutput out =
       controllers_[static_cast<std::size_t>(active_)]->step(control_input(estimate_));
-  const double battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
-  const double duty = battery_V > 1.0 ? out.voltage_V / battery_V : 0.0;
+  const double battery = battery_V();
+  const double duty = battery > 1.0 ? out.voltage_V / battery : 0.0;
   out_ = out;
   duty_ = duty;
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
@@ -289,7 +293,7 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     s.duty_right = dc.right_sign * duty_;
     s.current_left_A = d_.left.status().current_A;
     s.current_right_A = d_.right.status().current_A;
-    s.battery_V = 0.5 * (d_.left.status().input_V + d_.right.status().input_V);
+    s.battery_V = battery_V();
     t.state.push(s);
   }
   if (stats_.cycles % static_cast<std::uint64_t>(t.diagnostics_every) != 0) return;

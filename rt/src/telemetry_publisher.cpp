@@ -1,5 +1,7 @@
 #include "balancer/rt/telemetry_publisher.hpp"
 
+#include "balancer/rt/cyclic.hpp"
+
 #include <spdlog/spdlog.h>
 
 #include <pthread.h>
@@ -222,10 +224,7 @@ void TelemetryPublisher::take_commands() noexcept {
 void TelemetryPublisher::event_now(LoopEvent kind, std::int64_t value,
                                    const std::string& text) noexcept {
   try {
-    LogRecord r{std::chrono::duration_cast<std::chrono::nanoseconds>(
-                    std::chrono::steady_clock::now().time_since_epoch())
-                    .count(),
-                kind, value, 0.0};
+    LogRecord r{clock_ns(CLOCK_MONOTONIC), kind, value, 0.0};
     EventText e = describe(r);
     if (!text.empty()) e.text = text;
     if (e.warning) {

@@ -88,6 +88,7 @@ class ControlLoop {
   void apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept;
   void publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
   [[nodiscard]] bool armed() const noexcept;
+  [[nodiscard]] double battery_V() const noexcept;
   void log(std::int64_t t, LoopEvent e, std::int64_t a = 0, double x = 0.0) noexcept;
   bool devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
   void send_stop() noexcept;
