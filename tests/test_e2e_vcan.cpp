@@ -199,9 +199,10 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   const pid_t sim = start_simulator(cfg, dir, sock);
   ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
   // All of balancerd on CPU 1: its loop (rt.cpu), its SCHED_FIFO publisher and Cyclone's threads
-  // (taskset), so that neither preempts anything else. The simulator, the recorders and the
-  // command senders share CPU 0 (the simulator needs little CPU; a recorder starved behind
-  // balancerd's FIFO threads would lose samples the robot did send).
+  // (taskset), so that neither preempts the simulator on CPU 0. The state recorder shares CPU 1
+  // (a 1 kHz recorder beside the simulator made the emulated machine stall it, sometimes for a
+  // second); the event recorder and the short-lived command senders, whose DDS start-up is a
+  // burst of work, run on CPU 0 so that they cannot starve the state recorder.
   const pid_t rt =
       spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
              sock, "--controller", "weighted", "--commands", "--stats-json", dir + "/rt.json"},
@@ -210,7 +211,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
                               dir + "/events.csv", "--quiet", "--cyclone-config", dds_cfg},
                              "/dev/null");
   std::this_thread::sleep_for(std::chrono::seconds(3));  // armed, warmed up, balancing
-  const pid_t state = spawn({"taskset", "-c", "0", echo, "state", "--duration", "10", "--csv",
+  const pid_t state = spawn({"taskset", "-c", "1", echo, "state", "--duration", "10", "--csv",
                              dir + "/state.csv", "--stats", "--quiet", "--cyclone-config", dds_cfg},
                             dir + "/echo-stats.json");
   std::this_thread::sleep_for(std::chrono::seconds(4));
@@ -281,7 +282,11 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   for (std::size_t i = 0; i < st["stamp_ns"].size(); ++i) {
     const double t = st["stamp_ns"][i];
     while (j + 1 < tm.size() && tm[j + 1] <= t) ++j;
-    if (st["loop_state"][i] != 2 || t - tm[j] > 2e6) continue;  // balancing, truth within 2 ms
+    // Balancing, within the simulator's log. Its last row at or before t is the state the robot
+    // showed at t, however long ago it was written: a simulator the emulated machine stalls
+    // (for longer than the IMU timeout the loop faults, and those samples are out anyway)
+    // holds the world still, it does not move it unlogged.
+    if (st["loop_state"][i] != 2 || t < tm.front() || t > tm.back()) continue;
     est_tilt.push_back(st["tilt_rad"][i]);
     true_tilt.push_back(truth["tilt_rad"][j]);
     est_rate.push_back(st["tilt_rate_rad_s"][i]);

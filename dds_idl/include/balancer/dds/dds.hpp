@@ -39,9 +39,9 @@ struct Qos {
   bool transient_local = false;
   int depth = 1;  ///< keep-last depth; 0: keep all
 };
-/// Best effort, keep last; the depth is the reader's: a recorder stalled for up to a second at
-/// 1 kHz loses nothing.
-inline constexpr Qos kStateQos{false, false, 1024};
+/// Best effort, keep last; the depth is the reader's: a recorder stalled for up to 4 s at 1 kHz
+/// loses nothing.
+inline constexpr Qos kStateQos{false, false, 4096};
 inline constexpr Qos kDiagnosticsQos{true, true, 1};  ///< late subscribers get the last one
 inline constexpr Qos kEventsQos{true, false, 64};
 inline constexpr Qos kCommandQos{true, false, 0};  ///< keep all: no command is overwritten
