@@ -106,12 +106,15 @@ std::vector<std::pair<int, double>> read_duties(int fd) {
   return out;
 }
 
-// balancer-sim on CPU 0 with its summary and truth log in `dir`, its encoder socket at `sock`
-// (under /tmp: a Unix socket cannot live on the guest's 9p share). Returns once the socket is
-// there and the simulator has had time to open the bus (slow in an emulated guest); -1 if not.
+// balancer-sim on CPU 0 at SCHED_FIFO 70 (it plays hardware, which does not wait for other
+// processes: at SCHED_OTHER the recorders beside it made it stall for up to 1.4 s in the
+// emulated guest, and the robot fell), with its summary and truth log in `dir`, its encoder socket
+// at `sock` (under /tmp: a Unix socket cannot live on the guest's 9p share). Returns once the
+// socket is there and the simulator has had time to open the bus (slow in an emulated guest); -1 if
+// not.
 pid_t start_simulator(const std::string& cfg, const std::string& dir, const std::string& sock) {
-  const pid_t sim = spawn({"taskset", "-c", "0", BALANCER_SIM_EXE, "--config", cfg, "--can",
-                           "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
+  const pid_t sim = spawn({"chrt", "-f", "70", "taskset", "-c", "0", BALANCER_SIM_EXE, "--config",
+                           cfg, "--can", "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
                            "--summary-json", dir + "/sim.json", "--truth-csv", dir + "/truth.csv"},
                           "/dev/null");
   for (int i = 0; i < 300 && access(sock.c_str(), F_OK) != 0; ++i) {
@@ -159,6 +162,7 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);         // the model's own truth
   EXPECT_GT(s["released_at_s"].get<double>(), 0.0);
   EXPECT_LT(s["max_lag_s"].get<double>(), 0.1) << "the simulator did not keep real time";
+  EXPECT_LT(s["world_paused_s"].get<double>(), 0.1) << "the simulated world stood still";
   EXPECT_LT(std::abs(s["final_tilt_rad"].get<double>()), 0.3);
   EXPECT_TRUE(s["motors_released_at_end"].get<bool>());
   EXPECT_GT(s["vesc_commands"][0].get<double>(), 18000.0);  // ~1 kHz to each VESC for >= 18 s
@@ -254,9 +258,11 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   const auto r = read_json(dir + "/rt.json");
   const auto sim_summary = read_json(dir + "/sim.json");
   // The simulator's log stamps each step with when it ran, so the comparison below holds even
-  // when the emulated machine made it late (it then played the robot late for balancerd too).
+  // when the emulated machine made it late (it then played the robot late for balancerd too;
+  // beyond its 10 ms catch-up the world stood still).
   std::cerr << "simulator: max lag " << sim_summary["max_lag_s"] << " s, late cycles "
-            << sim_summary["late_cycles"] << '\n';
+            << sim_summary["late_cycles"] << ", world paused " << sim_summary["world_paused_s"]
+            << " s in " << sim_summary["pauses"] << " pauses\n";
   EXPECT_EQ(r["state"], "estop") << r.dump(2);
   EXPECT_EQ(r["controller"], "lqr");
   EXPECT_FALSE(r["fell"].get<bool>());

@@ -49,6 +49,7 @@ struct Options {
   std::vector<std::string> pushes;
   std::string summary_json;
   std::string truth_csv;
+  double max_catch_up_s = 0.01;
 };
 
 std::vector<Push> parse_pushes(const std::vector<std::string>& args) {
@@ -130,6 +131,10 @@ int run(const Options& o, spdlog::logger& log) {
   std::uint64_t sim_cycles = 0;
   std::int64_t max_lag_ns = 0;
   std::uint64_t late_cycles = 0;  ///< woke more than one period after the deadline
+  const auto max_catch_up_ns = static_cast<std::int64_t>(o.max_catch_up_s * 1e9);
+  std::int64_t paused_ns = 0;  ///< world time given up: the world stood still that long
+  std::uint64_t pauses = 0;
+  double t = 0.0;
   double last_V = 0.0;
   while (!g_stop.load()) {
     deadline += static_cast<std::int64_t>(period * 1e9);
@@ -138,10 +143,19 @@ int run(const Options& o, spdlog::logger& log) {
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     const std::int64_t woke = now_ns();
     // A simulator that cannot keep up runs its physics late: the robot it plays is then not
-    // the one balancerd sees in real time. Measured, reported, never hidden.
-    max_lag_ns = std::max(max_lag_ns, woke - deadline);
-    if (woke - deadline > static_cast<std::int64_t>(period * 1e9)) ++late_cycles;
-    const double t = (deadline - start) * 1e-9;
+    // the one balancerd sees in real time. Measured, reported, never hidden. A short lag is made
+    // up by stepping without sleeping; a longer one would replay the world faster than real time
+    // against commands computed from stale data, so the world stands still instead (the
+    // controller sees a sensor gap, as with a stalled bus) and the time given up is counted.
+    const std::int64_t lag = woke - deadline;
+    max_lag_ns = std::max(max_lag_ns, lag);
+    if (lag > static_cast<std::int64_t>(period * 1e9)) ++late_cycles;
+    if (lag > max_catch_up_ns) {
+      paused_ns += lag;
+      ++pauses;
+      deadline = woke;
+    }
+    t = (deadline - start - paused_ns) * 1e-9;
     if (o.duration_s > 0.0 && t > o.duration_s) break;
     ++sim_cycles;
     for (std::size_t n; (n = bus.receive(rx)) > 0;) {
@@ -237,14 +251,15 @@ int run(const Options& o, spdlog::logger& log) {
   j["sim_cycles"] = sim_cycles;
   j["max_lag_s"] = max_lag_ns * 1e-9;
   j["late_cycles"] = late_cycles;
+  j["world_paused_s"] = paused_ns * 1e-9;
+  j["pauses"] = pauses;
   j["released_at_s"] = released_at;
   j["fell"] = fell;
   j["tilt_p2p_rad"] = tilt_seen ? tilt_max - tilt_min : 0.0;
   j["final_tilt_rad"] = s.tilt_rad;
   j["bus_load"] = {{iface, load.load(elapsed)}};
   j["vesc_commands"] = {vescs[0].commands(), vescs[1].commands()};
-  j["motors_released_at_end"] =
-      !vescs[0].duty(elapsed).has_value() && !vescs[1].duty(elapsed).has_value();
+  j["motors_released_at_end"] = !vescs[0].duty(t).has_value() && !vescs[1].duty(t).has_value();
   j["spi_messages"] = encoder.messages();
   j["can"] = {{"rx_frames", bus.counters().rx_frames},
               {"tx_frames", bus.counters().tx_frames},
@@ -279,6 +294,11 @@ int main(int argc, char** argv) {
   app.add_option("--truth-csv", o.truth_csv,
                  "write the model's state every millisecond to FILE (mono_ns: when that step ran, "
                  "CLOCK_MONOTONIC like balancerd's stamps)");
+  app.add_option("--max-catch-up", o.max_catch_up_s,
+                 "a lag up to S seconds is made up by stepping faster; beyond it the world stands "
+                 "still for the lost time (counted as world_paused_s in the summary)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);
   auto log = spdlog::stderr_color_mt("balancer-sim");
   try {
