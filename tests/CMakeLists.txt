@@ -22,7 +22,8 @@ add_executable(balancer_unit_tests
   test_latest_ring.cpp
   test_frequency_analysis.cpp
   test_tf_plant.cpp
-  test_ball_screw.cpp)
+  test_ball_screw.cpp
+  test_real_time_pacer.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
   balancer_alloc_counter GTest::gtest_main balancer::warnings)

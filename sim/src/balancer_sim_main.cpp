@@ -18,6 +18,7 @@
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/sim/as5047p_server.hpp"
+#include "balancer/sim/real_time_pacer.hpp"
 #include "balancer/sim/robot_model.hpp"
 #include "balancer/sim/sensors.hpp"
 #include "balancer/sim/vesc_model.hpp"
@@ -121,7 +122,8 @@ int run(const Options& o, spdlog::logger& log) {
   std::array<balancer::RxFrame, balancer::SocketCanBus::kMaxBatch> rx;
   balancer::BusLoadMeter load(dc.can_bitrate_bps);
   const std::int64_t start = now_ns();
-  std::int64_t deadline = start;
+  balancer::RealTimePacer pacer(start, std::llround(period * 1e9),
+                                std::llround(o.max_catch_up_s * 1e9));
   double next_imu = 0.0;
   double released_at = -1.0;
   bool fell = false;
@@ -129,33 +131,16 @@ int run(const Options& o, spdlog::logger& log) {
   double tilt_min = 0.0, tilt_max = 0.0;
   bool tilt_seen = false;
   std::uint64_t sim_cycles = 0;
-  std::int64_t max_lag_ns = 0;
-  std::uint64_t late_cycles = 0;  ///< woke more than one period after the deadline
-  const auto max_catch_up_ns = static_cast<std::int64_t>(o.max_catch_up_s * 1e9);
-  std::int64_t paused_ns = 0;  ///< world time given up: the world stood still that long
-  std::uint64_t pauses = 0;
   double t = 0.0;
   double last_V = 0.0;
   while (!g_stop.load()) {
-    deadline += static_cast<std::int64_t>(period * 1e9);
+    const std::int64_t deadline = pacer.next_deadline();
     timespec ts{static_cast<time_t>(deadline / 1000000000LL),
                 static_cast<long>(deadline % 1000000000LL)};
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     const std::int64_t woke = now_ns();
-    // A simulator that cannot keep up runs its physics late: the robot it plays is then not
-    // the one balancerd sees in real time. Measured, reported, never hidden. A short lag is made
-    // up by stepping without sleeping; a longer one would replay the world faster than real time
-    // against commands computed from stale data, so the world stands still instead (the
-    // controller sees a sensor gap, as with a stalled bus) and the time given up is counted.
-    const std::int64_t lag = woke - deadline;
-    max_lag_ns = std::max(max_lag_ns, lag);
-    if (lag > static_cast<std::int64_t>(period * 1e9)) ++late_cycles;
-    if (lag > max_catch_up_ns) {
-      paused_ns += lag;
-      ++pauses;
-      deadline = woke;
-    }
-    t = (deadline - start - paused_ns) * 1e-9;
+    // A simulator that cannot keep up plays the robot late: measured, reported, never hidden.
+    t = pacer.on_wake(woke);
     if (o.duration_s > 0.0 && t > o.duration_s) break;
     ++sim_cycles;
     for (std::size_t n; (n = bus.receive(rx)) > 0;) {
@@ -249,10 +234,10 @@ int run(const Options& o, spdlog::logger& log) {
   const double elapsed = (now_ns() - start) * 1e-9;
   nlohmann::json j;
   j["sim_cycles"] = sim_cycles;
-  j["max_lag_s"] = max_lag_ns * 1e-9;
-  j["late_cycles"] = late_cycles;
-  j["world_paused_s"] = paused_ns * 1e-9;
-  j["pauses"] = pauses;
+  j["max_lag_s"] = pacer.max_lag_ns() * 1e-9;
+  j["late_cycles"] = pacer.late_steps();
+  j["world_paused_s"] = pacer.paused_ns() * 1e-9;
+  j["pauses"] = pacer.pauses();
   j["released_at_s"] = released_at;
   j["fell"] = fell;
   j["tilt_p2p_rad"] = tilt_seen ? tilt_max - tilt_min : 0.0;
