@@ -159,7 +159,11 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   EXPECT_EQ(r["state"], "balancing") << r.dump(2);
   EXPECT_FALSE(r["fell"].get<bool>());
   EXPECT_GT(r["balancing_cycles"].get<double>(), 18000.0);  // >= 18 s of control at ~1 kHz
-  EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);         // the model's own truth
+  // The loop reads its bus every cycle: its socket queue never overflowed (what queued up while
+  // balancerd started is discarded before the first cycle and counted apart).
+  EXPECT_EQ(r["can"]["kernel_drops"], 0) << r["can"].dump();
+  EXPECT_GT(r["can"]["discarded_at_start"].get<double>(), 0.0);
+  EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);  // the model's own truth
   EXPECT_GT(s["released_at_s"].get<double>(), 0.0);
   EXPECT_LT(s["max_lag_s"].get<double>(), 0.1) << "the simulator did not keep real time";
   EXPECT_LT(s["world_paused_s"].get<double>(), 0.1) << "the simulated world stood still";

@@ -103,6 +103,30 @@ TEST(SocketCanVcan, BatchReceiveDrainsManyFramesAndCountsKernelDrops) {
             2001u);
 }
 
+TEST(SocketCanVcan, FramesQueuedDuringStartUpAreDiscardedAndCountedApart) {
+  CanBusConfig c = on_vcan0({{0, 0}});
+  c.receive_buffer_bytes = 4096;  // tiny: a long start-up overflows it
+  SocketCanBus bus(c);
+  SocketCanBus sender(on_vcan0({}));
+  int before = 0;
+  for (int i = 0; i < 500; ++i) before += sender.send(vesc::set_current(1, 1.0)) ? 1 : 0;
+  const std::uint64_t discarded = bus.discard_queued();
+  EXPECT_GT(discarded, 0u);
+  EXPECT_LT(discarded, static_cast<std::uint64_t>(before)) << "the tiny queue must have dropped";
+  EXPECT_EQ(bus.counters().discarded_at_start, discarded);
+  EXPECT_EQ(bus.counters().rx_frames, 0u);
+  EXPECT_EQ(bus.load().frames(), 0u);
+  // After the drain only new frames arrive; the overflow of start-up (reported with the first
+  // of them) is counted apart, and every frame of start-up is accounted for.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(sender.send(vesc::set_current(1, 2.0 + i)));
+  std::array<RxFrame, SocketCanBus::kMaxBatch> rx{};
+  ASSERT_EQ(receive_for(bus, rx, std::chrono::milliseconds(500)), 3u);
+  EXPECT_EQ(vesc::decode_current(rx[0].frame).value_or(-1.0), 2.0);  // the first new one
+  EXPECT_EQ(bus.counters().rx_frames, 3u);
+  EXPECT_EQ(bus.counters().kernel_drops, 0u);
+  EXPECT_EQ(discarded + bus.counters().kernel_drops_at_start, static_cast<std::uint64_t>(before));
+}
+
 TEST(SocketCanVcan, MissingInterfaceIsNamed) {
   CanBusConfig c;
   c.interface = "nocan7";

@@ -148,11 +148,13 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         } else if (cm->cmsg_type == SO_RXQ_OVFL) {
           std::uint32_t drops;
           std::memcpy(&drops, CMSG_DATA(cm), sizeof drops);
-          counters_.kernel_drops +=
-              drops - last_drop_count_;  // cumulative, wraps like the kernel's
+          // Cumulative, wraps like the kernel's.
+          (drops_before_start_pending_ ? counters_.kernel_drops_at_start
+                                       : counters_.kernel_drops) += drops - last_drop_count_;
           last_drop_count_ = drops;
         }
       }
+      drops_before_start_pending_ = false;
       const can_frame& f = frames_[static_cast<std::size_t>(i)];
       if (f.can_id & CAN_ERR_FLAG) {
         decode_error_frame(f, errors_);
@@ -165,6 +167,24 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
     if (static_cast<std::size_t>(n) < batch) break;  // the queue is empty
   }
   return delivered;
+}
+
+std::uint64_t SocketCanBus::discard_queued() noexcept {
+  std::array<RxFrame, kMaxBatch> sink;
+  const std::uint64_t before = counters_.rx_frames;
+  while (receive(sink) == sink.size()) {
+  }
+  const std::uint64_t n = counters_.rx_frames - before;
+  counters_.discarded_at_start += n;
+  counters_.rx_frames = before;
+  counters_.kernel_drops_at_start += counters_.kernel_drops;
+  counters_.kernel_drops = 0;
+  // A frame carries the drop count as it was when it was queued: the drops after the queue
+  // filled show with the first frame queued after this drain. The queue is empty now, so
+  // whatever that frame adds happened during start-up.
+  drops_before_start_pending_ = true;
+  load_ = BusLoadMeter(load_.bitrate_bps());
+  return n;
 }
 
 bool SocketCanBus::send(const can_frame& f) noexcept {

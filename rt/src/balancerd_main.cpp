@@ -128,6 +128,9 @@ int run(const Options& o, spdlog::logger& log) {
 
   balancer::enter_realtime(c.rt, "balancerd-rt",
                            [&](const std::string& s) { log.info("rt: {}", s); });
+  if (const std::uint64_t n = bus.discard_queued()) {
+    log.info("CAN {}: {} frame(s) queued during start-up discarded (stale)", dc.can_interface, n);
+  }
 
   balancer::run_cyclic(
       static_cast<std::int64_t>(c.control.period_s * 1e9),
@@ -173,6 +176,8 @@ int run(const Options& o, spdlog::logger& log) {
   j["can"] = {{"rx_frames", bc.rx_frames},
               {"tx_frames", bc.tx_frames},
               {"kernel_drops", bc.kernel_drops},
+              {"discarded_at_start", bc.discarded_at_start},
+              {"kernel_drops_at_start", bc.kernel_drops_at_start},
               {"tx_enobufs", bc.tx_enobufs},
               {"tx_eagain", bc.tx_eagain},
               {"tx_errors", bc.tx_errors},

@@ -65,6 +65,9 @@ struct CanCounters {
   std::uint64_t tx_enobufs = 0;  ///< interface queue full
   std::uint64_t tx_eagain = 0;
   std::uint64_t tx_errors = 0;  ///< any other send error (ENETDOWN, ...)
+  // Before the loop began (discard_queued): not part of the counts above.
+  std::uint64_t discarded_at_start = 0;     ///< frames queued during start-up, read and dropped
+  std::uint64_t kernel_drops_at_start = 0;  ///< the socket queue overflowed during start-up
 };
 
 class SocketCanBus {
@@ -80,6 +83,11 @@ class SocketCanBus {
   /// Realtime: everything queued, up to out.size() (<= kMaxBatch) frames, without blocking.
   /// Error frames are decoded into errors() and not returned.
   std::size_t receive(std::span<RxFrame> out) noexcept;
+  /// Set-up, just before a loop begins: reads and drops everything queued since the socket was
+  /// opened (stale for a controller, and too much for the queue if start-up was long), and
+  /// moves those frames and the queue's drops so far to the *_at_start counters, so that the
+  /// other counters and the load describe the loop's own time. Returns the frames dropped.
+  std::uint64_t discard_queued() noexcept;
   /// Realtime: never blocks; a full queue is counted, not fatal. Returns whether it was sent.
   bool send(const can_frame& f) noexcept;
 
@@ -96,6 +104,7 @@ class SocketCanBus {
   CanErrorState errors_;
   BusLoadMeter load_;
   std::uint32_t last_drop_count_ = 0;
+  bool drops_before_start_pending_ = false;
   // Buffers of the batched receive, set up once (as candump does).
   std::array<can_frame, kMaxBatch> frames_{};
   std::array<iovec, kMaxBatch> iov_{};
