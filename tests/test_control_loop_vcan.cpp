@@ -2,9 +2,12 @@
 // simulator's AS5047P model: stale data stops the motors, and the cycle does not allocate.
 #include <gtest/gtest.h>
 
+#include <numbers>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <thread>
 
 #include <sys/wait.h>
@@ -304,6 +307,43 @@ TEST(ControlLoopVcan, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) 
   r.warm_up();
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
   EXPECT_EQ(r.loop->active_controller(), ControllerKind::kLqr);
+}
+
+// A controller selected live holds the robot where it is: one that took over with the wheel far
+// from where balancing began would otherwise drive it back (LQR wheel gain about 6 V/rad),
+// which toppled the simulated robot after such a switch in the DDS end-to-end test.
+TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  const double start = r.loop->estimate().wheel_rad;
+  // The robot rolls upright by 3 motor turns (1.05 rad of wheel at 18:1), then stands.
+  std::uint32_t counts = r.spi.counts;
+  for (int i = 0; i < 300; ++i) {
+    if (i < 96) counts += 512;
+    r.spi.counts = static_cast<std::uint16_t>(counts & 0x3FFF);
+    r.feed(true);
+    r.cycle();
+  }
+  ASSERT_GT(std::abs(r.loop->estimate().wheel_rad - start), 1.0);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kLqr}));
+  const GainRow K = lqr_design(r.c).K;
+  double origin = 0.0;
+  for (int i = 0; i < 5; ++i) {
+    r.feed(true);
+    r.cycle();
+    ASSERT_EQ(r.loop->active_controller(), ControllerKind::kLqr);
+    const EstimatedState& e = r.loop->estimate();
+    if (i == 0) origin = e.wheel_rad;  // the cycle that applied the command
+    StateSample s, last;
+    while (r.telemetry.state.pop(s)) last = s;
+    // u = -K x (sec. IV.A) with the wheel measured from where the switch found it; driving back
+    // to where balancing began would be K_wheel * 1.05 rad, about 6 V, more.
+    const double hold = -(K(0) * e.tilt_rad + K(1) * e.tilt_rate_rad_s +
+                          K(2) * (e.wheel_rad - origin) + K(3) * e.wheel_rate_rad_s);
+    EXPECT_NEAR(last.voltage_cmd_V, hold, 1e-6) << "cycle " << i;
+    EXPECT_GT(std::abs(K(2) * (origin - start)), 5.0);
+  }
 }
 
 TEST(ControlLoopVcan, StartedDisarmedTheLoopNeverDrivesUntilArmed) {

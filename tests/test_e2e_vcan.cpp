@@ -192,7 +192,9 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
 
 // Telemetry through DDS while the robot balances: balancer-echo records 10 s of 1 kHz state,
 // commands switch the controller live, a malformed one is rejected with an event, and an e-stop
-// stops the motors on the bus.
+// stops the motors on the bus. PID then LQR: this test is about the telemetry, and the weighted
+// switching controller (tested above) sways on this model (docs/results.md); it fell here once
+// in 11 runs under the emulator's timing, before any command.
 TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   namespace dds = balancer::dds;
   // Recordings in /tmp (a tmpfs in the QEMU guest: writing megabytes onto the 9p share stalls the
@@ -213,7 +215,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   // burst of work, run on CPU 0 so that they cannot starve the state recorder.
   const pid_t rt =
       spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
-             sock, "--controller", "weighted", "--commands", "--stats-json", dir + "/rt.json"},
+             sock, "--controller", "pid", "--commands", "--stats-json", dir + "/rt.json"},
             "/dev/null");
   const pid_t events = spawn({"taskset", "-c", "0", echo, "events", "--duration", "30", "--csv",
                               dir + "/events.csv", "--quiet", "--cyclone-config", dds_cfg},
@@ -287,7 +289,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   ASSERT_GT(st["stamp_ns"].size(), 9000u);
   ASSERT_GT(truth["mono_ns"].size(), 1000u);
   std::vector<double> est_tilt, true_tilt, est_rate, true_rate;
-  std::size_t j = 0, lqr_from = 0, weighted = 0;
+  std::size_t j = 0, lqr_from = 0, pid = 0;
   const auto& tm = truth["mono_ns"];
   for (std::size_t i = 0; i < st["stamp_ns"].size(); ++i) {
     const double t = st["stamp_ns"][i];
@@ -301,7 +303,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     true_tilt.push_back(truth["tilt_rad"][j]);
     est_rate.push_back(st["tilt_rate_rad_s"][i]);
     true_rate.push_back(truth["tilt_rate_rad_s"][j]);
-    if (st["controller"][i] == 3) ++weighted;
+    if (st["controller"][i] == 1) ++pid;
     if (st["controller"][i] == 0 && lqr_from == 0) lqr_from = i;
   }
   ASSERT_GT(est_tilt.size(), 0.9 * expected);
@@ -329,8 +331,8 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
             << " rad/s; tilt RMS difference " << tilt_err << " rad\n";
   EXPECT_GT(rate_corr, 0.95);
   EXPECT_LT(tilt_err, 0.05);
-  // The controller switch is in the recording: weighted first, lqr from the switch to the end.
-  EXPECT_GT(weighted, 1000u);
+  // The controller switch is in the recording: pid first, lqr from the switch to the end.
+  EXPECT_GT(pid, 1000u);
   ASSERT_GT(lqr_from, 0u);
   for (std::size_t i = lqr_from; i < st["controller"].size(); ++i) {
     ASSERT_EQ(st["controller"][i], 0) << "row " << i;

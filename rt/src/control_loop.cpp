@@ -159,6 +159,7 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
       if (cmd.controller != active_) {
         active_ = cmd.controller;
         controllers_[static_cast<std::size_t>(active_)]->reset();  // no stale integrator
+        hold_here_ = true;
       }
       log(mono_ns, LoopEvent::kControllerSelected, static_cast<std::int64_t>(active_));
       return;
@@ -238,6 +239,7 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
       state_ = LoopState::kBalancing;
       balancing_start_ns_ = mono_ns;
       controllers_[static_cast<std::size_t>(active_)]->reset();
+      hold_here_ = true;
       log(mono_ns, LoopEvent::kBalancing);
     }
     return;
@@ -249,8 +251,12 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     return;
   }
   // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
-  const ControlOutput out =
-      controllers_[static_cast<std::size_t>(active_)]->step(control_input(estimate_));
+  if (hold_here_) {
+    wheel_origin_rad_ = estimate_.wheel_rad;
+    hold_here_ = false;
+  }
+  const ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
+      control_input(estimate_, wheel_origin_rad_));
   const double battery = battery_V();
   const double duty = battery > 1.0 ? out.voltage_V / battery : 0.0;
   out_ = out;

@@ -24,9 +24,11 @@ inline constexpr std::array<ControllerKind, 4> kAllControllers = {
 /// Set-up: a ready controller. Throws on inconsistent parameters.
 [[nodiscard]] std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c);
 
-/// Realtime. What the controllers see of an estimate (the lab, balancerd and the benchmarks).
-[[nodiscard]] inline ControlInput control_input(const EstimatedState& e) noexcept {
-  return {e.tilt_rad,         e.tilt_rate_rad_s,        e.wheel_rad,
+/// Realtime. What the controllers see of an estimate (the lab, balancerd and the benchmarks):
+/// the wheel angle from `wheel_origin_rad`, the place the controller holds.
+[[nodiscard]] inline ControlInput control_input(const EstimatedState& e,
+                                                double wheel_origin_rad = 0.0) noexcept {
+  return {e.tilt_rad,         e.tilt_rate_rad_s,        e.wheel_rad - wheel_origin_rad,
           e.wheel_rate_rad_s, e.backlash.backlash_mode, e.backlash.backlash_rad};
 }
 

@@ -9,7 +9,7 @@ namespace balancer {
 struct ControlInput {
   double tilt_rad = 0.0;  ///< body pitch, positive leaning forward
   double tilt_rate_rad_s = 0.0;
-  double wheel_rad = 0.0;  ///< absolute wheel angle (distance / radius)
+  double wheel_rad = 0.0;  ///< wheel angle (distance / radius) from the place to hold
   double wheel_rate_rad_s = 0.0;
   bool backlash_mode = false;  ///< the gear is crossing its gap (sec. IV.D)
   double backlash_rad = 0.0;   ///< signed gap still to cross, motor side (eq. 9's theta_b)

@@ -106,6 +106,11 @@ class ControlLoop {
   LoopStats stats_;
   std::int64_t warmup_start_ns_ = 0;
   std::int64_t balancing_start_ns_ = 0;
+  // Where the active controller holds the robot: the wheel angle when it took over (balancing
+  // began, or a command selected it), so that a switch is bumpless and does not drive the robot
+  // back to where an earlier controller started. A resume after a short fault keeps it.
+  double wheel_origin_rad_ = 0.0;
+  bool hold_here_ = false;
   int encoder_failures_ = 0;
   double motor_angle_rad_ = 0.0;
   bool have_angle_ = false;
