@@ -316,11 +316,16 @@ TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.feed(true);
+  r.cycle();  // the first balancing step: the wheel's origin is set here
   const double start = r.loop->estimate().wheel_rad;
-  // The robot rolls upright by 3 motor turns (1.05 rad of wheel at 18:1), then stands.
-  std::uint32_t counts = r.spi.counts;
-  for (int i = 0; i < 300; ++i) {
-    if (i < 96) counts += 512;
+  // The robot rolls upright by 3 motor turns (1.05 rad of wheel at 18:1) along a smooth
+  // (half-cosine) profile over 1 s, so that the estimator is hardly shaken, then stands.
+  const std::uint32_t from = r.spi.counts;
+  for (int i = 1; i <= 1300; ++i) {
+    const double x = std::min(i, 1000) / 1000.0;
+    const auto counts = static_cast<std::uint32_t>(
+        from + std::lround(3 * 16384 * (1.0 - std::cos(std::numbers::pi * x)) / 2.0));
     r.spi.counts = static_cast<std::uint16_t>(counts & 0x3FFF);
     r.feed(true);
     r.cycle();
@@ -328,6 +333,7 @@ TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
   ASSERT_GT(std::abs(r.loop->estimate().wheel_rad - start), 1.0);
   ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kLqr}));
   const GainRow K = lqr_design(r.c).K;
+  const double limit = r.c.control.voltage_limit_V;
   double origin = 0.0;
   for (int i = 0; i < 5; ++i) {
     r.feed(true);
@@ -337,12 +343,14 @@ TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
     if (i == 0) origin = e.wheel_rad;  // the cycle that applied the command
     StateSample s, last;
     while (r.telemetry.state.pop(s)) last = s;
-    // u = -K x (sec. IV.A) with the wheel measured from where the switch found it; driving back
-    // to where balancing began would be K_wheel * 1.05 rad, about 6 V, more.
+    // u = -K x (sec. IV.A), limited, with the wheel measured from where the switch found it ...
     const double hold = -(K(0) * e.tilt_rad + K(1) * e.tilt_rate_rad_s +
                           K(2) * (e.wheel_rad - origin) + K(3) * e.wheel_rate_rad_s);
-    EXPECT_NEAR(last.voltage_cmd_V, hold, 1e-6) << "cycle " << i;
-    EXPECT_GT(std::abs(K(2) * (origin - start)), 5.0);
+    EXPECT_NEAR(last.voltage_cmd_V, std::clamp(hold, -limit, limit), 1e-6) << "cycle " << i;
+    // ... not from where balancing began, which would command K_wheel * 1.05 rad (~6 V) more.
+    const double back = hold - K(2) * (origin - start);
+    EXPECT_GT(std::abs(std::clamp(back, -limit, limit) - std::clamp(hold, -limit, limit)), 3.0)
+        << "cycle " << i << ": the test cannot tell holding from driving back";
   }
 }
 

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -92,26 +93,48 @@ std::map<std::string, std::vector<double>> read_csv(const std::string& file) {
   return cols;
 }
 
-// Duty commands received on a raw listener since it was opened: (VESC id, duty).
-std::vector<std::pair<int, double>> read_duties(int fd) {
-  std::vector<std::pair<int, double>> out;
-  can_frame f{};
-  while (recv(fd, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
-    if (f.len != 4) continue;
-    const auto raw = static_cast<std::int32_t>(
-        (std::uint32_t{f.data[0]} << 24) | (std::uint32_t{f.data[1]} << 16) |
-        (std::uint32_t{f.data[2]} << 8) | std::uint32_t{f.data[3]});
-    out.emplace_back(static_cast<int>(f.can_id & CAN_EFF_MASK), raw / 100000.0);
+// The duty commands to VESC 1 and 2, (VESC id, duty) in bus order, from a raw listener that a
+// thread drains as they come: left alone for seconds, its queue would fill and keep the oldest.
+class DutyRecorder {
+ public:
+  DutyRecorder() : fd_(open_command_listener()) {
+    if (fd_ >= 0) thread_ = std::thread([this] { run(); });
   }
-  return out;
-}
+  ~DutyRecorder() { (void)stop(); }
+  [[nodiscard]] bool ok() const { return fd_ >= 0; }
+  std::vector<std::pair<int, double>> stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+    if (fd_ >= 0) close(fd_);
+    fd_ = -1;
+    return duties_;
+  }
 
-// balancer-sim on CPU 0 at SCHED_FIFO 70 (it plays hardware, which does not wait for other
-// processes: at SCHED_OTHER the recorders beside it made it stall for up to 1.4 s in the
-// emulated guest, and the robot fell), with its summary and truth log in `dir`, its encoder socket
-// at `sock` (under /tmp: a Unix socket cannot live on the guest's 9p share). Returns once the
-// socket is there and the simulator has had time to open the bus (slow in an emulated guest); -1 if
-// not.
+ private:
+  void run() {
+    can_frame f{};
+    while (!stop_) {
+      while (recv(fd_, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
+        if (f.len != 4) continue;
+        const auto raw = static_cast<std::int32_t>(
+            (std::uint32_t{f.data[0]} << 24) | (std::uint32_t{f.data[1]} << 16) |
+            (std::uint32_t{f.data[2]} << 8) | std::uint32_t{f.data[3]});
+        duties_.emplace_back(static_cast<int>(f.can_id & CAN_EFF_MASK), raw / 100000.0);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  int fd_;
+  std::atomic<bool> stop_{false};
+  std::vector<std::pair<int, double>> duties_;
+  std::thread thread_;
+};
+
+// balancer-sim on CPU 0 at SCHED_FIFO 70, with its summary and truth log in `dir` and its
+// encoder socket at `sock` (under /tmp: a Unix socket cannot live on the guest's 9p share). It
+// plays hardware, which does not wait for other processes: at SCHED_OTHER the recorders beside it
+// stalled it for up to 1.4 s in the emulated guest, and the robot fell. Returns once the socket
+// is there and the simulator has had time to open the bus (slow in an emulated guest); -1 if not.
 pid_t start_simulator(const std::string& cfg, const std::string& dir, const std::string& sock) {
   const pid_t sim = spawn({"chrt", "-f", "70", "taskset", "-c", "0", BALANCER_SIM_EXE, "--config",
                            cfg, "--can", "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
@@ -243,15 +266,14 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
   EXPECT_EQ(wait_exit(state), 0);
-  const int listener = open_command_listener();
-  ASSERT_GE(listener, 0);
+  DutyRecorder recorder;
+  ASSERT_TRUE(recorder.ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EXPECT_EQ(wait_exit(spawn(
                 {"taskset", "-c", "0", echo, "--send", "estop", "--cyclone-config", dds_cfg}, "")),
             0);
   std::this_thread::sleep_for(std::chrono::seconds(1));
-  const auto duties = read_duties(listener);
-  close(listener);
+  const auto duties = recorder.stop();
   kill(rt, SIGTERM);
   EXPECT_EQ(wait_exit(rt), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
