@@ -102,19 +102,10 @@ int main(int argc, char** argv) {
           sink += out.voltage_V;
           if (mode > 0) {
             balancer::Telemetry& t = mode == 1 ? *undrained : *published;
-            balancer::StateSample s;  // the fields ControlLoop::publish fills
+            // What ControlLoop::publish fills.
+            balancer::StateSample s = balancer::state_sample(e, m.motor_angle_rad, out);
             s.stamp_ns = mono;
             s.sequence = k;
-            s.tilt_rad = e.tilt_rad;
-            s.tilt_rate_rad_s = e.tilt_rate_rad_s;
-            s.wheel_rad = e.wheel_rad;
-            s.wheel_rate_rad_s = e.wheel_rate_rad_s;
-            s.motor_rad = m.motor_angle_rad;
-            s.backlash_mode = e.backlash.backlash_mode;
-            s.backlash_rad = e.backlash.backlash_rad;
-            s.tilt_weight = out.backlash_weight;
-            s.law = static_cast<std::uint8_t>(out.law);
-            s.voltage_cmd_V = out.voltage_V;
             s.duty_left = out.voltage_V / 12.0;
             s.duty_right = -s.duty_left;
             t.state.push(s);

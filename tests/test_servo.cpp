@@ -60,17 +60,12 @@ TEST(Servo, HarmonicBalancePredictsTheSimulatedLimitCycle) {
   for (const double d : {0.05, 0.1, 0.2}) {
     const auto predicted = predict_limit_cycles(p1, pid, d);
     ASSERT_EQ(predicted.size(), 1u);
-    ServoSetup s;
-    s.pid = pid;
-    s.duration_s = 400.0;
-    s.backlash_deadband = d;
-    const ServoTrace tr = run_servo(p1, s);
-    const auto u = measure_oscillation(tr.t, tr.u, 1e-3 * d);
-    const auto y = measure_oscillation(tr.t, tr.y_true, 1e-6 * d);
-    ASSERT_TRUE(u && y) << "d = " << d;
-    EXPECT_NEAR(u->period_s, predicted[0].period_s, 0.02 * predicted[0].period_s) << d;
-    EXPECT_NEAR(u->amplitude, predicted[0].amplitude, 0.05 * predicted[0].amplitude) << d;
-    EXPECT_NEAR(y->amplitude, predicted[0].output_amplitude, 0.05 * predicted[0].output_amplitude)
+    const auto sim = simulate_limit_cycle(p1, pid, d, 400.0);
+    ASSERT_TRUE(sim) << "d = " << d;
+    EXPECT_NEAR(sim->period_s, predicted[0].period_s, 0.02 * predicted[0].period_s) << d;
+    EXPECT_NEAR(sim->amplitude, predicted[0].amplitude, 0.05 * predicted[0].amplitude) << d;
+    EXPECT_NEAR(sim->output_amplitude, predicted[0].output_amplitude,
+                0.05 * predicted[0].output_amplitude)
         << d;
   }
   // The stable process under its Z-N PID: no cycle predicted, and the simulated loop settles.

@@ -112,6 +112,20 @@ std::optional<Oscillation> measure_oscillation(const std::vector<double>& t,
   return o;
 }
 
+std::optional<SimulatedLimitCycle> simulate_limit_cycle(const TransferFunction& g,
+                                                        const PidParams& pid, double deadband,
+                                                        double duration_s) {
+  ServoSetup s;
+  s.pid = pid;
+  s.duration_s = duration_s;
+  s.backlash_deadband = deadband;
+  const ServoTrace tr = run_servo(g, s);
+  const auto u = measure_oscillation(tr.t, tr.u, 1e-3 * deadband);
+  const auto y = measure_oscillation(tr.t, tr.y_true, 1e-6 * deadband);
+  if (!u || !y) return std::nullopt;
+  return SimulatedLimitCycle{u->amplitude, y->amplitude, u->period_s};
+}
+
 Oscillation first_harmonic(const std::vector<double>& t, const std::vector<double>& x) {
   const std::size_t from = x.size() / 2;
   const std::size_t n = x.size() - from;

@@ -212,18 +212,11 @@ std::vector<CLI::App*> add_servo_commands(CLI::App& app) {
                              {"w_rad_s", lc.w_rad_s},
                              {"stable", lc.stable}});
       }
-      ServoSetup s;
-      s.pid = k;
-      s.duration_s = *duration;
-      s.backlash_deadband = *d;
-      const ServoTrace tr = run_servo(g, s);
-      const auto osc_u = measure_oscillation(tr.t, tr.u, 1e-3 * *d);
-      const auto osc_y = measure_oscillation(tr.t, tr.y_true, 1e-6 * *d);
       json simulated = nullptr;
-      if (osc_u && osc_y) {
-        simulated = {{"amplitude", osc_u->amplitude},
-                     {"output_amplitude", osc_y->amplitude},
-                     {"period_s", osc_u->period_s}};
+      if (const auto sim = simulate_limit_cycle(g, k, *d, *duration)) {
+        simulated = {{"amplitude", sim->amplitude},
+                     {"output_amplitude", sim->output_amplitude},
+                     {"period_s", sim->period_s}};
       }
       print({{"pid", {{"kp", k.kp}, {"ki", k.ki}, {"kd", k.kd}, {"tf", k.derivative_filter_s}}},
              {"deadband", *d},

@@ -130,20 +130,14 @@ void limit_cycle_section(std::ostringstream& md) {
     const PidParams pid = zn_pid(g);
     for (const double d : {0.05, 0.1, 0.2}) {
       const auto predicted = predict_limit_cycles(g, pid, d);
-      ServoSetup s;
-      s.pid = pid;
-      s.duration_s = 400.0;
-      s.backlash_deadband = d;
-      const ServoTrace tr = run_servo(g, s);
-      const auto u = measure_oscillation(tr.t, tr.u, 1e-3 * d);
-      const auto y = measure_oscillation(tr.t, tr.y_true, 1e-6 * d);
+      const auto sim = simulate_limit_cycle(g, pid, d, 400.0);
       md << "| " << name << " | " << f(d, 2) << " | "
          << (predicted.empty() ? "none" : f(predicted[0].period_s)) << " | "
-         << (u ? f(u->period_s) : "none") << " | "
+         << (sim ? f(sim->period_s) : "none") << " | "
          << (predicted.empty() ? "-" : f(predicted[0].amplitude, 4)) << " | "
-         << (u ? f(u->amplitude, 4) : "-") << " | "
+         << (sim ? f(sim->amplitude, 4) : "-") << " | "
          << (predicted.empty() ? "-" : f(predicted[0].output_amplitude, 4)) << " | "
-         << (y ? f(y->amplitude, 4) : "-") << " |\n";
+         << (sim ? f(sim->output_amplitude, 4) : "-") << " |\n";
     }
   }
   md << "\nThe seed's statements hold: the integrating process under a PID limit-cycles, the "

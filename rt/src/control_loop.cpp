@@ -280,21 +280,11 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   Telemetry& t = *telemetry_;
   const DevicesConfig& dc = c_.devices;
   if ((stats_.cycles - 1) % static_cast<std::uint64_t>(t.state_decimation) == 0) {
-    StateSample s;
+    StateSample s = state_sample(estimate_, motor_angle_rad_, out_);
     s.stamp_ns = mono_ns;
     s.sequence = state_sequence_++;
-    s.tilt_rad = estimate_.tilt_rad;
-    s.tilt_rate_rad_s = estimate_.tilt_rate_rad_s;
-    s.wheel_rad = estimate_.wheel_rad;
-    s.wheel_rate_rad_s = estimate_.wheel_rate_rad_s;
-    s.motor_rad = motor_angle_rad_;
-    s.backlash_mode = estimate_.backlash.backlash_mode;
-    s.backlash_rad = estimate_.backlash.backlash_rad;
-    s.tilt_weight = out_.backlash_weight;
     s.controller = static_cast<std::uint8_t>(active_);
-    s.law = static_cast<std::uint8_t>(out_.law);
     s.loop_state = static_cast<std::uint8_t>(state_);
-    s.voltage_cmd_V = out_.voltage_V;
     s.duty_left = dc.left_sign * duty_;
     s.duty_right = dc.right_sign * duty_;
     s.current_left_A = d_.left.status().current_A;

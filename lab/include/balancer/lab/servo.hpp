@@ -57,6 +57,20 @@ struct Oscillation {
                                                              const std::vector<double>& x,
                                                              double floor);
 
+/// The loop of `pid` around g with a backlash of dead band d at the plant input, from rest,
+/// simulated for duration_s: the oscillation of the controller output u (the amplitude harmonic
+/// balance predicts, before the backlash; its period) and of the plant output, measured on the
+/// second half. Empty if either has died out (floors 1e-3 d and 1e-6 d).
+struct SimulatedLimitCycle {
+  double amplitude = 0.0;
+  double output_amplitude = 0.0;
+  double period_s = 0.0;
+};
+[[nodiscard]] std::optional<SimulatedLimitCycle> simulate_limit_cycle(const TransferFunction& g,
+                                                                      const PidParams& pid,
+                                                                      double deadband,
+                                                                      double duration_s);
+
 /// The first harmonic of the last half of a signal: its frequency (the spectrum's highest peak,
 /// refined by maximising the single-tone projection) and amplitude (that of the fundamental, as
 /// the describing-function analysis of the relay assumes; noise averages out of it).

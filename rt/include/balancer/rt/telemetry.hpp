@@ -35,6 +35,25 @@ struct StateSample {
   double battery_V = 0.0;
 };
 
+/// Realtime. The estimate and the command of one cycle in a state sample (the loop and the
+/// telemetry benchmark); stamp, sequence, controller, loop state, duties, currents and battery
+/// are the caller's.
+[[nodiscard]] inline StateSample state_sample(const EstimatedState& e, double motor_rad,
+                                              const ControlOutput& out) noexcept {
+  StateSample s;
+  s.tilt_rad = e.tilt_rad;
+  s.tilt_rate_rad_s = e.tilt_rate_rad_s;
+  s.wheel_rad = e.wheel_rad;
+  s.wheel_rate_rad_s = e.wheel_rate_rad_s;
+  s.motor_rad = motor_rad;
+  s.backlash_mode = e.backlash.backlash_mode;
+  s.backlash_rad = e.backlash.backlash_rad;
+  s.tilt_weight = out.backlash_weight;
+  s.law = static_cast<std::uint8_t>(out.law);
+  s.voltage_cmd_V = out.voltage_V;
+  return s;
+}
+
 /// About 10 Hz (rt/balancer/diagnostics). Percentiles are since start; bus load over the last
 /// interval. Field meanings: dds_idl/msg/Diagnostics.msg.
 struct DiagnosticsSample {
