@@ -145,6 +145,8 @@ rt:
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
   fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again
+  clock: wall                    # wall on a robot; simulation only for a lockstep run against
+                                 # balancer-sim --lockstep (config/lockstep.yaml and --sim-time)
 
 telemetry:                       # DDS (Cyclone): rt/balancer/state, diagnostics, events, command
   enabled: true

@@ -3,6 +3,8 @@ add_library(balancer_drivers
   src/j1939_imu.cpp
   src/as5047p.cpp
   src/spi_device.cpp
+  src/can_bus.cpp
+  src/in_memory_can_bus.cpp
   src/socketcan_bus.cpp
   src/vesc_motor.cpp
   src/j1939_imu_driver.cpp)

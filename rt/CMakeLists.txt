@@ -5,6 +5,8 @@ find_package(Threads REQUIRED)
 
 add_library(balancer_rt
   src/control_loop.cpp
+  src/loop_state_machine.cpp
+  src/sim_time_bus.cpp
   src/emergency_stop.cpp
   src/events.cpp
   src/realtime_setup.cpp)

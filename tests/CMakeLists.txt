@@ -23,10 +23,14 @@ add_executable(balancer_unit_tests
   test_frequency_analysis.cpp
   test_tf_plant.cpp
   test_ball_screw.cpp
-  test_real_time_pacer.cpp)
+  test_real_time_pacer.cpp
+  test_in_memory_buses.cpp
+  test_loop_state_machine.cpp
+  test_control_loop.cpp
+  test_lockstep.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim balancer::estimation balancer::control
-  balancer_alloc_counter GTest::gtest_main balancer::warnings)
+  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim_robot balancer::sim
+  balancer::estimation balancer::control balancer_alloc_counter GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
@@ -49,10 +53,9 @@ gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)
 gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
 
 # Tests that need a CAN bus (vcan0): label "vcan", run by scripts/test through scripts/with-vcan.
-add_executable(balancer_vcan_tests test_socketcan_vcan.cpp test_control_loop_vcan.cpp)
-target_link_libraries(balancer_vcan_tests PRIVATE balancer::rt balancer::sim balancer::drivers
-  balancer_alloc_counter GTest::gtest_main balancer::warnings)
-target_compile_definitions(balancer_vcan_tests PRIVATE BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)
+target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest_main
+  balancer::warnings)
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)
 
 add_executable(balancer_e2e_tests test_e2e_vcan.cpp)

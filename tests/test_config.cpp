@@ -92,6 +92,37 @@ TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
             std::string::npos);
 }
 
+// Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).
+TEST(Config, AnOverlayReplacesKeysAndMessagesNameEveryFile) {
+  const std::string robot = BALANCER_CONFIG_DIR "/paper-robot.yaml";
+  const Config wall = load_config(robot);
+  EXPECT_EQ(wall.rt.clock, "wall") << "a robot's file runs on the wall clock";
+  const Config sim = load_config({robot, BALANCER_CONFIG_DIR "/lockstep.yaml"});
+  EXPECT_EQ(sim.rt.clock, "simulation");
+  EXPECT_EQ(sim.rt.priority, wall.rt.priority) << "keys the overlay does not name stay";
+  EXPECT_EQ(sim.telemetry.cyclone_config, wall.telemetry.cyclone_config)
+      << "a path stays relative to the file that set it";
+  EXPECT_EQ(sim.source, robot + " + " BALANCER_CONFIG_DIR "/lockstep.yaml");
+  const std::string dir = ::testing::TempDir();
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir + name) << text;
+    return dir + name;
+  };
+  const std::string bad = write("overlay-bad.yaml", "rt:\n  clock: sundial\n");
+  try {
+    (void)load_config({robot, bad});
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(robot + " + " + bad + ": rt.clock: must be 'wall'"),
+              std::string::npos)
+        << e.what();
+  }
+  const std::string typo = write("overlay-typo.yaml", "rt:\n  clok: simulation\n");
+  EXPECT_THROW((void)load_config({robot, typo}), std::runtime_error) << "rt.clok: unknown key";
+  const std::string list = write("overlay-list.yaml", "- rt\n");
+  EXPECT_THROW((void)load_config({robot, list}), std::runtime_error) << "not a map";
+}
+
 TEST(Config, MissingFileIsNamed) {
   try {
     (void)load_config("/nonexistent/robot.yaml");

@@ -1,10 +1,13 @@
 // End to end on vcan0 (label "vcan", through scripts/with-vcan): balancer-sim plays the robot,
-// the very balancerd binary balances it. A plain CAN_RAW socket of the test (not the project's
-// code) checks the last frames on the bus.
+// the very balancerd binary balances it, in lockstep (balancer-sim --lockstep, balancerd
+// --sim-time): the world steps when balancerd has answered each period, so what these tests
+// assert is the controller's behaviour, never the emulator's speed. A plain CAN_RAW socket of the
+// test (not the project's code) records every duty frame on the bus.
 #include <gtest/gtest.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
@@ -27,6 +30,11 @@
 
 namespace {
 
+using namespace std::chrono_literals;
+
+const std::string kConfig = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
+const std::string kLockstepConfig = BALANCER_SOURCE_DIR "/config/lockstep.yaml";
+
 pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file) {
   const pid_t pid = fork();
   if (pid == 0) {
@@ -42,9 +50,19 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file
   return pid;
 }
 
-int wait_exit(pid_t pid) {
+// The exit status, or -1 if the process had not ended within `limit` (then it is killed). The
+// limit only bounds a hung run: lockstep makes no result depend on how fast the machine is.
+int wait_exit(pid_t pid, std::chrono::seconds limit = 600s) {
+  const auto end = std::chrono::steady_clock::now() + limit;
   int status = 0;
-  waitpid(pid, &status, 0);
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > end) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
@@ -53,23 +71,11 @@ nlohmann::json read_json(const std::string& file) {
   return nlohmann::json::parse(in);
 }
 
-// A raw socket on vcan0 that receives the duty commands to VESC 1 and 2 (IDs 0x00000001/2).
-int open_command_listener() {
-  const int fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
-  if (fd < 0) return -1;
-  const can_filter filters[2] = {{CAN_EFF_FLAG | 0x1u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK},
-                                 {CAN_EFF_FLAG | 0x2u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}};
-  setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters, sizeof filters);
-  const int rcvbuf = 4 << 20;
-  setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf);
-  ifreq ifr{};
-  std::strcpy(ifr.ifr_name, "vcan0");
-  sockaddr_can addr{};
-  addr.can_family = AF_CAN;
-  if (ioctl(fd, SIOCGIFINDEX, &ifr) != 0) return -1;
-  addr.can_ifindex = ifr.ifr_ifindex;
-  if (bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return -1;
-  return fd;
+std::string read_file(const std::string& file) {
+  std::ifstream in(file);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
 }
 
 // A CSV file with a header: column name -> values (numbers; a quoted text column reads as NaN).
@@ -93,242 +99,335 @@ std::map<std::string, std::vector<double>> read_csv(const std::string& file) {
   return cols;
 }
 
-// The duty commands to VESC 1 and 2, (VESC id, duty) in bus order, from a raw listener that a
-// thread drains as they come: left alone for seconds, its queue would fill and keep the oldest.
+// Every duty command to VESC 1 and 2 on vcan0, (VESC id, raw bytes) in bus order, from a raw
+// socket that a thread drains as frames come, with a queue of 16 MB (seconds of traffic) and its
+// own drop count (SO_RXQ_OVFL), so that a complete record is checked, not assumed.
 class DutyRecorder {
  public:
-  DutyRecorder() : fd_(open_command_listener()) {
-    if (fd_ >= 0) thread_ = std::thread([this] { run(); });
+  DutyRecorder() {
+    fd_ = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    const can_filter filters[2] = {
+        {CAN_EFF_FLAG | 0x1u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK},
+        {CAN_EFF_FLAG | 0x2u, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}};
+    setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters, sizeof filters);
+    const int rcvbuf = 16 << 20, one = 1;
+    setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf);
+    setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
+    ifreq ifr{};
+    std::strcpy(ifr.ifr_name, "vcan0");
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    if (fd_ < 0 || ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) return;
+    addr.can_ifindex = ifr.ifr_ifindex;
+    if (bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return;
+    ok_ = true;
+    thread_ = std::thread([this] { run(); });
   }
   ~DutyRecorder() { (void)stop(); }
-  [[nodiscard]] bool ok() const { return fd_ >= 0; }
-  std::vector<std::pair<int, double>> stop() {
+  [[nodiscard]] bool ok() const { return ok_; }
+  struct Duty {
+    int vesc;
+    std::int32_t raw;  ///< duty * 100000, as the frame carries it
+  };
+  std::vector<Duty> stop() {
     stop_ = true;
     if (thread_.joinable()) thread_.join();
     if (fd_ >= 0) close(fd_);
     fd_ = -1;
     return duties_;
   }
+  [[nodiscard]] std::uint32_t dropped() const { return dropped_; }
 
  private:
   void run() {
-    can_frame f{};
     while (!stop_) {
-      while (recv(fd_, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, 100) != 1) continue;
+      can_frame f{};
+      char control[CMSG_SPACE(sizeof(std::uint32_t))];
+      iovec iov{&f, sizeof f};
+      msghdr m{};
+      m.msg_iov = &iov;
+      m.msg_iovlen = 1;
+      for (;;) {
+        m.msg_control = control;
+        m.msg_controllen = sizeof control;
+        if (recvmsg(fd_, &m, MSG_DONTWAIT) != static_cast<ssize_t>(sizeof f)) break;
+        for (cmsghdr* c = CMSG_FIRSTHDR(&m); c != nullptr; c = CMSG_NXTHDR(&m, c)) {
+          if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL)
+            std::memcpy(&dropped_, CMSG_DATA(c), sizeof dropped_);
+        }
         if (f.len != 4) continue;
         const auto raw = static_cast<std::int32_t>(
             (std::uint32_t{f.data[0]} << 24) | (std::uint32_t{f.data[1]} << 16) |
             (std::uint32_t{f.data[2]} << 8) | std::uint32_t{f.data[3]});
-        duties_.emplace_back(static_cast<int>(f.can_id & CAN_EFF_MASK), raw / 100000.0);
+        duties_.push_back({static_cast<int>(f.can_id & CAN_EFF_MASK), raw});
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
-  int fd_;
+  int fd_ = -1;
+  bool ok_ = false;
   std::atomic<bool> stop_{false};
-  std::vector<std::pair<int, double>> duties_;
+  std::uint32_t dropped_ = 0;
+  std::vector<Duty> duties_;
   std::thread thread_;
 };
 
-// balancer-sim on CPU 0 at SCHED_FIFO 70, with its summary and truth log in `dir` and its
-// encoder socket at `sock` (under /tmp: a Unix socket cannot live on the guest's 9p share). It
-// plays hardware, which does not wait for other processes: at SCHED_OTHER the recorders beside it
-// stalled it for up to 1.4 s in the emulated guest, and the robot fell. Returns once the socket
-// is there and the simulator has had time to open the bus (slow in an emulated guest); -1 if not.
-pid_t start_simulator(const std::string& cfg, const std::string& dir, const std::string& sock) {
-  const pid_t sim = spawn({"chrt", "-f", "70", "taskset", "-c", "0", BALANCER_SIM_EXE, "--config",
-                           cfg, "--can", "vcan0", "--spi-socket", sock, "--initial-tilt", "0.05",
-                           "--summary-json", dir + "/sim.json", "--truth-csv", dir + "/truth.csv"},
-                          "/dev/null");
-  for (int i = 0; i < 300 && access(sock.c_str(), F_OK) != 0; ++i) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+// One lockstep run's processes and files. Recordings go to /tmp (a tmpfs in the QEMU guest:
+// writing megabytes onto the 9p share stalls the emulated CPUs) and are copied to the build tree
+// at the end for a look afterwards.
+class LockstepRobot {
+ public:
+  explicit LockstepRobot(const std::string& name)
+      : dir_("/tmp/balancer-" + name + "-" + std::to_string(getpid())),
+        keep_(BALANCER_BINARY_DIR "/" + name),
+        sock_(dir_ + "/encoder.sock") {
+    std::system(("rm -rf " + dir_ + " " + keep_ + " && mkdir -p " + dir_).c_str());
   }
-  if (access(sock.c_str(), F_OK) != 0) {
-    kill(sim, SIGKILL);
-    wait_exit(sim);
-    return -1;
+  ~LockstepRobot() {
+    for (const pid_t p : {rt_, sim_}) {
+      if (p > 0 && waitpid(p, nullptr, WNOHANG) == 0) {
+        kill(p, SIGKILL);
+        waitpid(p, nullptr, 0);
+      }
+    }
+    std::system(("rm -f " + sock_ + "; cp -r " + dir_ + " " + keep_ + "; rm -rf " + dir_).c_str());
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  return sim;
+  [[nodiscard]] const std::string& dir() const { return dir_; }
+
+  // balancer-sim at SCHED_FIFO 70 on CPU 0 (it plays hardware; in lockstep it pins itself to
+  // that CPU, so that vcan keeps its frames in order). Returns once its encoder socket exists.
+  // world_s: the world's duration (0: until SIGTERM).
+  bool start_simulator(double world_s, std::uint64_t seed) {
+    std::vector<std::string> argv = {"chrt",
+                                     "-f",
+                                     "70",
+                                     "taskset",
+                                     "-c",
+                                     "0",
+                                     BALANCER_SIM_EXE,
+                                     "--config",
+                                     kConfig,
+                                     "--can",
+                                     "vcan0",
+                                     "--spi-socket",
+                                     sock_,
+                                     "--initial-tilt",
+                                     "0.05",
+                                     "--lockstep",
+                                     "--seed",
+                                     std::to_string(seed),
+                                     "--summary-json",
+                                     dir_ + "/sim.json",
+                                     "--truth-csv",
+                                     dir_ + "/truth.csv"};
+    if (world_s > 0.0) argv.insert(argv.end(), {"--duration", std::to_string(world_s)});
+    sim_ = spawn(argv, "/dev/null");
+    for (int i = 0; i < 600 && access(sock_.c_str(), F_OK) != 0; ++i)
+      std::this_thread::sleep_for(100ms);
+    return access(sock_.c_str(), F_OK) == 0;
+  }
+  // balancerd on CPU 1 (its loop by rt.cpu, its SCHED_FIFO publisher by taskset), simulated time.
+  void start_balancerd(std::vector<std::string> args) {
+    std::vector<std::string> argv = {"taskset",
+                                     "-c",
+                                     "1",
+                                     BALANCERD_EXE,
+                                     "--config",
+                                     kConfig,
+                                     "--config",
+                                     kLockstepConfig,
+                                     "--sim-time",
+                                     "--can",
+                                     "vcan0",
+                                     "--spi-socket",
+                                     sock_,
+                                     "--stats-json",
+                                     dir_ + "/rt.json"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    rt_ = spawn(argv, "/dev/null");
+  }
+  int wait_balancerd() { return wait_exit(rt_); }
+  int wait_simulator() { return wait_exit(sim_); }
+  /// A simulator without --duration runs until told to stop.
+  void stop_simulator() {
+    kill(sim_, SIGTERM);
+    EXPECT_EQ(wait_exit(sim_), 0) << "balancer-sim exits 0 on SIGTERM";
+  }
+  pid_t balancerd() const { return rt_; }
+
+ private:
+  std::string dir_, keep_, sock_;
+  pid_t sim_ = -1, rt_ = -1;
+};
+
+// The duties of a run, checked cycle by cycle: balancerd sends one command to each motor per
+// cycle (left, then right), stops in every state but balancing, and stops both when it exits.
+void expect_a_command_pair_per_cycle(const std::vector<DutyRecorder::Duty>& d, std::size_t cycles) {
+  ASSERT_EQ(d.size(), 2 * cycles + 2) << "one command to each VESC per cycle, and the exit stops";
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    ASSERT_EQ(d[i].vesc, i % 2 == 0 ? 1 : 2) << "frame " << i;
+  }
+  EXPECT_EQ(d[d.size() - 2].raw, 0) << "the exit stop to VESC 1";
+  EXPECT_EQ(d[d.size() - 1].raw, 0) << "the exit stop to VESC 2";
 }
 
 TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
-  const std::string dir = BALANCER_BINARY_DIR "/e2e";
-  std::system(("mkdir -p " + dir).c_str());
-  const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
-  const std::string sock = "/tmp/balancer-e2e-" + std::to_string(getpid()) + ".sock";
-  // The simulator on CPU 0, all of balancerd on CPU 1 (its telemetry thread is SCHED_FIFO too).
-  const pid_t sim = start_simulator(cfg, dir, sock);
-  ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
-  const pid_t rt =
-      spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
-             sock, "--controller", "weighted", "--stats-json", dir + "/rt.json"},
-            "/dev/null");
-  std::this_thread::sleep_for(std::chrono::seconds(23));  // ~2 s to arm and warm up, then 20 s up
-  const int listener = open_command_listener();
-  ASSERT_GE(listener, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  kill(rt, SIGTERM);
-  EXPECT_EQ(wait_exit(rt), 0) << "balancerd must exit 0 on SIGTERM";
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  kill(sim, SIGTERM);
-  EXPECT_EQ(wait_exit(sim), 0) << "balancer-sim must exit 0 on SIGTERM";
+  LockstepRobot robot("e2e");
+  DutyRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(22.0, 1)) << "balancer-sim did not create its socket";
+  robot.start_balancerd({"--controller", "weighted", "--duration", "22"});
+  EXPECT_EQ(robot.wait_balancerd(), 0) << "balancerd ends by itself after 22 s of world time";
+  EXPECT_EQ(robot.wait_simulator(), 0) << "and so does balancer-sim";
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
+  const auto r = read_json(robot.dir() + "/rt.json");
+  const auto s = read_json(robot.dir() + "/sim.json");
+  std::cerr << "22 s of world time in " << s["wall_s"] << " s of wall time\n";
 
-  const auto r = read_json(dir + "/rt.json");
-  const auto s = read_json(dir + "/sim.json");
-  // The guest is software-emulated: late cycles happen; the rate must still be about 1 kHz.
-  EXPECT_GT(r["rate_hz"].get<double>(), 900.0) << r.dump(2);
-  EXPECT_LT(r["rate_hz"].get<double>(), 1010.0);
   EXPECT_EQ(r["state"], "balancing") << r.dump(2);
   EXPECT_FALSE(r["fell"].get<bool>());
-  EXPECT_GT(r["balancing_cycles"].get<double>(), 18000.0);  // >= 18 s of control at ~1 kHz
-  // The loop reads its bus every cycle: its socket queue never overflowed (what queued up while
-  // balancerd started is discarded before the first cycle and counted apart).
+  EXPECT_EQ(r["cycles"], 22000) << "one cycle per simulated period";
+  // Fresh from period 1 (the simulator's first device frames), 1 s of warm-up (rt.estimator_
+  // warmup_s), then a drive every period to the end: a count of simulated time, not of speed.
+  EXPECT_EQ(r["balancing_cycles"], 22000 - 1 - 1000 - 1);
+  EXPECT_EQ(r["lockstep"]["periods_skipped"], 0) << r["lockstep"].dump();
   EXPECT_EQ(r["can"]["kernel_drops"], 0) << r["can"].dump();
-  EXPECT_GT(r["can"]["discarded_at_start"].get<double>(), 0.0);
   EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);  // the model's own truth
-  EXPECT_GT(s["released_at_s"].get<double>(), 0.0);
-  EXPECT_LT(s["max_lag_s"].get<double>(), 0.1) << "the simulator did not keep real time";
-  EXPECT_LT(s["world_paused_s"].get<double>(), 0.1) << "the simulated world stood still";
-  EXPECT_LT(std::abs(s["final_tilt_rad"].get<double>()), 0.3);
-  EXPECT_TRUE(s["motors_released_at_end"].get<bool>());
-  EXPECT_GT(s["vesc_commands"][0].get<double>(), 18000.0);  // ~1 kHz to each VESC for >= 18 s
-  EXPECT_GT(s["vesc_commands"][1].get<double>(), 18000.0);
+  EXPECT_EQ(s["missed_periods"], 0) << "every period was answered";
+  EXPECT_EQ(s["periods"], 22000);
+  EXPECT_DOUBLE_EQ(s["released_at_s"].get<double>(), 1.002) << "the first drive, at period 1002";
+  // It sways (docs/results.md: the weighting barely acts on this model), but stays well up:
+  // the truth's tilt, every period, within 0.3 rad (it falls at 1.0; balancerd stops at 0.8).
+  const auto truth = read_csv(robot.dir() + "/truth.csv");
+  ASSERT_EQ(truth.at("tilt_rad").size(), 22001u) << "periods 0 to 22000";
+  double worst = 0.0;
+  for (const double tilt : truth.at("tilt_rad")) worst = std::max(worst, std::abs(tilt));
+  EXPECT_LT(worst, 0.3);
+  EXPECT_EQ(s["vesc_commands"][0], 22000);
+  EXPECT_EQ(s["vesc_commands"][1], 22000);
 
-  // The last duty command balancerd put on the bus for each VESC is a stop: SET_DUTY (packet 0)
-  // with data 00 00 00 00, read as raw bytes.
-  can_frame f{};
-  can_frame last[2]{};
-  int frames = 0;
-  while (recv(listener, &f, sizeof f, MSG_DONTWAIT) == static_cast<ssize_t>(sizeof f)) {
-    ++frames;
-    last[(f.can_id & CAN_EFF_MASK) == 1 ? 0 : 1] = f;
-  }
-  close(listener);
-  ASSERT_GT(frames, 2) << "the commands before the stop were seen too";
-  for (const can_frame& l : last) {
-    ASSERT_EQ(l.len, 4) << std::hex << l.can_id;
-    EXPECT_EQ(l.data[0] | l.data[1] | l.data[2] | l.data[3], 0)
-        << "the last command to " << std::hex << l.can_id << " is not zero duty";
-  }
+  EXPECT_EQ(bus.dropped(), 0u) << "the test's own record of the bus is complete";
+  expect_a_command_pair_per_cycle(duties, 22000);
+  std::size_t first_drive = 0;
+  while (first_drive < duties.size() && duties[first_drive].raw == 0) ++first_drive;
+  EXPECT_EQ(first_drive, 2 * 1002u) << "zero duty until balancing begins";
 }
 
-// Telemetry through DDS while the robot balances: balancer-echo records 10 s of 1 kHz state,
-// commands switch the controller live, a malformed one is rejected with an event, and an e-stop
-// stops the motors on the bus. PID then LQR: this test is about the telemetry, and the weighted
-// switching controller (tested above) sways on this model (docs/results.md); it fell here once
-// in 11 runs under the emulator's timing, before any command.
+// Telemetry through DDS while the robot balances: balancer-echo records the whole run (it was
+// there before the first cycle), commands switch the controller live, a malformed one is
+// rejected with an event, and an e-stop stops the motors on the bus. PID then LQR: this test is
+// about the telemetry; the weighted controller is tested above.
 TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   namespace dds = balancer::dds;
-  // Recordings in /tmp (a tmpfs in the QEMU guest: writing megabytes onto the 9p share stalls the
-  // emulated CPUs), copied to build/e2e-dds at the end for a look afterwards.
-  const std::string dir = "/tmp/balancer-e2e-dds-" + std::to_string(getpid());
-  const std::string keep = BALANCER_BINARY_DIR "/e2e-dds";
-  std::system(("rm -rf " + dir + " " + keep + " && mkdir -p " + dir).c_str());
-  const std::string cfg = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
+  LockstepRobot robot("e2e-dds");
+  const std::string dir = robot.dir();
   const std::string echo = BALANCER_ECHO_EXE;
   const std::string dds_cfg = dds::kLoopbackConfig;
-  const std::string sock = "/tmp/balancer-e2e-dds-" + std::to_string(getpid()) + ".sock";
-  const pid_t sim = start_simulator(cfg, dir, sock);
-  ASSERT_GT(sim, 0) << "balancer-sim did not create " << sock;
-  // All of balancerd on CPU 1: its loop (rt.cpu), its SCHED_FIFO publisher and Cyclone's threads
-  // (taskset), so that neither preempts the simulator on CPU 0. The state recorder shares CPU 1
-  // (a 1 kHz recorder beside the simulator made the emulated machine stall it, sometimes for a
-  // second); the event recorder and the short-lived command senders, whose DDS start-up is a
-  // burst of work, run on CPU 0 so that they cannot starve the state recorder.
-  const pid_t rt =
-      spawn({"taskset", "-c", "1", BALANCERD_EXE, "--config", cfg, "--can", "vcan0", "--spi-socket",
-             sock, "--controller", "pid", "--commands", "--stats-json", dir + "/rt.json"},
-            "/dev/null");
-  const pid_t events = spawn({"taskset", "-c", "0", echo, "events", "--duration", "30", "--csv",
-                              dir + "/events.csv", "--quiet", "--cyclone-config", dds_cfg},
+  DutyRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(0.0, 1)) << "balancer-sim did not create its socket";
+  const pid_t events = spawn({"taskset", "-c", "0", echo, "events", "--csv", dir + "/events.csv",
+                              "--quiet", "--cyclone-config", dds_cfg},
                              "/dev/null");
-  std::this_thread::sleep_for(std::chrono::seconds(3));  // armed, warmed up, balancing
-  const pid_t state = spawn({"taskset", "-c", "1", echo, "state", "--duration", "10", "--csv",
-                             dir + "/state.csv", "--stats", "--quiet", "--cyclone-config", dds_cfg},
+  const pid_t state = spawn({"taskset", "-c", "0", echo, "state", "--csv", dir + "/state.csv",
+                             "--stats", "--quiet", "--cyclone-config", dds_cfg},
                             dir + "/echo-stats.json");
-  std::this_thread::sleep_for(std::chrono::seconds(4));
-  EXPECT_EQ(wait_exit(spawn({"taskset", "-c", "0", echo, "--send", "controller=lqr",
-                             "--cyclone-config", dds_cfg},
-                            "")),
-            0);
-  std::this_thread::sleep_for(std::chrono::seconds(2));
+  robot.start_balancerd({"--controller", "pid", "--commands", "--wait-for-subscriber", "120"});
+  // The test follows the simulated time through the diagnostics (10 Hz, stamped on the loop's
+  // clock): commands go out at given world times, however slowly the machine runs, and the run
+  // ends once the e-stop has been in force for 2 s of world time.
+  dds::use_config_file(dds_cfg);
+  dds::Participant p(0);
+  dds::Reader<balancer_msg_dds__Diagnostics_> diagnostics(
+      p, &balancer_msg_dds__Diagnostics__desc, dds::kDiagnosticsTopic, dds::kDiagnosticsQos);
+  double world_s = 0.0;
+  double estop_seen_s = -1.0;
+  const auto wait_world = [&](double t_s, bool after_estop = false) {
+    balancer_msg_dds__Diagnostics_ d[8];
+    const auto end = std::chrono::steady_clock::now() + 600s;
+    while (std::chrono::steady_clock::now() < end) {
+      const std::size_t n = diagnostics.take(std::span(d));
+      for (std::size_t i = 0; i < n; ++i) {
+        world_s = std::max(world_s, d[i].stamp_ns * 1e-9);
+        if (d[i].loop_state == 6 && estop_seen_s < 0.0) estop_seen_s = d[i].stamp_ns * 1e-9;
+      }
+      if (after_estop ? estop_seen_s >= 0.0 && world_s >= estop_seen_s + t_s : world_s >= t_s)
+        return true;
+      std::this_thread::sleep_for(5ms);
+    }
+    return false;
+  };
+  const auto send = [&](const std::string& what) {
+    return wait_exit(
+        spawn({"taskset", "-c", "0", echo, "--send", what, "--cyclone-config", dds_cfg}, ""));
+  };
+  ASSERT_TRUE(wait_world(3.0));
+  EXPECT_EQ(send("controller=lqr"), 0);
+  ASSERT_TRUE(wait_world(5.0));
   {  // A command no CLI would send: unknown command number, written by the test's own writer.
-    dds::use_config_file(dds_cfg);
-    dds::Participant p(0);
     dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
                                               dds::kCommandTopic, dds::kCommandQos);
-    ASSERT_TRUE(w.wait_for_match(std::chrono::seconds(5)));
+    ASSERT_TRUE(w.wait_for_match(60s));
     balancer_msg_dds__Command_ bad{};
     bad.sequence_number = 777001;
     bad.command = 9;
     ASSERT_TRUE(w.write(bad));
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    EXPECT_TRUE(w.wait_for_acks(60s));
   }
+  ASSERT_TRUE(wait_world(7.0));
+  EXPECT_EQ(send("estop"), 0);
+  ASSERT_TRUE(wait_world(2.0, true)) << "the e-stop never showed in the diagnostics";
+  kill(robot.balancerd(), SIGTERM);
+  EXPECT_EQ(robot.wait_balancerd(), 0) << "balancerd exits 0 on SIGTERM";
+  std::this_thread::sleep_for(500ms);
+  kill(state, SIGTERM);
   EXPECT_EQ(wait_exit(state), 0);
-  DutyRecorder recorder;
-  ASSERT_TRUE(recorder.ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(wait_exit(spawn(
-                {"taskset", "-c", "0", echo, "--send", "estop", "--cyclone-config", dds_cfg}, "")),
-            0);
-  std::this_thread::sleep_for(std::chrono::seconds(1));
-  const auto duties = recorder.stop();
-  kill(rt, SIGTERM);
-  EXPECT_EQ(wait_exit(rt), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   kill(events, SIGTERM);
   EXPECT_EQ(wait_exit(events), 0);
-  kill(sim, SIGTERM);
-  EXPECT_EQ(wait_exit(sim), 0);
+  robot.stop_simulator();
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
 
-  std::system(("cp -r " + dir + " " + keep).c_str());
   const auto r = read_json(dir + "/rt.json");
-  const auto sim_summary = read_json(dir + "/sim.json");
-  // The simulator's log stamps each step with when it ran, so the comparison below holds even
-  // when the emulated machine made it late (it then played the robot late for balancerd too;
-  // beyond its 10 ms catch-up the world stood still).
-  std::cerr << "simulator: max lag " << sim_summary["max_lag_s"] << " s, late cycles "
-            << sim_summary["late_cycles"] << ", world paused " << sim_summary["world_paused_s"]
-            << " s in " << sim_summary["pauses"] << " pauses\n";
   EXPECT_EQ(r["state"], "estop") << r.dump(2);
   EXPECT_EQ(r["controller"], "lqr");
   EXPECT_FALSE(r["fell"].get<bool>());
+  const auto cycles = r["cycles"].get<std::size_t>();
   EXPECT_EQ(r["telemetry"]["commands_rejected"], 1) << r.dump(2);
+  EXPECT_EQ(r["telemetry"]["state_dropped"], 0) << "in lockstep the ring waits, it never drops";
+  EXPECT_EQ(r["telemetry"]["write_failures"], 0);
 
-  // >= 99.9 % of the 1 kHz state samples arrived, counted from their sequence numbers.
+  // Every state sample arrived, from the first cycle on.
   const auto stats = read_json(dir + "/echo-stats.json");
-  const double expected = stats["expected"].get<double>();
-  EXPECT_GT(expected, 9000.0) << stats.dump();  // 10 s at ~1 kHz
-  EXPECT_LE(stats["lost"].get<double>(), 0.001 * expected) << stats.dump();
-  std::cerr << "state over DDS: " << stats.dump() << '\n';
+  EXPECT_EQ(stats["received"], cycles) << stats.dump();
+  EXPECT_EQ(stats["lost"], 0) << stats.dump();
+  EXPECT_EQ(stats["first_sequence"], 0) << stats.dump();
 
-  // The recording is the robot's: against the simulator's own log at the same instant. The tilt
-  // rate (gyro-based, hardly filtered) must follow the simulator's closely; the tilt estimate is
-  // noisier than the truth under the 30 Hz gear chatter, so it gets the estimator's accuracy bound.
+  // The recording is the robot's: each sample against the simulator's state in the same period
+  // (stamps are simulated time: period n at n ms). The tilt rate (gyro-based, hardly filtered)
+  // follows it closely; the tilt estimate is noisier than the truth under the gear's 30 Hz
+  // chatter, so it gets the estimator's accuracy bound.
   auto st = read_csv(dir + "/state.csv");
   auto truth = read_csv(dir + "/truth.csv");
-  ASSERT_GT(st["stamp_ns"].size(), 9000u);
-  ASSERT_GT(truth["mono_ns"].size(), 1000u);
+  ASSERT_EQ(st["stamp_ns"].size(), cycles);
+  ASSERT_GT(truth["period"].size(), cycles) << "the world went on at least to the last period";
   std::vector<double> est_tilt, true_tilt, est_rate, true_rate;
-  std::size_t j = 0, lqr_from = 0, pid = 0;
-  const auto& tm = truth["mono_ns"];
+  std::size_t lqr_from = 0, pid = 0;
   for (std::size_t i = 0; i < st["stamp_ns"].size(); ++i) {
-    const double t = st["stamp_ns"][i];
-    while (j + 1 < tm.size() && tm[j + 1] <= t) ++j;
-    // Balancing, within the simulator's log. Its last row at or before t is the state the robot
-    // showed at t, however long ago it was written: a simulator the emulated machine stalls
-    // (for longer than the IMU timeout the loop faults, and those samples are out anyway)
-    // holds the world still, it does not move it unlogged.
-    if (st["loop_state"][i] != 2 || t < tm.front() || t > tm.back()) continue;
-    est_tilt.push_back(st["tilt_rad"][i]);
-    true_tilt.push_back(truth["tilt_rad"][j]);
-    est_rate.push_back(st["tilt_rate_rad_s"][i]);
-    true_rate.push_back(truth["tilt_rate_rad_s"][j]);
+    const auto n = static_cast<std::size_t>(std::llround(st["stamp_ns"][i] / 1e6));
+    ASSERT_EQ(n, i) << "one sample per period, in order";
+    ASSERT_EQ(truth["period"][n], static_cast<double>(n));
     if (st["controller"][i] == 1) ++pid;
     if (st["controller"][i] == 0 && lqr_from == 0) lqr_from = i;
+    if (st["loop_state"][i] != 2) continue;  // balancing
+    est_tilt.push_back(st["tilt_rad"][i]);
+    true_tilt.push_back(truth["tilt_rad"][n]);
+    est_rate.push_back(st["tilt_rate_rad_s"][i]);
+    true_rate.push_back(truth["tilt_rate_rad_s"][n]);
   }
-  ASSERT_GT(est_tilt.size(), 0.9 * expected);
+  ASSERT_GT(est_tilt.size(), 5000u) << "balancing from 1 s to the e-stop at 7 s";
   const auto rms_diff = [](const std::vector<double>& a, const std::vector<double>& b) {
     double s = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
@@ -354,8 +453,8 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   EXPECT_GT(rate_corr, 0.95);
   EXPECT_LT(tilt_err, 0.05);
   // The controller switch is in the recording: pid first, lqr from the switch to the end.
-  EXPECT_GT(pid, 1000u);
-  ASSERT_GT(lqr_from, 0u);
+  EXPECT_GT(pid, 2000u);
+  ASSERT_GT(lqr_from, 3000u) << "switched at 3 s of world time or later";
   for (std::size_t i = lqr_from; i < st["controller"].size(); ++i) {
     ASSERT_EQ(st["controller"][i], 0) << "row " << i;
   }
@@ -370,19 +469,57 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     rejected |= kind == 16 && ev["value"][i] == 777001;
     estop |= kind == 14;
   }
+  EXPECT_TRUE(started);
   EXPECT_TRUE(selected);
   EXPECT_TRUE(rejected);
   EXPECT_TRUE(estop);
 
-  // E-stop on the bus: from some frame on, every duty command to both VESCs is zero, and the
-  // loop kept sending them (about 1 kHz each) for the second that followed.
-  ASSERT_GT(duties.size(), 100u);
+  // E-stop on the bus: from some cycle on, every duty command to both VESCs is zero, to the end.
+  EXPECT_EQ(bus.dropped(), 0u) << "the test's own record of the bus is complete";
+  expect_a_command_pair_per_cycle(duties, cycles);
   std::size_t last_nonzero = 0;
   for (std::size_t i = 0; i < duties.size(); ++i) {
-    if (duties[i].second != 0.0) last_nonzero = i + 1;
+    if (duties[i].raw != 0) last_nonzero = i + 1;
   }
-  EXPECT_GT(last_nonzero, 0u) << "the robot was driven before the e-stop";
-  EXPECT_GT(duties.size() - last_nonzero, 1000u) << "zero duty after the e-stop";
+  EXPECT_GT(last_nonzero, 2 * 7000u) << "the robot was driven until the e-stop (7 s or later)";
+  EXPECT_GE(duties.size() - last_nonzero, 2 * 2000u) << "then zero duty for 2 s of world time";
+  std::size_t estop_row = 0;
+  while (estop_row < st["loop_state"].size() && st["loop_state"][estop_row] != 6) ++estop_row;
+  EXPECT_EQ(last_nonzero, 2 * estop_row) << "the e-stop's own cycle already sent stops";
+}
+
+// Two lockstep runs with the same seed: the same world, byte for byte, and the same commands on
+// the bus, frame for frame, whatever else the machine does meanwhile. (That another seed gives
+// another run is shown in memory: Lockstep.TwoRunsWithTheSameSeedAreIdenticalAndAnotherSeedIsNot.)
+TEST(EndToEnd, TwoLockstepRunsWithTheSameSeedAreIdentical) {
+  std::vector<std::string> truths;
+  std::vector<std::vector<DutyRecorder::Duty>> runs;
+  for (const char* name : {"e2e-same-1", "e2e-same-2"}) {
+    LockstepRobot robot(name);
+    DutyRecorder bus;
+    ASSERT_TRUE(bus.ok());
+    ASSERT_TRUE(robot.start_simulator(3.0, 1));
+    robot.start_balancerd({"--controller", "weighted", "--duration", "3"});
+    ASSERT_EQ(robot.wait_balancerd(), 0);
+    ASSERT_EQ(robot.wait_simulator(), 0);
+    std::this_thread::sleep_for(200ms);
+    runs.push_back(bus.stop());
+    ASSERT_EQ(bus.dropped(), 0u);
+    truths.push_back(read_file(robot.dir() + "/truth.csv"));
+    EXPECT_EQ(read_json(robot.dir() + "/rt.json")["state"], "balancing");
+  }
+  ASSERT_EQ(truths[0].substr(0, 7), "period,");
+  EXPECT_GT(truths[0].size(), 3000u * 60) << "3001 rows of state";
+  EXPECT_TRUE(truths[0] == truths[1]) << "the truth logs differ";
+  expect_a_command_pair_per_cycle(runs[0], 3000);
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  std::size_t nonzero = 0;
+  for (std::size_t i = 0; i < runs[0].size(); ++i) {
+    ASSERT_EQ(runs[0][i].vesc, runs[1][i].vesc) << "frame " << i;
+    ASSERT_EQ(runs[0][i].raw, runs[1][i].raw) << "frame " << i;
+    nonzero += runs[0][i].raw != 0 ? 1 : 0;
+  }
+  EXPECT_GT(nonzero, 3000u) << "the runs compared balanced the robot";
 }
 
 }  // namespace

@@ -118,7 +118,8 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
               << expected << " (from sequence numbers), out of order " << out_of_order << '\n';
     std::cout.flush();
     std::cout << "{\"received\": " << received << ", \"expected\": " << expected
-              << ", \"lost\": " << lost
+              << ", \"lost\": " << lost << ", \"first_sequence\": " << first_seq
+              << ", \"last_sequence\": " << last_seq
               << ", \"rate_hz\": " << (span > 0 ? (received - 1) / span : 0.0) << "}\n";
   }
   return 0;
@@ -145,7 +146,7 @@ int send(const Options& o, const balancer::dds::Participant& p) {
   balancer::dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
                                                       balancer::dds::kCommandTopic,
                                                       balancer::dds::kCommandQos);
-  if (!w.wait_for_match(3s)) {
+  if (!w.wait_for_match(10s)) {
     std::cerr << "balancer-echo: no subscriber on " << balancer::dds::kCommandTopic
               << " (is balancerd running with commands enabled, on this domain?)\n";
     return 3;
@@ -187,7 +188,7 @@ int main(int argc, char** argv) {
     namespace d = balancer::dds;
     if (o.topic == "state")
       return echo<balancer_msg_dds__State_>(o, p, &balancer_msg_dds__State__desc, d::kStateTopic,
-                                            d::kStateQos);
+                                            d::kStateRecorderQos);
     if (o.topic == "diagnostics") {
       return echo<balancer_msg_dds__Diagnostics_>(o, p, &balancer_msg_dds__Diagnostics__desc,
                                                   d::kDiagnosticsTopic, d::kDiagnosticsQos);

@@ -311,20 +311,19 @@ RtConfig read_rt(Section s) {
   r.fall_tilt_rad = s.positive("fall_tilt_rad");
   r.estimator_warmup_s = s.non_negative("estimator_warmup_s");
   r.fault_resume_s = s.non_negative("fault_resume_s");
+  r.clock = s.text("clock");
+  if (r.clock != "wall" && r.clock != "simulation")
+    s.fail_key("clock",
+               "must be 'wall' (a robot) or 'simulation' (a lockstep run), got '" + r.clock + "'");
   s.finish();
   return r;
 }
 
-TelemetryConfig read_telemetry(Section s, const std::string& source, double period_s,
-                               const RtConfig& rt) {
+TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt) {
   TelemetryConfig t;
   t.enabled = s.boolean("enabled");
   t.domain_id = static_cast<int>(s.integer("domain_id", 0, 232));
-  t.cyclone_config = s.text("cyclone_config");
-  if (!t.cyclone_config.empty() && t.cyclone_config.front() != '/') {
-    // Relative to the robot's file, so a configuration and its Cyclone file travel together.
-    t.cyclone_config = (std::filesystem::path(source).parent_path() / t.cyclone_config).string();
-  }
+  t.cyclone_config = s.text("cyclone_config");  // made relative to its file's folder on loading
   t.state_decimation = static_cast<int>(s.integer("state_decimation", 1, 1000));
   t.diagnostics_rate_hz = s.positive("diagnostics_rate_hz");
   if (t.diagnostics_rate_hz > 1.0 / period_s)
@@ -346,6 +345,30 @@ TelemetryConfig read_telemetry(Section s, const std::string& source, double peri
   return t;
 }
 
+// A file path in a file is relative to that file's folder, so that a configuration and its
+// Cyclone file travel together, also when a later file (an overlay) sets it.
+void resolve_relative_paths(YAML::Node& root, const std::string& file) {
+  if (!root.IsMap() || !root["telemetry"].IsMap()) return;
+  YAML::Node t = root["telemetry"];
+  if (!t["cyclone_config"].IsScalar()) return;
+  const std::string p = t["cyclone_config"].as<std::string>();
+  if (p.empty() || p.front() == '/') return;
+  t["cyclone_config"] = (std::filesystem::path(file).parent_path() / p).string();
+}
+
+// A later file's keys replace an earlier one's; maps are merged key by key.
+void merge_into(YAML::Node& base, const YAML::Node& over) {
+  for (const auto& kv : over) {
+    const auto key = kv.first.as<std::string>();
+    YAML::Node into = base[key];
+    if (into.IsMap() && kv.second.IsMap()) {
+      merge_into(into, kv.second);
+    } else {
+      base[key] = kv.second;
+    }
+  }
+}
+
 Config read(const YAML::Node& root, const std::string& source) {
   Section top(root, "", source);
   Config c;
@@ -359,7 +382,7 @@ Config read(const YAML::Node& root, const std::string& source) {
   c.simulation = read_simulation(top.section("simulation"), c.control.period_s);
   c.devices = read_devices(top.section("devices"));
   c.rt = read_rt(top.section("rt"));
-  c.telemetry = read_telemetry(top.section("telemetry"), source, c.control.period_s, c.rt);
+  c.telemetry = read_telemetry(top.section("telemetry"), c.control.period_s, c.rt);
   c.robot.battery_V = c.power.battery_V;
   c.robot.pwm_bits = c.power.pwm_bits;
   top.finish();
@@ -427,19 +450,38 @@ Config parse_config(const std::string& yaml_text, const std::string& source) {
   } catch (const YAML::Exception& e) {
     throw std::runtime_error(source + ": not valid YAML: " + e.what());
   }
+  resolve_relative_paths(root, source);
   return read(root, source);
 }
 
 Config load_config(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the configuration file");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML: " + e.what());
+  return load_config(std::vector<std::string>{path});
+}
+
+Config load_config(const std::vector<std::string>& paths) {
+  if (paths.empty()) throw std::invalid_argument("load_config: no configuration file given");
+  YAML::Node merged;
+  std::string source;
+  for (const std::string& path : paths) {
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(path);
+    } catch (const YAML::BadFile&) {
+      throw std::runtime_error(path + ": cannot open the configuration file");
+    } catch (const YAML::Exception& e) {
+      throw std::runtime_error(path + ": not valid YAML: " + e.what());
+    }
+    if (!root.IsMap()) throw std::runtime_error(path + ": the file must be a YAML map");
+    resolve_relative_paths(root, path);
+    if (source.empty()) {
+      merged = root;
+      source = path;
+    } else {
+      merge_into(merged, root);
+      source += " + " + path;
+    }
   }
-  return read(root, path);
+  return read(merged, source);
 }
 
 BacklashModelKind parse_backlash_model(const std::string& name) {

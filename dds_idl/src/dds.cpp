@@ -35,7 +35,7 @@ Endpoint::Endpoint(const Participant& p, const dds_topic_descriptor_t* type, con
     : writer_(writer) {
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
-                       DDS_MSECS(100));
+                       DDS_MSECS(q.max_blocking_ms));
   dds_qset_durability(qos,
                       q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
   if (q.depth > 0) {

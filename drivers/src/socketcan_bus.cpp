@@ -20,52 +20,6 @@ namespace {
 
 }  // namespace
 
-void decode_error_frame(const can_frame& f, CanErrorState& s) noexcept {
-  const canid_t cls = f.can_id & CAN_ERR_MASK;
-  ++s.error_frames;
-  if (cls & CAN_ERR_TX_TIMEOUT) ++s.tx_timeouts;
-  if (cls & CAN_ERR_LOSTARB) ++s.lost_arbitration;
-  if (cls & CAN_ERR_PROT) ++s.protocol_violations;
-  if (cls & CAN_ERR_ACK) ++s.no_ack;
-  if (cls & CAN_ERR_CRTL) {
-    ++s.controller_problems;
-    const std::uint8_t d = f.data[1];
-    if (d & CAN_ERR_CRTL_RX_OVERFLOW) ++s.rx_overflows;
-    if (d & CAN_ERR_CRTL_TX_OVERFLOW) ++s.tx_overflows;
-    if (d & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING))
-      s.level = CanErrorState::Level::kWarning;
-    if (d & (CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE))
-      s.level = CanErrorState::Level::kPassive;
-    if (d & CAN_ERR_CRTL_ACTIVE) s.level = CanErrorState::Level::kActive;
-  }
-  if (cls & CAN_ERR_BUSOFF) {
-    ++s.bus_off;
-    s.level = CanErrorState::Level::kBusOff;
-  }
-  if (cls & CAN_ERR_RESTARTED) {
-    ++s.restarts;
-    s.level = CanErrorState::Level::kActive;
-  }
-  if (cls & CAN_ERR_CNT) {
-    s.tx_error_counter = f.data[6];
-    s.rx_error_counter = f.data[7];
-  }
-}
-
-const char* to_string(CanErrorState::Level l) noexcept {
-  switch (l) {
-    case CanErrorState::Level::kActive:
-      return "error-active";
-    case CanErrorState::Level::kWarning:
-      return "error-warning";
-    case CanErrorState::Level::kPassive:
-      return "error-passive";
-    case CanErrorState::Level::kBusOff:
-      return "bus-off";
-  }
-  return "?";
-}
-
 SocketCanBus::SocketCanBus(const CanBusConfig& c) : interface_(c.interface), load_(c.bitrate_bps) {
   if (c.interface.empty() || c.interface.size() >= IFNAMSIZ) {
     throw std::runtime_error("CAN interface name '" + c.interface + "' is empty or too long");
@@ -185,6 +139,12 @@ std::uint64_t SocketCanBus::discard_queued() noexcept {
   drops_before_start_pending_ = true;
   load_ = BusLoadMeter(load_.bitrate_bps());
   return n;
+}
+
+std::int64_t SocketCanBus::now_ns() const noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
 bool SocketCanBus::send(const can_frame& f) noexcept {

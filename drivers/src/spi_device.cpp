@@ -122,7 +122,7 @@ bool SocketSpi::transfer(std::span<const std::uint16_t> tx, std::span<std::uint1
   }
   pollfd p{fd_, POLLIN, 0};
   // A bounded wait: the simulator answers within microseconds; a missing answer is a failed read.
-  const int timeout_ms = (timeout_us_ + 999) / 1000;
+  const int timeout_ms = timeout_us_ < 0 ? -1 : (timeout_us_ + 999) / 1000;
   if (::poll(&p, 1, timeout_ms) != 1) return false;
   std::uint8_t in[2 * kMaxFrames];
   if (::recv(fd_, in, sizeof in, MSG_DONTWAIT) != static_cast<ssize_t>(2 * tx.size())) return false;

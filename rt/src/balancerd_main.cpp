@@ -14,13 +14,17 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "balancer/config/controllers.hpp"
+#include "balancer/drivers/sim_sync.hpp"
+#include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
-#include "balancer/rt/emergency_stop.hpp"
+#include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"
 
 namespace {
@@ -39,7 +43,9 @@ nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
 }
 
 struct Options {
-  std::string config;
+  std::vector<std::string> configs;
+  bool sim_time = false;
+  double wait_for_subscriber_s = 0.0;
   double duration_s = 0.0;
   std::string stats_json;
   std::string can;
@@ -49,7 +55,7 @@ struct Options {
 };
 
 int run(const Options& o, spdlog::logger& log) {
-  balancer::Config c = balancer::load_config(o.config);
+  balancer::Config c = balancer::load_config(o.configs);
   if (!o.can.empty()) c.devices.can_interface = o.can;
   if (!o.spi_socket.empty()) {
     c.devices.encoder_spi = "socket";
@@ -58,10 +64,29 @@ int run(const Options& o, spdlog::logger& log) {
   if (!o.controller.empty()) c.rt.controller = o.controller;
   if (o.commands) {
     if (!c.telemetry.enabled)
-      throw std::runtime_error("--commands needs telemetry.enabled: true in " + o.config);
+      throw std::runtime_error("--commands needs telemetry.enabled: true in " + c.source);
     c.telemetry.commands_enabled = true;
   }
+  // Simulated time needs both the configuration and the command line, so that no installed
+  // configuration can switch a robot's loop onto a simulator's clock by accident.
+  const bool simulated = c.rt.clock == "simulation";
+  if (simulated && !o.sim_time) {
+    throw std::runtime_error("rt.clock is 'simulation' in " + c.source +
+                             " but --sim-time was not given (on a robot, rt.clock must be 'wall')");
+  }
+  if (o.sim_time && !simulated) {
+    throw std::runtime_error(
+        "--sim-time needs rt.clock: simulation (give config/lockstep.yaml "
+        "after the robot's file: --config ROBOT --config config/lockstep.yaml)");
+  }
+  if (simulated && c.devices.encoder_spi != "socket") {
+    throw std::runtime_error("--sim-time: the encoder must be the simulator's (--spi-socket PATH)");
+  }
+  if (o.wait_for_subscriber_s > 0.0 && !c.telemetry.enabled) {
+    throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
+  }
   const balancer::DevicesConfig& dc = c.devices;
+  const auto period_ns = static_cast<std::int64_t>(std::llround(c.control.period_s * 1e9));
 
   balancer::VescMotor left(dc.left_controller_id);
   balancer::VescMotor right(dc.right_controller_id);
@@ -72,12 +97,17 @@ int run(const Options& o, spdlog::logger& log) {
   for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
     bus_config.filters.insert(bus_config.filters.end(), f.begin(), f.end());
   }
+  if (simulated) bus_config.filters.push_back(balancer::sim_sync::kFilter);
   balancer::SocketCanBus bus(bus_config);
+  std::optional<balancer::SimTimeBus> sim_bus;
+  if (simulated) sim_bus.emplace(bus, period_ns);
+  balancer::CanBus& loop_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
   std::unique_ptr<balancer::SpiDevice> spi;
   if (dc.encoder_spi == "socket") {
-    spi = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, 500);
+    // In simulated time a reply is waited for: the wall clock does not time the simulator out.
+    spi = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, simulated ? -1 : 500);
     log.info("encoder: AS5047P over the simulator socket {}", dc.spi_socket_path);
   } else {
     balancer::SpidevConfig sc;
@@ -101,6 +131,7 @@ int run(const Options& o, spdlog::logger& log) {
 
   auto timing = std::make_unique<balancer::CyclicStats>();
   auto telemetry = std::make_unique<balancer::Telemetry>();
+  telemetry->simulated_clock = simulated;
   telemetry->state_decimation = c.telemetry.state_decimation;
   telemetry->diagnostics_every = std::max(
       1,
@@ -108,7 +139,8 @@ int run(const Options& o, spdlog::logger& log) {
   std::unique_ptr<balancer::TelemetryPublisher> publisher;
   balancer::LogThread::Sink sink;
   if (c.telemetry.enabled) {
-    publisher = std::make_unique<balancer::TelemetryPublisher>(*telemetry, c.telemetry, log);
+    publisher =
+        std::make_unique<balancer::TelemetryPublisher>(*telemetry, c.telemetry, log, simulated);
     sink = [p = publisher.get()](const balancer::LogRecord& r, const balancer::EventText& e) {
       p->publish_event(r, e);
     };
@@ -118,7 +150,7 @@ int run(const Options& o, spdlog::logger& log) {
   auto ring = std::make_unique<balancer::LogRing>();
   std::optional<balancer::LogThread> log_thread(std::in_place, *ring, log, sink);
   auto loop = std::make_unique<balancer::ControlLoop>(
-      c, balancer::LoopDevices{bus, left, right, imu, encoder}, lc, *ring,
+      c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
       c.telemetry.enabled ? telemetry.get() : nullptr, timing.get());
 
   struct sigaction sa {};
@@ -128,22 +160,51 @@ int run(const Options& o, spdlog::logger& log) {
 
   balancer::enter_realtime(c.rt, "balancerd-rt",
                            [&](const std::string& s) { log.info("rt: {}", s); });
+  if (o.wait_for_subscriber_s > 0.0) {
+    log.info("waiting up to {} s for a subscriber of {}", o.wait_for_subscriber_s,
+             balancer::dds::kStateTopic);
+    if (!publisher->wait_for_state_subscriber(
+            std::chrono::milliseconds(std::llround(o.wait_for_subscriber_s * 1000.0)))) {
+      log.warn("no subscriber of {} after {} s: starting without", balancer::dds::kStateTopic,
+               o.wait_for_subscriber_s);
+    }
+  }
   if (const std::uint64_t n = bus.discard_queued()) {
     log.info("CAN {}: {} frame(s) queued during start-up discarded (stale)", dc.can_interface, n);
   }
 
-  balancer::run_cyclic(
-      static_cast<std::int64_t>(c.control.period_s * 1e9),
-      static_cast<std::int64_t>(o.duration_s * 1e9), g_stop, *timing,
-      [&](std::int64_t mono) { loop->cycle(mono, balancer::clock_ns(CLOCK_REALTIME)); },
-      [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
-  loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
+  const std::int64_t wall_start = balancer::clock_ns(CLOCK_MONOTONIC);
+  const auto duration_ns = static_cast<std::int64_t>(std::llround(o.duration_s * 1e9));
+  std::uint64_t telemetry_waits = 0;
+  if (simulated) {
+    log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",
+             balancer::sim_sync::kId, dc.can_interface);
+    // Telemetry is lossless here: the loop waits while the state ring is half full (simulated
+    // time does not pass meanwhile); the robot's loop never waits, it overwrites the oldest.
+    const bool watch_ring = c.telemetry.enabled;
+    balancer::run_lockstep(
+        *sim_bus, bus.fd(), duration_ns, g_stop, *timing, telemetry_waits,
+        [&](std::int64_t t) { loop->cycle(t); },
+        [&] {
+          return !watch_ring ||
+                 telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2;
+        });
+    loop->stop(sim_bus->now_ns());  // always: zero duty on the bus before exit
+  } else {
+    balancer::run_cyclic(
+        period_ns, duration_ns, g_stop, *timing, [&](std::int64_t mono) { loop->cycle(mono); },
+        [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
+    loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
+  }
+  const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
   log_thread.reset();  // the last records, also to the event topic
   if (publisher) publisher->stop();
 
   const balancer::LoopStats& s = loop->stats();
   nlohmann::json j;
+  j["clock"] = c.rt.clock;
+  j["wall_s"] = wall_s;
   j["cycles"] = s.cycles;
   j["rate_hz"] = elapsed > 0 ? s.cycles / elapsed : 0.0;
   j["overruns"] = timing->overruns;
@@ -162,6 +223,15 @@ int run(const Options& o, spdlog::logger& log) {
   j["log_dropped"] = s.log_dropped;
   j["commands_applied"] = s.commands_applied;
   j["controller"] = balancer::to_string(loop->active_controller());
+  if (simulated) {
+    const balancer::SimTimeBus::Counters& lc = sim_bus->sync_counters();
+    j["lockstep"] = {{"syncs", lc.syncs},
+                     {"repeated_syncs", lc.repeated_syncs},
+                     {"periods_skipped", lc.periods_skipped},
+                     {"frames_overflowed", lc.frames_overflowed},
+                     {"last_period", sim_bus->period()},
+                     {"telemetry_waits", telemetry_waits}};
+  }
   if (publisher) {
     const balancer::PublisherCounters pc = publisher->counters();
     j["telemetry"] = {{"state_written", pc.state_written},
@@ -205,8 +275,19 @@ int run(const Options& o, spdlog::logger& log) {
 int main(int argc, char** argv) {
   CLI::App app{"balancerd: real-time balancing controller (SocketCAN motors and IMU, SPI encoder)"};
   Options o;
-  app.add_option("--config", o.config, "robot YAML file")->required()->check(CLI::ExistingFile);
-  app.add_option("--duration", o.duration_s, "stop after S seconds (default: until SIGINT/SIGTERM)")
+  app.add_option("--config", o.configs,
+                 "robot YAML file; repeat to add overlays, later keys replacing earlier ones")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_flag("--sim-time", o.sim_time,
+               "follow balancer-sim --lockstep's SYNC frames and simulated time (needs rt.clock: "
+               "simulation, e.g. --config config/lockstep.yaml); never on a robot");
+  app.add_option("--wait-for-subscriber", o.wait_for_subscriber_s,
+                 "before the first cycle, wait up to S seconds for a subscriber of "
+                 "rt/balancer/state (a recorder started first then gets the whole run)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--duration", o.duration_s,
+                 "stop after S seconds, simulated with --sim-time (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   app.add_option("--stats-json", o.stats_json, "write the exit summary to FILE");
   app.add_option("--can", o.can, "CAN interface (overrides devices.can_interface)");

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <ctime>
 #include <stdexcept>
 
 #include "balancer/config/controllers.hpp"
@@ -18,26 +17,6 @@ constexpr std::int64_t seconds_to_ns(double s) {
 
 }  // namespace
 
-const char* to_string(LoopState s) noexcept {
-  switch (s) {
-    case LoopState::kWaiting:
-      return "waiting";
-    case LoopState::kWarmup:
-      return "warmup";
-    case LoopState::kBalancing:
-      return "balancing";
-    case LoopState::kFault:
-      return "fault";
-    case LoopState::kFallen:
-      return "fallen";
-    case LoopState::kDisarmed:
-      return "disarmed";
-    case LoopState::kEstop:
-      return "estop";
-  }
-  return "?";
-}
-
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
                          Telemetry* telemetry, const CyclicStats* timing)
     : c_(c),
@@ -47,16 +26,23 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       log_(log),
       telemetry_(telemetry),
       timing_(timing),
-      estimator_(c.estimation) {
+      estimator_(c.estimation),
+      sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
+                    c.rt.fall_tilt_rad, c.telemetry.start_armed}) {
   for (const ControllerKind k : kAllControllers) {
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
   }
-  if (!c.telemetry.start_armed) state_ = LoopState::kDisarmed;
 }
 
 void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
   if (!log_.push({t, e, a, x})) ++stats_.log_dropped;
+}
+
+void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
+  if (!t.happened) return;
+  if (t.event == LoopEvent::kResumed) ++stats_.resumes;
+  log(mono_ns, t.event, t.a, t.x);
 }
 
 void ControlLoop::send_stop() noexcept {
@@ -81,27 +67,28 @@ void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexce
   }
 }
 
-bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
   const DevicesConfig& dc = c_.devices;
-  const std::int64_t imu_age = real_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
+  const LoopState state = sm_.state();
+  const std::int64_t imu_age = rx_now_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
   bool fresh = true;
   if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 ||
       imu_age > seconds_to_ns(dc.imu_timeout_s)) {
-    if (!stale_logged_ && state_ != LoopState::kWaiting)
+    if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
     fresh = false;
   }
   if (!have_angle_ || encoder_failures_ >= dc.encoder_max_failures) {
-    if (!stale_logged_ && state_ != LoopState::kWaiting)
+    if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kEncoderStale, encoder_failures_);
     fresh = false;
   }
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   for (int i = 0; i < 2; ++i) {
     const std::int64_t t = motors[i]->status().last_status_ns;
-    const std::int64_t age = real_ns - t;
+    const std::int64_t age = rx_now_ns - t;
     if (t == 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
-      if (!stale_logged_ && state_ != LoopState::kWaiting)
+      if (!stale_logged_ && state != LoopState::kWaiting)
         log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
       fresh = false;
     }
@@ -113,16 +100,12 @@ double ControlLoop::battery_V() const noexcept {
   return 0.5 * (d_.left.status().input_V + d_.right.status().input_V);  // the VESCs' STATUS_5
 }
 
-bool ControlLoop::armed() const noexcept {
-  return state_ != LoopState::kDisarmed && state_ != LoopState::kEstop &&
-         state_ != LoopState::kFallen;
-}
-
-void ControlLoop::cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
   if (stats_.cycles == 0) first_cycle_ns_ = last_diagnostics_ns_ = mono_ns;
+  const std::int64_t rx_now = d_.bus.now_ns();
   apply_commands(mono_ns);
-  control(mono_ns, real_ns);
-  if (telemetry_ != nullptr) publish(mono_ns, real_ns);
+  control(mono_ns, rx_now);
+  if (telemetry_ != nullptr) publish(mono_ns, rx_now);
 }
 
 void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {
@@ -135,25 +118,15 @@ void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {
 
 void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
   ++stats_.commands_applied;
-  switch (cmd.kind) {
+  switch (cmd.kind) {  // e-stop and disarm take effect in this cycle: control() sends the stops
     case CommandKind::kArm:
-      if (armed()) {
-        log(mono_ns, LoopEvent::kArmed, 0);
-      } else {
-        state_ = LoopState::kWaiting;  // warm-up again once every device is fresh
-        log(mono_ns, LoopEvent::kArmed, 1);
-      }
+      note(sm_.command(LoopStateMachine::Command::kArm, mono_ns), mono_ns);
       return;
     case CommandKind::kDisarm:
-      if (state_ != LoopState::kEstop) {  // an e-stop stays latched until armed
-        state_ = LoopState::kDisarmed;
-        log(mono_ns, LoopEvent::kDisarmed);
-      }
+      note(sm_.command(LoopStateMachine::Command::kDisarm, mono_ns), mono_ns);
       return;
     case CommandKind::kEstop:
-      state_ = LoopState::kEstop;
-      send_stop();
-      log(mono_ns, LoopEvent::kEmergencyStop);
+      note(sm_.command(LoopStateMachine::Command::kEstop, mono_ns), mono_ns);
       return;
     case CommandKind::kSelectController:
       if (cmd.controller != active_) {
@@ -166,10 +139,10 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
   }
 }
 
-void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
   ++stats_.cycles;
   // 1. Everything received since the last cycle.
-  std::array<RxFrame, SocketCanBus::kMaxBatch> rx;
+  std::array<RxFrame, CanBus::kMaxBatch> rx;
   for (std::size_t n; (n = d_.bus.receive(rx)) > 0;) {
     for (std::size_t i = 0; i < n; ++i) {
       const can_frame& f = rx[i].frame;
@@ -193,37 +166,22 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     ++encoder_failures_;
   }
 
-  if (!armed()) {  // fallen, disarmed or e-stopped: zero duty every cycle
+  if (!sm_.armed()) {  // fallen, disarmed or e-stopped: zero duty every cycle
     send_stop();
     return;
   }
-  // 3. No command from stale data: stop. When all is fresh again, a fault that interrupted
-  // balancing for at most rt.fault_resume_s resumes it (the estimate is still good and the robot
-  // still up); anything else starts over with a warm-up.
-  if (!devices_fresh(mono_ns, real_ns)) {
-    if (state_ == LoopState::kWarmup || state_ == LoopState::kBalancing) {
-      fault_from_balancing_ = state_ == LoopState::kBalancing;
-      fault_start_ns_ = mono_ns;
-      state_ = LoopState::kFault;
-    }
-    stale_logged_ = state_ != LoopState::kWaiting;
+  // 3. No command from stale data: stop.
+  const LoopStateMachine::AfterDevices devices =
+      sm_.devices(devices_fresh(mono_ns, rx_now_ns), mono_ns);
+  if (!devices.estimate) {
+    stale_logged_ = sm_.state() != LoopState::kWaiting;
     ++stats_.stale_cycles;
     send_stop();
     return;
   }
   stale_logged_ = false;
-  if (state_ == LoopState::kFault && fault_from_balancing_ &&
-      mono_ns - fault_start_ns_ <= seconds_to_ns(c_.rt.fault_resume_s)) {
-    state_ = LoopState::kBalancing;
-    ++stats_.resumes;
-    log(mono_ns, LoopEvent::kResumed, (mono_ns - fault_start_ns_) / 1000);
-  }
-  if (state_ == LoopState::kWaiting || state_ == LoopState::kFault) {
-    state_ = LoopState::kWarmup;
-    warmup_start_ns_ = mono_ns;
-    estimator_.reset();
-    log(mono_ns, LoopEvent::kSensorsFresh);
-  }
+  note(devices.transition, mono_ns);
+  if (devices.reset_estimator) estimator_.reset();
   // 4. Estimate, from the newest IMU sample (held if none arrived this cycle) and the encoder.
   const DevicesConfig& dc = c_.devices;
   Measurements m;
@@ -233,20 +191,14 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   m.motor_angle_rad = motor_angle_rad_;
   estimate_ = estimator_.update(m);
 
-  if (state_ == LoopState::kWarmup) {
-    send_stop();
-    if (mono_ns - warmup_start_ns_ >= seconds_to_ns(c_.rt.estimator_warmup_s)) {
-      state_ = LoopState::kBalancing;
-      balancing_start_ns_ = mono_ns;
-      controllers_[static_cast<std::size_t>(active_)]->reset();
-      hold_here_ = true;
-      log(mono_ns, LoopEvent::kBalancing);
-    }
-    return;
+  const LoopStateMachine::AfterEstimate step = sm_.estimate(estimate_.tilt_rad, mono_ns);
+  note(step.transition, mono_ns);
+  if (step.take_over) {
+    balancing_start_ns_ = mono_ns;
+    controllers_[static_cast<std::size_t>(active_)]->reset();
+    hold_here_ = true;
   }
-  if (std::abs(estimate_.tilt_rad) > c_.rt.fall_tilt_rad) {
-    state_ = LoopState::kFallen;
-    log(mono_ns, LoopEvent::kFell, 0, estimate_.tilt_rad);
+  if (!step.drive) {  // warming up, or fallen
     send_stop();
     return;
   }
@@ -264,7 +216,7 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
   const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty));
   stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
-  stats_.sensor_to_command.record_ns(clock_ns(CLOCK_REALTIME) - d_.imu.rate_time_ns());
+  stats_.sensor_to_command.record_ns(d_.bus.now_ns() - d_.imu.rate_time_ns());
   ++stats_.balancing_cycles;
   if (mono_ns - balancing_start_ns_ >= seconds_to_ns(1.0)) {
     if (!stats_.tilt_seen) {
@@ -276,15 +228,16 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   }
 }
 
-void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
+void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
   Telemetry& t = *telemetry_;
+  t.loop_time_ns.store(mono_ns, std::memory_order_relaxed);
   const DevicesConfig& dc = c_.devices;
   if ((stats_.cycles - 1) % static_cast<std::uint64_t>(t.state_decimation) == 0) {
     StateSample s = state_sample(estimate_, motor_angle_rad_, out_);
     s.stamp_ns = mono_ns;
     s.sequence = state_sequence_++;
     s.controller = static_cast<std::uint8_t>(active_);
-    s.loop_state = static_cast<std::uint8_t>(state_);
+    s.loop_state = static_cast<std::uint8_t>(sm_.state());
     s.duty_left = dc.left_sign * duty_;
     s.duty_right = dc.right_sign * duty_;
     s.current_left_A = d_.left.status().current_A;
@@ -296,7 +249,7 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
   DiagnosticsSample g;
   g.stamp_ns = mono_ns;
   g.sequence = diagnostics_sequence_++;
-  g.loop_state = static_cast<std::uint8_t>(state_);
+  g.loop_state = static_cast<std::uint8_t>(sm_.state());
   g.cycles = stats_.cycles;
   const double elapsed = (mono_ns - first_cycle_ns_) * 1e-9;
   g.rate_hz = elapsed > 0.0 ? (stats_.cycles - 1) / elapsed : 0.0;
@@ -309,8 +262,8 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept {
     g.compute_p99_us = timing_->compute.percentile_us(0.99);
     g.compute_max_us = timing_->compute.max_us();
   }
-  const auto age = [real_ns](std::int64_t t_ns) {
-    return t_ns == 0 ? -1.0 : (real_ns - t_ns) * 1e-9;
+  const auto age = [rx_now_ns](std::int64_t t_ns) {
+    return t_ns == 0 ? -1.0 : (rx_now_ns - t_ns) * 1e-9;
   };
   g.imu_age_s = age(d_.imu.rate_time_ns());
   g.left_status_age_s = age(d_.left.status().last_status_ns);

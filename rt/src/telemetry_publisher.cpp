@@ -120,12 +120,14 @@ CommandCheck check_command(const balancer_msg_dds__Command_& c) {
   }
 }
 
-TelemetryPublisher::TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, spdlog::logger& log)
+TelemetryPublisher::TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, spdlog::logger& log,
+                                       bool lossless_state)
     : t_(t),
       c_(c),
       log_(log),
       participant_(open_participant(c)),
-      state_(participant_, &balancer_msg_dds__State__desc, dds::kStateTopic, dds::kStateQos),
+      state_(participant_, &balancer_msg_dds__State__desc, dds::kStateTopic,
+             lossless_state ? dds::kStateLosslessQos : dds::kStateQos),
       diagnostics_(participant_, &balancer_msg_dds__Diagnostics__desc, dds::kDiagnosticsTopic,
                    dds::kDiagnosticsQos),
       events_(participant_, &balancer_msg_dds__Event__desc, dds::kEventsTopic, dds::kEventsQos) {
@@ -224,7 +226,9 @@ void TelemetryPublisher::take_commands() noexcept {
 void TelemetryPublisher::event_now(LoopEvent kind, std::int64_t value,
                                    const std::string& text) noexcept {
   try {
-    LogRecord r{clock_ns(CLOCK_MONOTONIC), kind, value, 0.0};
+    const std::int64_t now = t_.simulated_clock ? t_.loop_time_ns.load(std::memory_order_relaxed)
+                                                : clock_ns(CLOCK_MONOTONIC);
+    LogRecord r{now, kind, value, 0.0};
     EventText e = describe(r);
     if (!text.empty()) e.text = text;
     if (e.warning) {

@@ -1,27 +1,32 @@
-// balancer-sim: the robot's hardware on a (v)can bus and an SPI socket, in real time: the
-// nonlinear model of the lab, two VESCs, the J1939 IMU and the AS5047P encoder.
+// balancer-sim: the robot's hardware on a (v)can bus and an SPI socket: the nonlinear model of
+// the lab, two VESCs, the J1939 IMU and the AS5047P encoder. In real time (the wall clock), or in
+// lockstep with the controller (--lockstep): the world steps once balancerd --sim-time answered
+// the period's SYNC, never faster than real time.
+#include <poll.h>
+#include <sched.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include <atomic>
+#include <charconv>
 #include <cmath>
 #include <csignal>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <iostream>
-#include <numbers>
+#include <optional>
 
 #include "balancer/config/config.hpp"
-#include "balancer/drivers/j1939_imu.hpp"
+#include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/sim/as5047p_server.hpp"
+#include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/real_time_pacer.hpp"
-#include "balancer/sim/robot_model.hpp"
-#include "balancer/sim/sensors.hpp"
-#include "balancer/sim/vesc_model.hpp"
+#include "balancer/sim/simulated_robot.hpp"
 
 namespace {
 
@@ -36,10 +41,11 @@ std::int64_t now_ns() {
   return ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
-struct Push {
-  double at_s;
-  double torque_Nm;
-};
+void sleep_until(std::int64_t t_ns) {
+  const timespec ts{static_cast<time_t>(t_ns / 1000000000LL),
+                    static_cast<long>(t_ns % 1000000000LL)};
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+}
 
 struct Options {
   std::string config;
@@ -51,10 +57,13 @@ struct Options {
   std::string summary_json;
   std::string truth_csv;
   double max_catch_up_s = 0.01;
+  bool lockstep = false;
+  double lockstep_timeout_s = 5.0;
+  std::optional<std::uint64_t> seed;
 };
 
-std::vector<Push> parse_pushes(const std::vector<std::string>& args) {
-  std::vector<Push> out;
+std::vector<balancer::Push> parse_pushes(const std::vector<std::string>& args) {
+  std::vector<balancer::Push> out;
   for (const auto& a : args) {
     const auto colon = a.find(':');
     try {
@@ -74,20 +83,172 @@ std::vector<Push> parse_pushes(const std::vector<std::string>& args) {
   return out;
 }
 
+// The model's state each period, numbers in their shortest exact form (two runs compare byte for
+// byte). In lockstep the file holds simulated time only; on the wall clock each row also says
+// when the step ran (mono_ns, CLOCK_MONOTONIC like balancerd's stamps).
+class TruthLog {
+ public:
+  TruthLog(const std::string& path, bool wall_clock) : wall_(wall_clock) {
+    if (path.empty()) return;
+    out_.open(path);
+    if (!out_) throw std::runtime_error(path + ": cannot write");
+    out_ << "period,t_s,tilt_rad,tilt_rate_rad_s,wheel_rad,motor_rad,voltage_V"
+         << (wall_ ? ",mono_ns\n" : "\n");
+  }
+  void row(const balancer::SimulatedRobot& w, std::int64_t mono_ns) {
+    if (!out_.is_open()) return;
+    const balancer::RobotState& s = w.state();
+    put(w.period(), ',');
+    seconds(w.time_ns());
+    for (const double v : {s.tilt_rad, s.tilt_rate_rad_s, s.wheel_rad, s.motor_rad}) put(v, ',');
+    if (wall_) {
+      put(w.applied_V(), ',');
+      put(mono_ns, '\n');
+    } else {
+      put(w.applied_V(), '\n');
+    }
+  }
+
+ private:
+  // Whole nanoseconds as exact decimal seconds: 4999000000 -> 4.999
+  void seconds(std::int64_t ns) {
+    char buf[40];
+    int n = std::snprintf(buf, sizeof buf, "%lld.%09lld", static_cast<long long>(ns / 1000000000),
+                          static_cast<long long>(ns % 1000000000));
+    while (buf[n - 1] == '0') --n;
+    if (buf[n - 1] == '.') --n;
+    buf[n++] = ',';
+    out_.write(buf, n);
+  }
+  template <typename V>
+  void put(V v, char end) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    *r.ptr = end;
+    out_.write(buf, r.ptr + 1 - buf);
+  }
+  bool wall_;
+  std::ofstream out_;
+};
+
+// What the bus and the world share each period: commands in, device frames and the encoder out.
+struct Bench {
+  balancer::SocketCanBus& bus;
+  balancer::As5047pServer& encoder;
+  balancer::SimulatedRobot& world;
+  balancer::BusLoadMeter& load;
+  /// Takes every received frame; returns the VESCs that took a command (bits, as on_frame).
+  unsigned take_commands() {
+    std::array<balancer::RxFrame, balancer::CanBus::kMaxBatch> rx;
+    unsigned answered = 0;
+    for (std::size_t n; (n = bus.receive(rx)) > 0;) {
+      for (std::size_t i = 0; i < n; ++i) {
+        load.add(rx[i].frame);
+        answered |= world.on_frame(rx[i].frame);
+      }
+      if (n < rx.size()) break;
+    }
+    return answered;
+  }
+  void send(const can_frame& f) {
+    if (bus.send(f)) load.add(f);
+  }
+  void publish_devices() {
+    encoder.publish(world.encoder_counts());
+    std::array<can_frame, 6> frames;
+    const std::size_t n = world.device_frames(frames);
+    for (std::size_t i = 0; i < n; ++i) send(frames[i]);
+  }
+};
+
+struct LockstepCounts {
+  std::uint64_t handshake_syncs = 0;
+  std::uint64_t missed_periods = 0;
+};
+
+// Real time: one step per period of CLOCK_MONOTONIC, whatever the controller does.
+void run_wall_clock(Bench& b, const Options& o, balancer::RealTimePacer& pacer, TruthLog& truth) {
+  truth.row(b.world, now_ns());
+  while (!g_stop.load()) {
+    sleep_until(pacer.next_deadline());
+    const std::int64_t woke = now_ns();
+    (void)pacer.on_wake(woke);  // a simulator that cannot keep up plays the robot late: counted
+    if (o.duration_s > 0.0 && b.world.time_s() + 1e-9 >= o.duration_s) break;
+    b.take_commands();
+    b.world.step();
+    b.publish_devices();
+    truth.row(b.world, woke);
+  }
+}
+
+// Lockstep: period n's device frames, then SYNC(n); the world steps to n + 1 once both motors
+// have their command for n (or the controller missed its chance), never faster than real time.
+// Before the first answer the world stands still and SYNC(0) is repeated every 10 ms (a SYNC
+// balancerd threw away with its start-up backlog cannot deadlock the two).
+LockstepCounts run_lockstep(Bench& b, const Options& o, balancer::RealTimePacer& pacer,
+                            TruthLog& truth, std::int64_t period_ns, spdlog::logger& log) {
+  LockstepCounts n;
+  const auto timeout_ns = static_cast<std::int64_t>(std::llround(o.lockstep_timeout_s * 1e9));
+  balancer::LockstepGate gate(timeout_ns, period_ns, 10000000);
+  const auto wait = [&](std::int64_t asked_ns) {
+    pollfd p{b.bus.fd(), POLLIN, 0};
+    const std::int64_t before = now_ns();
+    (void)::poll(&p, 1, static_cast<int>((asked_ns + 999999) / 1000000));
+    gate.waited(asked_ns, now_ns() - before);
+    gate.answered(b.take_commands());
+  };
+  truth.row(b.world, 0);
+  gate.open();
+  while (!g_stop.load() && !gate.complete()) {
+    b.send(balancer::sim_sync::encode(0));
+    ++n.handshake_syncs;
+    wait(10000000);
+  }
+  if (g_stop.load()) return n;
+  gate.close();
+  log.info("lockstep: the controller answered SYNC 0 (sent {} times)", n.handshake_syncs);
+  const auto last = static_cast<std::uint64_t>(std::llround(o.duration_s * 1e9 / period_ns));
+  pacer = balancer::RealTimePacer(now_ns(), period_ns, std::llround(o.max_catch_up_s * 1e9));
+  while (!g_stop.load()) {
+    b.world.step();
+    sleep_until(pacer.next_deadline());
+    (void)pacer.on_wake(now_ns());
+    b.publish_devices();
+    truth.row(b.world, 0);
+    if (o.duration_s > 0.0 && b.world.period() >= last) break;
+    b.send(balancer::sim_sync::encode(b.world.period()));
+    gate.open();
+    while (!g_stop.load() && !gate.complete() && !gate.expired()) wait(gate.next_wait_ns());
+    if (g_stop.load()) break;
+    if (!gate.complete() && gate.locked()) {
+      log.warn(
+          "[{:.3f}] lockstep: no answer to SYNC {} within {} s: the world goes on in real "
+          "time (missed periods counted) until the controller answers again",
+          b.world.time_s(), b.world.period(), o.lockstep_timeout_s);
+    }
+    gate.close();
+  }
+  n.missed_periods = gate.missed_periods();
+  return n;
+}
+
 int run(const Options& o, spdlog::logger& log) {
   balancer::Config c = balancer::load_config(o.config);
   const balancer::DevicesConfig& dc = c.devices;
   const std::string iface = o.can.empty() ? dc.can_interface : o.can;
   const std::string socket_path = o.spi_socket.empty() ? dc.spi_socket_path : o.spi_socket;
   const double tilt0 = std::isnan(o.initial_tilt) ? c.simulation.initial_tilt_rad : o.initial_tilt;
-  const std::vector<Push> pushes = parse_pushes(o.pushes);
-
-  const balancer::RobotModel model(c.robot, c.simulation.backlash_model);
-  balancer::SensorModel sensors(c.sensors, c.simulation.seed);
-  balancer::VescModel vescs[2] = {
-      {dc.left_controller_id, dc.vesc_timeout_s, dc.vesc_status1_hz, dc.vesc_status5_hz},
-      {dc.right_controller_id, dc.vesc_timeout_s, dc.vesc_status1_hz, dc.vesc_status5_hz}};
-  const int signs[2] = {dc.left_sign, dc.right_sign};
+  const std::uint64_t seed = o.seed.value_or(c.simulation.seed);
+  if (o.lockstep) {
+    // One CPU: vcan keeps one sender's frames in order only while it stays on one CPU, and a
+    // period's device frames must reach the controller before its SYNC.
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(sched_getcpu(), &one);
+    if (sched_setaffinity(0, sizeof one, &one) != 0)
+      throw std::runtime_error("--lockstep: cannot pin the simulator to one CPU");
+  }
+  balancer::SimulatedRobot world(c, tilt0, parse_pushes(o.pushes), seed);
   balancer::CanBusConfig bc;
   bc.interface = iface;
   bc.bitrate_bps = dc.can_bitrate_bps;
@@ -97,154 +258,56 @@ int run(const Options& o, spdlog::logger& log) {
   }
   balancer::SocketCanBus bus(bc);
   balancer::As5047pServer encoder(socket_path);
-  std::ofstream truth;
-  if (!o.truth_csv.empty()) {
-    truth.open(o.truth_csv);
-    if (!truth) throw std::runtime_error(o.truth_csv + ": cannot write");
-    truth << "t_s,tilt_rad,tilt_rate_rad_s,wheel_rad,motor_rad,voltage_V,mono_ns\n";
-  }
+  TruthLog truth(o.truth_csv, !o.lockstep);
   log.info(
       "robot on {} (VESC {} and {}, IMU SA {}), encoder on {}; held at {:.3f} rad until the motors "
-      "engage",
+      "engage; sensor seed {}; {}",
       iface, dc.left_controller_id, dc.right_controller_id, dc.imu_source_address, socket_path,
-      tilt0);
+      tilt0, seed, o.lockstep ? "lockstep with the controller (SYNC 0x080)" : "real time");
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  const double period = c.control.period_s;
-  const int substeps = static_cast<int>(std::lround(c.simulation.physics_rate_hz * period));
-  const double h = period / substeps;
-  const double imu_period = 1.0 / dc.imu_rate_hz;
-  balancer::RobotState s = model.rest_state(tilt0);
-  std::array<balancer::RxFrame, balancer::SocketCanBus::kMaxBatch> rx;
+  const auto period_ns = static_cast<std::int64_t>(std::llround(c.control.period_s * 1e9));
   balancer::BusLoadMeter load(dc.can_bitrate_bps);
+  Bench bench{bus, encoder, world, load};
   const std::int64_t start = now_ns();
-  balancer::RealTimePacer pacer(start, std::llround(period * 1e9),
-                                std::llround(o.max_catch_up_s * 1e9));
-  double next_imu = 0.0;
-  double released_at = -1.0;
-  bool fell = false;
-  bool timeout_logged = false;
-  double tilt_min = 0.0, tilt_max = 0.0;
-  bool tilt_seen = false;
-  std::uint64_t sim_cycles = 0;
-  double t = 0.0;
-  double last_V = 0.0;
-  while (!g_stop.load()) {
-    const std::int64_t deadline = pacer.next_deadline();
-    timespec ts{static_cast<time_t>(deadline / 1000000000LL),
-                static_cast<long>(deadline % 1000000000LL)};
-    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-    const std::int64_t woke = now_ns();
-    // A simulator that cannot keep up plays the robot late: measured, reported, never hidden.
-    t = pacer.on_wake(woke);
-    if (o.duration_s > 0.0 && t > o.duration_s) break;
-    ++sim_cycles;
-    for (std::size_t n; (n = bus.receive(rx)) > 0;) {
-      for (std::size_t i = 0; i < n; ++i) {
-        load.add(rx[i].frame);
-        for (auto& v : vescs) v.on_frame(rx[i].frame, t);
-      }
-      if (n < rx.size()) break;
-    }
-    // The bridges: duty * battery, or released (coasting).
-    double volts = 0.0;
-    int driven = 0;
-    for (int i = 0; i < 2; ++i) {
-      if (const auto d = vescs[i].duty(t)) {
-        volts += signs[i] * *d * c.power.battery_V;
-        ++driven;
-      }
-      if (vescs[i].timed_out(t) && !timeout_logged) {
-        log.warn("[{:.3f}] VESC {}: no command for {:.2f} s: motor released (firmware timeout)", t,
-                 vescs[i].id(), dc.vesc_timeout_s);
-        timeout_logged = true;
-      }
-    }
-    volts = driven ? volts / 2.0 : 0.0;  // the planar model: both drives alike, their mean
-    if (released_at < 0.0 && driven > 0) {
-      released_at = t;
-      log.info("[{:.3f}] motors engaged: robot released", t);
-    }
-    const bool free = released_at >= 0.0 && !fell;
-    balancer::RobotInput u{volts, 0.0, driven == 0};
-    if (free) {
-      const double since = t - released_at;
-      for (const Push& p : pushes) {
-        if (since >= p.at_s && since < p.at_s + 0.05) u.disturbance_Nm += p.torque_Nm;
-      }
-      for (int j = 0; j < substeps; ++j) model.step(s, u, h);
-      if (std::abs(s.tilt_rad) > c.simulation.fall_tilt_rad) {
-        fell = true;
-        log.warn("[{:.3f}] the robot fell (tilt {:.3f} rad)", t, s.tilt_rad);
-      }
-      if (since >= 2.0) {
-        if (!tilt_seen) tilt_min = tilt_max = s.tilt_rad;
-        tilt_seen = true;
-        tilt_min = std::min(tilt_min, s.tilt_rad);
-        tilt_max = std::max(tilt_max, s.tilt_rad);
-      }
-    }
-    last_V = volts;
-    const double angle = dc.encoder_sign * s.motor_rad;
-    const double turns = angle / (2.0 * std::numbers::pi);
-    encoder.publish(static_cast<std::uint16_t>(
-        static_cast<std::int64_t>(std::floor((turns - std::floor(turns)) * 16384.0)) & 0x3FFF));
-    if (t >= next_imu) {
-      next_imu += imu_period;
-      const balancer::RobotAccelerations a =
-          free ? model.accelerations(s, u) : balancer::RobotAccelerations{};
-      const balancer::Measurements m = sensors.sample(s, a, c.robot);
-      balancer::j1939::AngularRate r;
-      r.pitch_rad_s = dc.imu_pitch_rate_sign * m.gyro_rad_s;
-      balancer::j1939::Acceleration acc{0.0, dc.imu_forward_sign * m.accel_x_mps2,
-                                        dc.imu_up_sign * m.accel_z_mps2};
-      for (const can_frame& f :
-           {balancer::j1939::encode_angular_rate(dc.imu_rate_priority, dc.imu_source_address, r),
-            balancer::j1939::encode_acceleration(dc.imu_accel_priority, dc.imu_source_address,
-                                                 acc)}) {
-        if (bus.send(f)) load.add(f);
-      }
-    }
-    for (int i = 0; i < 2; ++i) {
-      const auto due = vescs[i].due(t);
-      const double motor_rpm = signs[i] * s.motor_rate_rad_s * 60.0 / (2.0 * std::numbers::pi);
-      if (due.status1) {
-        const can_frame f = balancer::vesc::encode_status1(
-            vescs[i].id(), {static_cast<std::int32_t>(motor_rpm), signs[i] * s.current_A,
-                            vescs[i].duty(t).value_or(0.0)});
-        if (bus.send(f)) load.add(f);
-      }
-      if (due.status5) {
-        const auto tacho =
-            static_cast<std::int32_t>(signs[i] * s.motor_rad / (2.0 * std::numbers::pi) * 6.0);
-        const can_frame f =
-            balancer::vesc::encode_status5(vescs[i].id(), {tacho, c.power.battery_V});
-        if (bus.send(f)) load.add(f);
-      }
-    }
-    if (truth.is_open()) {
-      truth << t << ',' << s.tilt_rad << ',' << s.tilt_rate_rad_s << ',' << s.wheel_rad << ','
-            << s.motor_rad << ',' << last_V << ',' << woke << '\n';
-    }
+  balancer::RealTimePacer pacer(start, period_ns, std::llround(o.max_catch_up_s * 1e9));
+  LockstepCounts lockstep;
+  if (o.lockstep) {
+    lockstep = run_lockstep(bench, o, pacer, truth, period_ns, log);
+  } else {
+    run_wall_clock(bench, o, pacer, truth);
   }
+  if (world.released_at_s() >= 0.0) log.info("robot released at {:.3f} s", world.released_at_s());
+  if (world.fell()) log.warn("the robot fell (tilt {:.3f} rad)", world.state().tilt_rad);
   const double elapsed = (now_ns() - start) * 1e-9;
+  const std::int64_t t = world.time_ns();
   nlohmann::json j;
-  j["sim_cycles"] = sim_cycles;
+  j["clock"] = o.lockstep ? "lockstep" : "wall";
+  j["seed"] = seed;
+  j["periods"] = world.period();
+  j["world_s"] = world.time_s();
+  j["wall_s"] = elapsed;
   j["max_lag_s"] = pacer.max_lag_ns() * 1e-9;
   j["late_cycles"] = pacer.late_steps();
   j["world_paused_s"] = pacer.paused_ns() * 1e-9;
   j["pauses"] = pacer.pauses();
-  j["released_at_s"] = released_at;
-  j["fell"] = fell;
-  j["tilt_p2p_rad"] = tilt_seen ? tilt_max - tilt_min : 0.0;
-  j["final_tilt_rad"] = s.tilt_rad;
+  if (o.lockstep) {
+    j["missed_periods"] = lockstep.missed_periods;
+    j["handshake_syncs"] = lockstep.handshake_syncs;
+  }
+  j["released_at_s"] = world.released_at_s();
+  j["fell"] = world.fell();
+  j["tilt_p2p_rad"] = world.tilt_p2p_rad();
+  j["final_tilt_rad"] = world.state().tilt_rad;
   j["bus_load"] = {{iface, load.load(elapsed)}};
-  j["vesc_commands"] = {vescs[0].commands(), vescs[1].commands()};
-  j["motors_released_at_end"] = !vescs[0].duty(t).has_value() && !vescs[1].duty(t).has_value();
+  j["vesc_commands"] = {world.vesc(0).commands(), world.vesc(1).commands()};
+  j["vesc_timed_out"] = {world.vesc(0).timed_out(t), world.vesc(1).timed_out(t)};
+  j["motors_released_at_end"] =
+      !world.vesc(0).duty(t).has_value() && !world.vesc(1).duty(t).has_value();
   j["spi_messages"] = encoder.messages();
   j["can"] = {{"rx_frames", bus.counters().rx_frames},
               {"tx_frames", bus.counters().tx_frames},
@@ -263,22 +326,34 @@ int run(const Options& o, spdlog::logger& log) {
 
 int main(int argc, char** argv) {
   CLI::App app{
-      "balancer-sim: the robot's hardware (VESCs, J1939 IMU, AS5047P) on a CAN bus, in real time"};
+      "balancer-sim: the robot's hardware (VESCs, J1939 IMU, AS5047P) on a CAN bus, in real time "
+      "or in lockstep with the controller"};
   Options o;
   app.add_option("--config", o.config, "robot YAML file")->required()->check(CLI::ExistingFile);
   app.add_option("--can", o.can, "CAN interface (default devices.can_interface)");
   app.add_option("--spi-socket", o.spi_socket,
                  "Unix socket path of the SPI encoder (default devices.encoder.socket_path)");
-  app.add_option("--duration", o.duration_s, "stop after S seconds (default: until SIGINT/SIGTERM)")
+  app.add_option("--duration", o.duration_s,
+                 "stop after S seconds of world time (default: until SIGINT/SIGTERM)")
       ->check(CLI::PositiveNumber);
   app.add_option("--initial-tilt", o.initial_tilt,
                  "tilt (rad) the robot is held at until the motors engage");
   app.add_option("--push", o.pushes,
                  "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)");
+  app.add_option("--seed", o.seed, "sensor noise seed (default simulation.seed)");
   app.add_option("--summary-json", o.summary_json, "write the exit summary to FILE");
   app.add_option("--truth-csv", o.truth_csv,
-                 "write the model's state every millisecond to FILE (mono_ns: when that step ran, "
-                 "CLOCK_MONOTONIC like balancerd's stamps)");
+                 "write the model's state every period to FILE (period, world time; on the wall "
+                 "clock also mono_ns, when the step ran, CLOCK_MONOTONIC like balancerd's stamps)");
+  app.add_flag("--lockstep", o.lockstep,
+               "step the world only once the controller (balancerd --sim-time) answered the "
+               "period's SYNC frame (id 0x080) with both motor commands; never faster than real "
+               "time");
+  app.add_option("--lockstep-timeout", o.lockstep_timeout_s,
+                 "with --lockstep: seconds of the simulator's own running time the controller has "
+                 "to answer a period; then the world steps anyway (missed_periods)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   app.add_option("--max-catch-up", o.max_catch_up_s,
                  "a lag up to S seconds is made up by stepping faster; beyond it the world stands "
                  "still for the lost time (counted as world_paused_s in the summary)")

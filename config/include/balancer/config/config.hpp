@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "balancer/control/lqr.hpp"
 #include "balancer/control/pid.hpp"
@@ -83,14 +84,18 @@ struct RtConfig {
   double fall_tilt_rad = 0.8;
   double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
   double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
+  /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
+  /// --lockstep, on its simulated time; balancerd also needs --sim-time for it.
+  std::string clock = "wall";
 };
 
 /// balancerd's DDS telemetry and commands (rt/balancer/...).
 struct TelemetryConfig {
   bool enabled = true;
   int domain_id = 0;
-  std::string cyclone_config;  ///< Cyclone XML (relative to the robot's file); "": CYCLONEDDS_URI
-  int state_decimation = 1;    ///< publish the state every Nth cycle
+  std::string
+      cyclone_config;        ///< Cyclone XML (relative to the file that set it); "": CYCLONEDDS_URI
+  int state_decimation = 1;  ///< publish the state every Nth cycle
   double diagnostics_rate_hz = 10.0;
   /// The publisher thread: 0 SCHED_OTHER; 1..rt.priority-1 SCHED_FIFO, so that other programs on
   /// the robot cannot starve telemetry and commands (the loop still preempts it).
@@ -115,6 +120,9 @@ struct Config {
 /// Set-up. Throws std::runtime_error naming the file and the key that is missing, of the wrong
 /// type, out of range or unknown (a misspelt key is an error, never silently ignored).
 [[nodiscard]] Config load_config(const std::string& path);
+/// Several files, each a YAML map: a later file's keys replace an earlier one's, maps merged key
+/// by key (config/lockstep.yaml over a robot's file). Messages name them all ("a.yaml + b.yaml").
+[[nodiscard]] Config load_config(const std::vector<std::string>& paths);
 /// The same from YAML text (tests); `source` names it in messages.
 [[nodiscard]] Config parse_config(const std::string& yaml_text, const std::string& source);
 

@@ -37,11 +37,18 @@ inline void use_write_batching() noexcept {
 struct Qos {
   bool reliable = false;
   bool transient_local = false;
-  int depth = 1;  ///< keep-last depth; 0: keep all
+  int depth = 1;              ///< keep-last depth; 0: keep all
+  int max_blocking_ms = 100;  ///< reliable writer: how long a write may wait for a slow reader
 };
-/// Best effort, keep last; the depth is the reader's: a recorder stalled for up to 4 s at 1 kHz
-/// loses nothing.
-inline constexpr Qos kStateQos{false, false, 4096};
+/// Reliable (lost packets are sent again; a best-effort ROS 2 reader matches it too), keep last:
+/// a recorder stalled for up to 4 s at 1 kHz loses nothing, and a slower one never holds the
+/// robot's loop (the writer drops its oldest unacknowledged samples instead).
+inline constexpr Qos kStateQos{true, false, 4096};
+/// A lockstep run's writer (balancerd --sim-time): keep all, so a slow reader holds the writer,
+/// which holds the loop, whose time is simulated: every sample reaches every reliable reader.
+inline constexpr Qos kStateLosslessQos{true, false, 0, 10000};
+/// A recorder's reader (balancer-echo): keep all, nothing is overwritten on the reader's side.
+inline constexpr Qos kStateRecorderQos{true, false, 0};
 inline constexpr Qos kDiagnosticsQos{true, true, 1};  ///< late subscribers get the last one
 inline constexpr Qos kEventsQos{true, false, 64};
 inline constexpr Qos kCommandQos{true, false, 0};  ///< keep all: no command is overwritten

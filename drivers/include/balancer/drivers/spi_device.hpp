@@ -58,7 +58,9 @@ class LinuxSpidev final : public SpiDevice {
 /// words to balancer-sim, answered by one datagram of the same length.
 class SocketSpi final : public SpiDevice {
  public:
-  /// Set-up: connects to the socket path; throws std::runtime_error naming it.
+  /// Set-up: connects to the socket path; throws std::runtime_error naming it. A reply not there
+  /// within reply_timeout_us is a failed transfer; a negative timeout waits for it (a lockstep
+  /// run, whose time is simulated: only a closed socket or a signal ends the wait).
   SocketSpi(const std::string& path, int reply_timeout_us);
   ~SocketSpi() override;
   SocketSpi(const SocketSpi&) = delete;

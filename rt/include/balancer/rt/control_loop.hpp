@@ -9,19 +9,20 @@
 #include "balancer/config/controllers.hpp"
 #include "balancer/control/controller.hpp"
 #include "balancer/drivers/as5047p.hpp"
+#include "balancer/drivers/can_bus.hpp"
 #include "balancer/drivers/j1939_imu_driver.hpp"
 #include "balancer/drivers/motor_driver.hpp"
-#include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/events.hpp"
 #include "balancer/rt/latency_histogram.hpp"
+#include "balancer/rt/loop_state_machine.hpp"
 #include "balancer/rt/telemetry.hpp"
 
 namespace balancer {
 
 struct LoopDevices {
-  SocketCanBus& bus;
+  CanBus& bus;  ///< SocketCanBus on a robot; SimTimeBus in a lockstep run; InMemoryCanBus in tests
   MotorDriver& left;
   MotorDriver& right;
   J1939Imu& imu;
@@ -33,18 +34,6 @@ struct LoopControllers {
   std::array<Controller*, 4> by_kind{};  ///< none may be null
   ControllerKind active = ControllerKind::kWeighted;
 };
-
-/// The numbers are State_.loop_state (dds_idl/msg/State.msg): append, never renumber.
-enum class LoopState : std::uint8_t {
-  kWaiting,    ///< armed, waiting for every device to be fresh
-  kWarmup,     ///< estimator converging, zero duty
-  kBalancing,  ///< the controller drives the motors
-  kFault,      ///< stale data: zero duty
-  kFallen,     ///< tilt beyond rt.fall_tilt_rad: zero duty until armed again
-  kDisarmed,   ///< disarm command (or telemetry.commands.start_armed false): zero duty
-  kEstop,      ///< emergency stop: zero duty, latched until armed
-};
-[[nodiscard]] const char* to_string(LoopState s) noexcept;
 
 struct LoopStats {
   std::uint64_t cycles = 0;
@@ -69,28 +58,30 @@ class ControlLoop {
   ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
               Telemetry* telemetry = nullptr, const CyclicStats* timing = nullptr);
 
-  /// Realtime, noexcept, allocation-free. Times: CLOCK_MONOTONIC and CLOCK_REALTIME (the clock
-  /// of the kernel's receive timestamps) at the start of the cycle.
-  void cycle(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  /// Realtime, noexcept, allocation-free; sends exactly one command to each motor (a stop in
+  /// every state but balancing). mono_ns: the loop's clock at the start of the cycle
+  /// (CLOCK_MONOTONIC; the simulated time in a lockstep run), for durations and telemetry stamps.
+  /// Device ages are taken on the bus's clock (CanBus::now_ns, that of its receive stamps).
+  void cycle(std::int64_t mono_ns) noexcept;
   /// Realtime, noexcept: zero duty to both motors (the safe-stop path every fault ends in).
   void stop(std::int64_t mono_ns) noexcept;
   void note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept;
 
-  [[nodiscard]] LoopState state() const noexcept { return state_; }
+  [[nodiscard]] LoopState state() const noexcept { return sm_.state(); }
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const EstimatedState& estimate() const noexcept { return estimate_; }
-  [[nodiscard]] bool fell() const noexcept { return state_ == LoopState::kFallen; }
+  [[nodiscard]] bool fell() const noexcept { return sm_.state() == LoopState::kFallen; }
   [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
 
  private:
-  void control(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  void control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
   void apply_commands(std::int64_t mono_ns) noexcept;
   void apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept;
-  void publish(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
-  [[nodiscard]] bool armed() const noexcept;
+  void publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
   [[nodiscard]] double battery_V() const noexcept;
   void log(std::int64_t t, LoopEvent e, std::int64_t a = 0, double x = 0.0) noexcept;
-  bool devices_fresh(std::int64_t mono_ns, std::int64_t real_ns) noexcept;
+  void note(const LoopTransition& t, std::int64_t mono_ns) noexcept;
+  bool devices_fresh(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
   void send_stop() noexcept;
 
   const Config& c_;
@@ -102,9 +93,8 @@ class ControlLoop {
   const CyclicStats* timing_;
   StateEstimator estimator_;
   EstimatedState estimate_;
-  LoopState state_ = LoopState::kWaiting;
+  LoopStateMachine sm_;
   LoopStats stats_;
-  std::int64_t warmup_start_ns_ = 0;
   std::int64_t balancing_start_ns_ = 0;
   // Where the active controller holds the robot: the wheel angle when it took over (balancing
   // began, or a command selected it), so that a switch is bumpless and does not drive the robot
@@ -116,8 +106,6 @@ class ControlLoop {
   bool have_angle_ = false;
   CanErrorState::Level can_level_ = CanErrorState::Level::kActive;
   bool stale_logged_ = false;
-  bool fault_from_balancing_ = false;
-  std::int64_t fault_start_ns_ = 0;
   std::int64_t overruns_unlogged_ = 0;
   std::int64_t last_overrun_log_ns_ = 0;
   // What the motors were last told, for the state sample.

@@ -39,7 +39,7 @@ enum class LoopEvent : std::uint8_t {
 };
 
 struct LogRecord {
-  std::int64_t time_ns;  ///< CLOCK_MONOTONIC
+  std::int64_t time_ns;  ///< the loop's clock (CLOCK_MONOTONIC; simulated in a lockstep run)
   LoopEvent event;
   std::int64_t a;
   double x;

@@ -57,12 +57,12 @@ class LatestRing {
       const std::uint64_t after = s.stamp.load(std::memory_order_relaxed);
       if (before == next_ + 1 && after == before) {
         std::memcpy(static_cast<void*>(&out), words.data(), sizeof(T));
-        ++next_;
+        read_.store(++next_, std::memory_order_release);
         return true;
       }
       // Overwritten while we looked: that value is lost; retry with the oldest one left.
       ++dropped_;
-      ++next_;
+      read_.store(++next_, std::memory_order_release);
     }
   }
 
@@ -71,6 +71,11 @@ class LatestRing {
   /// Either side: values pushed so far.
   [[nodiscard]] std::uint64_t pushed() const noexcept {
     return head_.load(std::memory_order_acquire);
+  }
+  /// Producer side: values pushed that the consumer has not taken yet (a lockstep loop, whose
+  /// time is simulated, waits on it instead of overwriting; the robot's loop never does).
+  [[nodiscard]] std::uint64_t backlog() const noexcept {
+    return head_.load(std::memory_order_relaxed) - read_.load(std::memory_order_acquire);
   }
   static constexpr std::size_t capacity() noexcept { return N; }
 
@@ -82,6 +87,7 @@ class LatestRing {
   alignas(64) std::atomic<std::uint64_t> head_{0};
   alignas(64) std::uint64_t next_ = 0;  // consumer only
   std::uint64_t dropped_ = 0;           // consumer only
+  std::atomic<std::uint64_t> read_{0};  // next_, published for backlog()
   std::array<Slot, N> slots_{};
 };
 

@@ -14,7 +14,7 @@ namespace balancer {
 
 /// One cycle's state (rt/balancer/state). Field meanings: dds_idl/msg/State.msg.
 struct StateSample {
-  std::int64_t stamp_ns = 0;   ///< CLOCK_MONOTONIC at the start of the cycle
+  std::int64_t stamp_ns = 0;   ///< the loop's clock at the start of the cycle (ControlLoop::cycle)
   std::uint64_t sequence = 0;  ///< consecutive per published sample, whatever the decimation
   double tilt_rad = 0.0;
   double tilt_rate_rad_s = 0.0;
@@ -89,6 +89,10 @@ struct Telemetry {
   SpscRing<LoopCommand, 16> commands;
   /// E-stop does not queue: a flag the RT thread reads every cycle, so it cannot be lost.
   std::atomic<bool> estop{false};
+  /// The loop's clock at its latest cycle; with simulated_clock (a lockstep run) the publisher
+  /// stamps its own events with it, else with CLOCK_MONOTONIC.
+  std::atomic<std::int64_t> loop_time_ns{0};
+  bool simulated_clock = false;
   int state_decimation = 1;     ///< publish every Nth cycle's state
   int diagnostics_every = 100;  ///< cycles between diagnostics samples
 };

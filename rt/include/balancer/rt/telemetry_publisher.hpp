@@ -4,6 +4,7 @@
 // rt/balancer/command, validates them and hands the valid ones to the RT thread.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -44,13 +45,21 @@ class TelemetryPublisher {
  public:
   /// Set-up: the participant on c.domain_id (Cyclone configured by c.cyclone_config, if set), the
   /// writers, the command reader if c.commands_enabled, and the thread. Throws what DDS refused.
-  TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, spdlog::logger& log);
+  /// lossless_state (a lockstep run): the state writer keeps every sample for every reliable
+  /// reader (dds::kStateLosslessQos); the loop waits on the ring's backlog instead of dropping.
+  TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, spdlog::logger& log,
+                     bool lossless_state = false);
   ~TelemetryPublisher();
   TelemetryPublisher(const TelemetryPublisher&) = delete;
   TelemetryPublisher& operator=(const TelemetryPublisher&) = delete;
 
   /// Any non-RT thread (the log thread's sink): one Event_ sample.
   void publish_event(const LogRecord& r, const EventText& e) noexcept;
+  /// Set-up: wait until rt/balancer/state has a subscriber (true) or the timeout passes, so that
+  /// a recorder started first gets the run from its first cycle.
+  [[nodiscard]] bool wait_for_state_subscriber(std::chrono::milliseconds timeout) const {
+    return state_.wait_for_match(timeout);
+  }
   /// Publishes what is left and a stopping event, then ends the thread. Idempotent.
   void stop() noexcept;
   [[nodiscard]] PublisherCounters counters() const;

@@ -1,30 +1,31 @@
-// balancerd's cycle on vcan0 (label "vcan"), against frames injected from another socket and the
-// simulator's AS5047P model: stale data stops the motors, and the cycle does not allocate.
+// balancerd's cycle on the in-memory bus (label "unit"): frames delivered with the receive times
+// the test chooses, the simulator's AS5047P model behind the SPI interface, time passed in. Stale
+// data stops the motors, every cycle sends one command to each motor, commands act, the cycle
+// does not allocate, and a crash still ends with stop frames.
 #include <gtest/gtest.h>
-
-#include <numbers>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <thread>
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include "alloc_counter.hpp"
 #include "balancer/config/controllers.hpp"
+#include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
-#include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/emergency_stop.hpp"
 #include "balancer/sim/as5047p_server.hpp"
 
 namespace balancer {
 namespace {
+
+constexpr std::int64_t kMs = 1000000;
 
 // The simulator's chip model behind the SpiDevice interface.
 class ModelSpi final : public SpiDevice {
@@ -39,13 +40,28 @@ class ModelSpi final : public SpiDevice {
   As5047pModel chip_;
 };
 
+InMemoryCanBusConfig bus_for(const MotorDriver& left, const MotorDriver& right, const J1939Imu& imu,
+                             int mirror_fd = -1) {
+  InMemoryCanBusConfig bc;
+  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
+    bc.filters.insert(bc.filters.end(), f.begin(), f.end());  // the loop's own, as balancerd's
+  }
+  bc.mirror_fd = mirror_fd;
+  return bc;
+}
+
+// The duty commands of one cycle, read back from the frames as a VESC would decode them.
+struct Sent {
+  int to_left = 0, to_right = 0, nonzero = 0;
+  std::vector<double> duties;  // in bus order
+};
+
 struct Rig {
   Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   VescMotor left{c.devices.left_controller_id};
   VescMotor right{c.devices.right_controller_id};
   J1939Imu imu{c.devices.imu_source_address};
-  std::unique_ptr<SocketCanBus> bus;
-  std::unique_ptr<SocketCanBus> world;  // the devices' side of the bus
+  InMemoryCanBus bus;
   ModelSpi spi;
   As5047pEncoder encoder{spi};
   std::array<std::unique_ptr<Controller>, 4> controllers;
@@ -53,30 +69,42 @@ struct Rig {
   Telemetry telemetry;
   CyclicStats timing;
   std::unique_ptr<ControlLoop> loop;
+  std::int64_t now = 1000 * kMs;  // both the loop's clock and the bus's
 
   /// With telemetry: the loop publishes into `telemetry` and takes commands from it.
-  explicit Rig(bool with_telemetry = false, bool start_armed = true) {
+  explicit Rig(bool with_telemetry = false, bool start_armed = true, int mirror_fd = -1)
+      : bus(bus_for(left, right, imu, mirror_fd)) {
     c.rt.estimator_warmup_s = 0.05;
     c.telemetry.commands_enabled = with_telemetry;
     c.telemetry.start_armed = start_armed;
-    CanBusConfig bc;
-    bc.interface = "vcan0";
-    for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
-      bc.filters.insert(bc.filters.end(), f.begin(), f.end());
-    }
-    bus = std::make_unique<SocketCanBus>(bc);
-    CanBusConfig wc;
-    wc.interface = "vcan0";
-    wc.filters = {{CAN_EFF_FLAG, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFFFF00}};  // VESC commands only
-    world = std::make_unique<SocketCanBus>(wc);
     LoopControllers lc;
     for (const ControllerKind k : kAllControllers) {
       controllers[static_cast<std::size_t>(k)] = make_controller(k, c);
       lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
     }
     lc.active = ControllerKind::kWeighted;
-    loop = std::make_unique<ControlLoop>(c, LoopDevices{*bus, left, right, imu, encoder}, lc, log,
+    loop = std::make_unique<ControlLoop>(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
                                          with_telemetry ? &telemetry : nullptr, &timing);
+    bus.set_now(now);
+  }
+  /// What the devices send, received now: the IMU's two PGNs (if with_imu) and both VESCs'
+  /// STATUS and STATUS_5 (12 V).
+  void feed(bool with_imu) {
+    const std::uint8_t sa = c.devices.imu_source_address;
+    if (with_imu) {
+      ASSERT_TRUE(bus.deliver(j1939::encode_angular_rate(3, sa, {}), now));
+      ASSERT_TRUE(bus.deliver(j1939::encode_acceleration(2, sa, {0.0, 0.0, 9.81}), now));
+    }
+    for (const std::uint8_t id : {c.devices.left_controller_id, c.devices.right_controller_id}) {
+      ASSERT_TRUE(bus.deliver(vesc::encode_status1(id, {}), now));
+      ASSERT_TRUE(bus.deliver(vesc::encode_status5(id, {0, 12.0}), now));
+    }
+  }
+  /// One period later, one cycle.
+  void cycle() {
+    now += kMs;
+    bus.set_now(now);
+    loop->cycle(now);
   }
   void warm_up() {
     for (int i = 0; i < 150 && loop->state() != LoopState::kBalancing; ++i) {
@@ -85,81 +113,63 @@ struct Rig {
       cycle();
     }
   }
-  void feed(bool with_imu) {
-    const std::uint8_t sa = c.devices.imu_source_address;
-    if (with_imu) {
-      (void)world->send(j1939::encode_angular_rate(3, sa, {}));
-      (void)world->send(j1939::encode_acceleration(2, sa, {0.0, 0.0, 9.81}));
+  /// Everything sent since the last call.
+  Sent sent() {
+    Sent s;
+    for (const can_frame& f : bus.take_sent()) {
+      const auto a = vesc::address_of(f);
+      const auto d = vesc::decode_duty(f);
+      if (!a || !d) continue;
+      s.to_left += a->controller_id == c.devices.left_controller_id ? 1 : 0;
+      s.to_right += a->controller_id == c.devices.right_controller_id ? 1 : 0;
+      s.nonzero += *d != 0.0 ? 1 : 0;
+      s.duties.push_back(*d);
     }
-    (void)world->send(vesc::encode_status1(c.devices.left_controller_id, {}));
-    (void)world->send(vesc::encode_status1(c.devices.right_controller_id, {}));
-    (void)world->send(vesc::encode_status5(c.devices.left_controller_id, {0, 12.0}));
-    (void)world->send(vesc::encode_status5(c.devices.right_controller_id, {0, 12.0}));
-  }
-  void cycle() {
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    loop->cycle(clock_ns(CLOCK_MONOTONIC), clock_ns(CLOCK_REALTIME));
-  }
-  // Duty commands the loop put on the bus since the last call: count, and how many were not 0.
-  std::pair<int, int> commands() {
-    std::array<RxFrame, 64> rx;
-    int n = 0, nonzero = 0;
-    for (std::size_t k; (k = world->receive(rx)) > 0;) {
-      for (std::size_t i = 0; i < k; ++i) {
-        if (const auto d = vesc::decode_duty(rx[i].frame)) {
-          ++n;
-          nonzero += *d != 0.0 ? 1 : 0;
-        }
-      }
-    }
-    return {n, nonzero};
+    return s;
   }
 };
 
-TEST(ControlLoopVcan, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
+TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   Rig r;
   for (int i = 0; i < 20; ++i) r.cycle();  // nothing fresh yet
   EXPECT_EQ(r.loop->state(), LoopState::kWaiting);
-  EXPECT_EQ(r.commands().second, 0);  // only stops while waiting
-  r.spi.counts = 1000;
-  for (int i = 0; i < 150; ++i) {
-    r.feed(true);
-    r.spi.counts = static_cast<std::uint16_t>(1000 + (i % 7));  // the motor moving a little
-    r.cycle();
-  }
+  EXPECT_EQ(r.sent().nonzero, 0);  // only stops while waiting
+  r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  r.spi.counts = 3000;  // a tilt-free robot whose wheel moved: the LQR answers with a command
+  r.spi.counts = 3000;  // a tilt-free robot whose wheel moved: the controller answers
   r.feed(true);
   r.cycle();
-  EXPECT_GT(r.commands().second, 0) << "balancing, the loop drives the motors";
-  // Now the IMU falls silent; everything else stays fresh.
-  int nonzero_after_timeout = 0;
-  const auto timeout_cycles = static_cast<int>(r.c.devices.imu_timeout_s / 0.001) + 3;
+  EXPECT_EQ(r.sent().nonzero, 2) << "balancing, the loop drives both motors";
+  // Now the IMU falls silent; everything else stays fresh. Its last frames were received one
+  // period before the last cycle: the IMU is stale from the cycle that sees it older than
+  // devices.imu.timeout_s, and not one cycle later.
+  const std::int64_t last_imu = r.now - kMs;
+  const std::uint64_t stale_before = r.loop->stats().stale_cycles;  // the waiting ones
+  const auto timeout_ns = static_cast<std::int64_t>(std::llround(r.c.devices.imu_timeout_s * 1e9));
   for (int i = 0; i < 60; ++i) {
     r.feed(false);
     r.cycle();
-    const auto [n, nonzero] = r.commands();
-    if (i > timeout_cycles) nonzero_after_timeout += nonzero;
+    const Sent s = r.sent();
+    const bool stale = r.now - last_imu > timeout_ns;
+    EXPECT_EQ(r.loop->state(), stale ? LoopState::kFault : LoopState::kBalancing) << "cycle " << i;
+    EXPECT_EQ(s.nonzero, stale ? 0 : 2)
+        << (stale ? "a command from stale IMU data, " : "") << "cycle " << i;
   }
-  EXPECT_EQ(r.loop->state(), LoopState::kFault);
-  EXPECT_EQ(nonzero_after_timeout, 0) << "a command was computed from stale IMU data";
-  EXPECT_GT(r.loop->stats().stale_cycles, 40u);
-  r.loop->stop(clock_ns(CLOCK_MONOTONIC));
-  const auto [n, nonzero] = r.commands();
-  EXPECT_EQ(n, 2);  // the safe stop: zero duty to both
-  EXPECT_EQ(nonzero, 0);
+  EXPECT_EQ(r.loop->stats().stale_cycles - stale_before,
+            60u - static_cast<std::uint64_t>(timeout_ns / kMs - 1));
+  r.loop->stop(r.now);
+  const Sent s = r.sent();
+  EXPECT_EQ(s.to_left, 1);  // the safe stop: zero duty to both
+  EXPECT_EQ(s.to_right, 1);
+  EXPECT_EQ(s.nonzero, 0);
 }
 
-TEST(ControlLoopVcan, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
+TEST(ControlLoop, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
   Rig r;
-  for (int i = 0; i < 150; ++i) {
-    r.feed(true);
-    r.cycle();
-  }
+  r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  // IMU silent for ~30 ms: stale after the 10 ms timeout, fresh again well within 100 ms.
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(30);
-  while (std::chrono::steady_clock::now() < until) {
+  // IMU silent for 30 ms: stale after the 10 ms timeout, fresh again well within 100 ms.
+  for (int i = 0; i < 30; ++i) {
     r.feed(false);
     r.cycle();
   }
@@ -169,8 +179,7 @@ TEST(ControlLoopVcan, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
   EXPECT_EQ(r.loop->stats().resumes, 1u);
   // Silent for 300 ms: beyond rt.fault_resume_s, the loop warms up again before it drives.
-  const auto long_until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
-  while (std::chrono::steady_clock::now() < long_until) {
+  for (int i = 0; i < 300; ++i) {
     r.feed(false);
     r.cycle();
   }
@@ -178,13 +187,67 @@ TEST(ControlLoopVcan, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
   r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kWarmup);
   EXPECT_EQ(r.loop->stats().resumes, 1u);
-  (void)r.commands();
+  (void)r.sent();
   r.feed(true);
   r.cycle();
-  EXPECT_EQ(r.commands().second, 0) << "no drive during the warm-up";
+  EXPECT_EQ(r.sent().nonzero, 0) << "no drive during the warm-up";
 }
 
-TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
+// The lockstep simulator steps its world when both motors have their command for the period,
+// and a robot's safety rule wants stops every cycle a state is not balancing: both need exactly
+// one command to each motor in every cycle, whatever the state (an e-stop too).
+TEST(ControlLoop, EveryCycleSendsExactlyOneCommandToEachMotorInEveryState) {
+  Rig r(true);
+  std::array<int, 7> cycles_in{};
+  const auto check = [&](const char* phase) {
+    const Sent s = r.sent();
+    ++cycles_in[static_cast<std::size_t>(r.loop->state())];
+    EXPECT_EQ(s.to_left, 1) << phase;
+    EXPECT_EQ(s.to_right, 1) << phase;
+    if (r.loop->state() != LoopState::kBalancing) {
+      EXPECT_EQ(s.nonzero, 0) << phase;
+    }
+  };
+  for (int i = 0; i < 5; ++i) {
+    r.cycle();
+    check("waiting");
+  }
+  for (int i = 0; i < 150; ++i) {
+    r.feed(true);
+    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.cycle();
+    check("warm-up, balancing");
+  }
+  for (int i = 0; i < 20; ++i) {
+    r.feed(false);
+    r.cycle();
+    check("imu silent");
+  }
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kDisarm, ControllerKind::kLqr}));
+  for (int i = 0; i < 5; ++i) {
+    r.feed(true);
+    r.cycle();
+    check("disarmed");
+  }
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kLqr}));
+  for (int i = 0; i < 80; ++i) {
+    r.feed(true);
+    r.cycle();
+    check("armed again");
+  }
+  r.telemetry.estop.store(true);
+  for (int i = 0; i < 5; ++i) {
+    r.feed(true);
+    r.cycle();
+    check("e-stop");
+  }
+  for (const LoopState s : {LoopState::kWaiting, LoopState::kWarmup, LoopState::kBalancing,
+                            LoopState::kFault, LoopState::kDisarmed, LoopState::kEstop}) {
+    EXPECT_GT(cycles_in[static_cast<std::size_t>(s)], 0) << to_string(s) << " was not visited";
+  }
+}
+
+TEST(ControlLoop, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
@@ -195,11 +258,10 @@ TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands)
       ASSERT_TRUE(r.telemetry.commands.push(
           {CommandKind::kSelectController, kAllControllers[static_cast<std::size_t>(i / 50 % 4)]}));
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    const std::int64_t mono = clock_ns(CLOCK_MONOTONIC);
-    const std::int64_t real = clock_ns(CLOCK_REALTIME);
+    r.now += kMs;
+    r.bus.set_now(r.now);
     test::CountAllocations guard;
-    r.loop->cycle(mono, real);
+    r.loop->cycle(r.now);
     allocations += guard.count();
   }
   EXPECT_EQ(allocations, 0u);
@@ -213,7 +275,7 @@ TEST(ControlLoopVcan, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands)
 
 // The state a subscriber sees is what the loop did: the sequence is consecutive, the duty in the
 // sample is the one on the bus, and a ring nobody drains keeps the newest samples.
-TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
+TEST(ControlLoop, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
@@ -222,20 +284,15 @@ TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   while (r.telemetry.state.pop(s)) {
   }
   const std::uint64_t dropped_before = r.telemetry.state.dropped();
-  (void)r.commands();
+  (void)r.sent();
   r.spi.counts = 3000;  // the wheel moved: a non-zero command
   r.feed(true);
   r.cycle();
-  std::array<RxFrame, 64> rx;
-  std::vector<double> duties;
-  for (std::size_t k; (k = r.world->receive(rx)) > 0;) {
-    for (std::size_t i = 0; i < k; ++i) {
-      if (const auto d = vesc::decode_duty(rx[i].frame)) duties.push_back(*d);
-    }
-  }
+  const std::vector<double> duties = r.sent().duties;
   ASSERT_EQ(duties.size(), 2u);
   ASSERT_TRUE(r.telemetry.state.pop(s));
   EXPECT_EQ(s.loop_state, static_cast<std::uint8_t>(LoopState::kBalancing));
+  EXPECT_EQ(s.stamp_ns, r.now);
   EXPECT_NE(s.duty_left, 0.0);
   // VESC duty frames carry 1e-5 steps; left is VESC 1, right VESC 2, sent in that order.
   EXPECT_NEAR(s.duty_left, duties[0], 1e-5);
@@ -246,8 +303,9 @@ TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   const std::size_t n = decltype(r.telemetry.state)::capacity() + 40;
   for (std::size_t i = 0; i < n; ++i) {
     r.feed(true);
-    r.loop->cycle(clock_ns(CLOCK_MONOTONIC), clock_ns(CLOCK_REALTIME));
+    r.cycle();
   }
+  EXPECT_EQ(r.telemetry.state.backlog(), decltype(r.telemetry.state)::capacity() + 40);
   std::uint64_t expected = first + 40;  // the 40 oldest were overwritten
   std::size_t got = 0;
   while (r.telemetry.state.pop(s)) {
@@ -256,6 +314,7 @@ TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   }
   EXPECT_EQ(got, decltype(r.telemetry.state)::capacity());
   EXPECT_EQ(r.telemetry.state.dropped() - dropped_before, 40u);
+  EXPECT_EQ(r.telemetry.state.backlog(), 0u);
   DiagnosticsSample g;
   std::uint64_t diagnostics = 0, last_cycles = 0;
   while (r.telemetry.diagnostics.pop(g)) {
@@ -267,13 +326,13 @@ TEST(ControlLoopVcan, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   // One every 100 cycles, the newest 8 kept.
   EXPECT_EQ(diagnostics, std::min<std::uint64_t>(8, r.loop->stats().cycles / 100));
   EXPECT_EQ(g.cycles, last_cycles);
-  EXPECT_GE(g.imu_age_s, 0.0);
-  EXPECT_LT(g.imu_age_s, 0.01);
+  EXPECT_DOUBLE_EQ(g.imu_age_s, 1e-3);  // fed one period before the cycle
+  EXPECT_DOUBLE_EQ(g.rate_hz, 1000.0);
   EXPECT_EQ(g.encoder_failures, 0u);
   EXPECT_GT(g.can_rx_frames, 0u);
 }
 
-TEST(ControlLoopVcan, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
+TEST(ControlLoop, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
@@ -289,13 +348,13 @@ TEST(ControlLoopVcan, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) 
   EXPECT_EQ(last.law, static_cast<std::uint8_t>(ControlLaw::kLqr));
   // E-stop: zero duty from the next cycle on, whatever the devices say, until armed.
   r.telemetry.estop.store(true);
-  (void)r.commands();
+  (void)r.sent();
   int nonzero = 0;
   for (int i = 0; i < 100; ++i) {
     r.feed(true);
     r.spi.counts = static_cast<std::uint16_t>(3000 + i);
     r.cycle();
-    nonzero += r.commands().second;
+    nonzero += r.sent().nonzero;
   }
   EXPECT_EQ(r.loop->state(), LoopState::kEstop);
   EXPECT_EQ(nonzero, 0);
@@ -312,7 +371,7 @@ TEST(ControlLoopVcan, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) 
 // A controller selected live holds the robot where it is: one that took over with the wheel far
 // from where balancing began would otherwise drive it back (LQR wheel gain about 6 V/rad),
 // which toppled the simulated robot after such a switch in the DDS end-to-end test.
-TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
+TEST(ControlLoop, ASelectedControllerHoldsTheRobotWhereItIs) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
@@ -354,15 +413,15 @@ TEST(ControlLoopVcan, ASelectedControllerHoldsTheRobotWhereItIs) {
   }
 }
 
-TEST(ControlLoopVcan, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
+TEST(ControlLoop, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
   Rig r(true, false);
-  (void)r.commands();
+  (void)r.sent();
   int nonzero = 0;
   for (int i = 0; i < 200; ++i) {
     r.feed(true);
     r.spi.counts = static_cast<std::uint16_t>(3000 + i);
     r.cycle();
-    nonzero += r.commands().second;
+    nonzero += r.sent().nonzero;
   }
   EXPECT_EQ(r.loop->state(), LoopState::kDisarmed);
   EXPECT_EQ(nonzero, 0);
@@ -385,43 +444,54 @@ class ThrowingController final : public Controller {
   int calls_ = 0;
 };
 
-TEST(ControlLoopVcan, AnExceptionInTheLoopStillStopsTheMotors) {
-  CanBusConfig wc;
-  wc.interface = "vcan0";
-  wc.filters = {{CAN_EFF_FLAG, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFFFF00}};
-  SocketCanBus observer(wc);
+// The bus is in memory, its "wire" a socket pair: every frame the loop sends goes down it, and
+// the emergency stop writes its frames to the same descriptor, as it does to the CAN socket.
+TEST(ControlLoop, AnExceptionInTheLoopStillStopsTheMotors) {
+  int wire[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET, 0, wire), 0);
+  const int big = 4 << 20;
+  (void)setsockopt(wire[0], SOL_SOCKET, SO_RCVBUFFORCE, &big, sizeof big);
+  (void)setsockopt(wire[1], SOL_SOCKET, SO_SNDBUFFORCE, &big, sizeof big);
   const pid_t child = fork();
   if (child == 0) {
-    Rig r;
+    close(wire[0]);
+    Rig r(false, true, wire[1]);
     ThrowingController throwing;
-    ControlLoop loop(r.c, LoopDevices{*r.bus, r.left, r.right, r.imu, r.encoder},
+    ControlLoop loop(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
                      LoopControllers{{&throwing, &throwing, &throwing, &throwing}}, r.log);
-    arm_emergency_stop(r.bus->fd(), r.left.stop_command(), r.right.stop_command());
+    arm_emergency_stop(wire[1], r.left.stop_command(), r.right.stop_command());
     r.loop.reset();
     for (int i = 0; i < 1000; ++i) {
       r.feed(true);
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      loop.cycle(clock_ns(CLOCK_MONOTONIC), clock_ns(CLOCK_REALTIME));  // terminates once balancing
+      r.now += kMs;
+      r.bus.set_now(r.now);
+      loop.cycle(r.now);  // terminates once balancing
     }
     _exit(0);  // not reached
   }
+  close(wire[1]);
+  std::vector<can_frame> frames;
+  std::thread reader([&] {
+    can_frame f{};
+    while (recv(wire[0], &f, sizeof f, 0) == static_cast<ssize_t>(sizeof f)) frames.push_back(f);
+  });
   int status = 0;
   waitpid(child, &status, 0);
+  reader.join();  // the child's end closed when it died
+  close(wire[0]);
   ASSERT_TRUE(WIFSIGNALED(status)) << "the child should have died of the exception";
   EXPECT_EQ(WTERMSIG(status), SIGABRT);
-  // The last two duty frames on the bus are the stops the terminate handler sent.
-  std::array<RxFrame, 64> rx;
   std::vector<double> duties;
-  for (std::size_t k; (k = observer.receive(rx)) > 0;) {
-    for (std::size_t i = 0; i < k; ++i) {
-      if (const auto d = vesc::decode_duty(rx[i].frame)) duties.push_back(*d);
-    }
+  for (const can_frame& f : frames) {
+    if (const auto d = vesc::decode_duty(f)) duties.push_back(*d);
   }
   ASSERT_GE(duties.size(), 2u);
-  EXPECT_GT(std::count_if(duties.begin(), duties.end(), [](double d) { return d != 0.0; }), 20)
-      << "the loop drove the motors before it died";
+  EXPECT_EQ(std::count_if(duties.begin(), duties.end(), [](double d) { return d != 0.0; }), 40)
+      << "the loop drove both motors for 20 cycles before it died";
+  // The last two duty frames are the stops the terminate handler sent.
   EXPECT_EQ(duties[duties.size() - 1], 0.0);
   EXPECT_EQ(duties[duties.size() - 2], 0.0);
+  EXPECT_NE(duties[duties.size() - 3], 0.0) << "the stops came after the last drive";
 }
 
 }  // namespace

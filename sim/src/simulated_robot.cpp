@@ -1,0 +1,118 @@
+#include "balancer/sim/simulated_robot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "balancer/drivers/j1939_imu.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
+
+namespace balancer {
+namespace {
+
+std::int64_t ns(double s) noexcept {
+  return std::llround(s * 1e9);
+}
+
+}  // namespace
+
+SimulatedRobot::SimulatedRobot(const Config& c, double initial_tilt_rad, std::vector<Push> pushes,
+                               std::uint64_t seed)
+    : c_(c),
+      model_(c.robot, c.simulation.backlash_model),
+      sensors_(c.sensors, seed),
+      vescs_{VescModel{c.devices.left_controller_id, c.devices.vesc_timeout_s,
+                       c.devices.vesc_status1_hz, c.devices.vesc_status5_hz},
+             VescModel{c.devices.right_controller_id, c.devices.vesc_timeout_s,
+                       c.devices.vesc_status1_hz, c.devices.vesc_status5_hz}},
+      pushes_(std::move(pushes)),
+      period_ns_(ns(c.control.period_s)),
+      substeps_(static_cast<int>(std::lround(c.simulation.physics_rate_hz * c.control.period_s))),
+      imu_period_ns_(ns(1.0 / c.devices.imu_rate_hz)),
+      s_(model_.rest_state(initial_tilt_rad)) {}
+
+std::int64_t SimulatedRobot::time_ns() const noexcept {
+  return static_cast<std::int64_t>(period_) * period_ns_;
+}
+
+unsigned SimulatedRobot::on_frame(const can_frame& f) noexcept {
+  const std::int64_t t = time_ns();
+  return (vescs_[0].on_frame(f, t) ? 1u : 0u) | (vescs_[1].on_frame(f, t) ? 2u : 0u);
+}
+
+void SimulatedRobot::step() noexcept {
+  const std::int64_t t = time_ns();
+  const double t_s = t * 1e-9;
+  // The bridges: duty * battery, or released (coasting).
+  const int signs[2] = {c_.devices.left_sign, c_.devices.right_sign};
+  double volts = 0.0;
+  int driven = 0;
+  for (int i = 0; i < 2; ++i) {
+    if (const auto d = vescs_[i].duty(t)) {
+      volts += signs[i] * *d * c_.power.battery_V;
+      ++driven;
+    }
+  }
+  volts = driven ? volts / 2.0 : 0.0;  // the planar model: both drives alike, their mean
+  if (released_at_s_ < 0.0 && driven > 0) released_at_s_ = t_s;
+  u_ = RobotInput{volts, 0.0, driven == 0};
+  if (released_at_s_ >= 0.0 && !fell_) {
+    const double since = t_s - released_at_s_;
+    for (const Push& p : pushes_) {
+      if (since >= p.at_s && since < p.at_s + 0.05) u_.disturbance_Nm += p.torque_Nm;
+    }
+    const double h = c_.control.period_s / substeps_;
+    for (int j = 0; j < substeps_; ++j) model_.step(s_, u_, h);
+    if (std::abs(s_.tilt_rad) > c_.simulation.fall_tilt_rad) fell_ = true;
+    if (since >= 2.0) {
+      if (!tilt_seen_) tilt_min_ = tilt_max_ = s_.tilt_rad;
+      tilt_seen_ = true;
+      tilt_min_ = std::min(tilt_min_, s_.tilt_rad);
+      tilt_max_ = std::max(tilt_max_, s_.tilt_rad);
+    }
+  }
+  applied_V_ = volts;
+  ++period_;
+}
+
+std::size_t SimulatedRobot::device_frames(std::span<can_frame, 6> out) noexcept {
+  const DevicesConfig& dc = c_.devices;
+  const std::int64_t t = time_ns();
+  std::size_t n = 0;
+  if (t >= next_imu_ns_) {
+    next_imu_ns_ += imu_period_ns_;
+    const bool free = released_at_s_ >= 0.0 && !fell_;
+    const RobotAccelerations a = free ? model_.accelerations(s_, u_) : RobotAccelerations{};
+    const Measurements m = sensors_.sample(s_, a, c_.robot);
+    j1939::AngularRate r;
+    r.pitch_rad_s = dc.imu_pitch_rate_sign * m.gyro_rad_s;
+    const j1939::Acceleration acc{0.0, dc.imu_forward_sign * m.accel_x_mps2,
+                                  dc.imu_up_sign * m.accel_z_mps2};
+    out[n++] = j1939::encode_angular_rate(dc.imu_rate_priority, dc.imu_source_address, r);
+    out[n++] = j1939::encode_acceleration(dc.imu_accel_priority, dc.imu_source_address, acc);
+  }
+  const int signs[2] = {dc.left_sign, dc.right_sign};
+  for (int i = 0; i < 2; ++i) {
+    const VescModel::Due due = vescs_[i].due(t);
+    if (due.status1) {
+      const double motor_rpm = signs[i] * s_.motor_rate_rad_s * 60.0 / (2.0 * std::numbers::pi);
+      out[n++] = vesc::encode_status1(
+          vescs_[i].id(), {static_cast<std::int32_t>(motor_rpm), signs[i] * s_.current_A,
+                           vescs_[i].duty(t).value_or(0.0)});
+    }
+    if (due.status5) {
+      const auto tacho =
+          static_cast<std::int32_t>(signs[i] * s_.motor_rad / (2.0 * std::numbers::pi) * 6.0);
+      out[n++] = vesc::encode_status5(vescs_[i].id(), {tacho, c_.power.battery_V});
+    }
+  }
+  return n;
+}
+
+std::uint16_t SimulatedRobot::encoder_counts() const noexcept {
+  const double turns = c_.devices.encoder_sign * s_.motor_rad / (2.0 * std::numbers::pi);
+  return static_cast<std::uint16_t>(
+      static_cast<std::int64_t>(std::floor((turns - std::floor(turns)) * 16384.0)) & 0x3FFF);
+}
+
+}  // namespace balancer

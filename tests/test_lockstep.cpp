@@ -1,0 +1,214 @@
+// Lockstep without a kernel bus: the simulator's VESC firmware and its gate, and balancerd's loop
+// on the simulated clock closing the loop with the simulated robot in one process, period by
+// period, exactly as balancer-sim --lockstep and balancerd --sim-time do over vcan.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "balancer/config/controllers.hpp"
+#include "balancer/drivers/in_memory_can_bus.hpp"
+#include "balancer/drivers/sim_sync.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
+#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/sim_time_bus.hpp"
+#include "balancer/sim/as5047p_server.hpp"
+#include "balancer/sim/lockstep_gate.hpp"
+#include "balancer/sim/simulated_robot.hpp"
+#include "balancer/sim/vesc_model.hpp"
+
+namespace balancer {
+namespace {
+
+constexpr std::int64_t kMs = 1000000;
+
+TEST(VescModel, HoldsTheLastDutyUntilItsTimeoutAndReleasesOnZero) {
+  VescModel v(1, 1.0, 100.0, 10.0);
+  EXPECT_FALSE(v.duty(0)) << "released before the first command";
+  EXPECT_FALSE(v.on_frame(vesc::set_duty(2, 0.5), 0)) << "another VESC's";
+  EXPECT_TRUE(v.on_frame(vesc::set_duty(1, 0.5), 10 * kMs));
+  EXPECT_EQ(v.duty(10 * kMs + 1000 * kMs).value_or(0), 0.5) << "at the timeout: still held";
+  EXPECT_FALSE(v.timed_out(1010 * kMs));
+  EXPECT_TRUE(v.timed_out(1010 * kMs + 1));
+  EXPECT_FALSE(v.duty(1010 * kMs + 1)) << "the firmware released the motor";
+  EXPECT_TRUE(v.on_frame(vesc::set_duty(vesc::kBroadcastId, -0.25), 2000 * kMs));
+  EXPECT_EQ(v.duty(2000 * kMs).value_or(0), -0.25) << "a broadcast command is for every VESC";
+  EXPECT_TRUE(v.on_frame(vesc::set_duty(1, 0.0), 2001 * kMs));
+  EXPECT_FALSE(v.duty(2001 * kMs)) << "zero duty releases";
+  EXPECT_EQ(v.commands(), 3u);
+}
+
+TEST(VescModel, SendsItsStatusFramesAtTheirRatesExactly) {
+  VescModel v(1, 1.0, 100.0, 10.0);
+  int status1 = 0, status5 = 0;
+  for (std::int64_t t = 0; t < 1000 * kMs; t += kMs) {  // one second of 1 ms periods
+    const VescModel::Due d = v.due(t);
+    status1 += d.status1;
+    status5 += d.status5;
+    if (d.status1) {
+      EXPECT_EQ(t % (10 * kMs), 0) << "STATUS every 10 ms on the dot";
+    }
+  }
+  EXPECT_EQ(status1, 100);
+  EXPECT_EQ(status5, 10);
+}
+
+TEST(LockstepGate, StepsOnceBothMotorsAnsweredOrWhenTheControllerHadItsChance) {
+  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+  g.open();
+  EXPECT_EQ(g.next_wait_ns(), 10 * kMs);
+  g.answered(1);
+  EXPECT_FALSE(g.complete());
+  g.answered(2);
+  EXPECT_TRUE(g.complete());
+  g.close();
+  EXPECT_EQ(g.missed_periods(), 0u);
+  g.open();
+  EXPECT_FALSE(g.complete()) << "each SYNC needs its own answers";
+  for (int i = 0; i < 499; ++i) g.waited(10 * kMs, 10 * kMs);
+  EXPECT_FALSE(g.expired());
+  g.waited(10 * kMs, 10 * kMs);
+  EXPECT_TRUE(g.expired()) << "5 s of the simulator's own time";
+  g.close();
+  EXPECT_EQ(g.missed_periods(), 1u);
+  EXPECT_FALSE(g.locked());
+}
+
+TEST(LockstepGate, AStallOfTheWholeMachineIsNotCountedAgainstTheController) {
+  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+  g.open();
+  for (int i = 0; i < 249; ++i) g.waited(10 * kMs, 3000 * kMs);  // 12 minutes of stalls
+  EXPECT_FALSE(g.expired()) << "each 3 s stall of a 10 ms wait counts as 20 ms";
+  g.waited(10 * kMs, 3000 * kMs);
+  EXPECT_TRUE(g.expired());
+}
+
+TEST(LockstepGate, AfterAMissTheWorldGoesOnInRealTimeUntilAWholePeriodIsAnswered) {
+  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+  g.open();
+  while (!g.expired()) g.waited(g.next_wait_ns(), g.next_wait_ns());
+  g.close();
+  for (int k = 0; k < 3; ++k) {  // a dead controller: one period's wait each
+    g.open();
+    EXPECT_EQ(g.next_wait_ns(), kMs);
+    g.waited(kMs, kMs);
+    EXPECT_TRUE(g.expired());
+    g.close();
+  }
+  EXPECT_EQ(g.missed_periods(), 4u);
+  g.open();
+  g.answered(3);
+  g.close();
+  EXPECT_TRUE(g.locked());
+  g.open();
+  EXPECT_EQ(g.next_wait_ns(), 10 * kMs) << "locked again: the whole patience";
+}
+
+// The simulator's encoder, read by the loop's AS5047P driver.
+class WorldSpi final : public SpiDevice {
+ public:
+  explicit WorldSpi(const SimulatedRobot& w) : w_(w) {}
+  bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
+    for (std::size_t i = 0; i < tx.size(); ++i) rx[i] = chip_.exchange(tx[i], w_.encoder_counts());
+    return true;
+  }
+
+ private:
+  const SimulatedRobot& w_;
+  As5047pModel chip_;
+};
+
+struct LockstepRun {
+  std::vector<std::string> duty_frames;  // id#data, in bus order
+  std::vector<double> truth;             // every period's tilt, wheel and motor angle
+  LoopState state = LoopState::kWaiting;
+  std::uint64_t balancing_cycles = 0;
+  bool fell = false;
+  double max_abs_tilt = 0.0;
+};
+
+std::string text(const can_frame& f) {
+  char s[40];
+  std::snprintf(s, sizeof s, "%08X#%02X%02X%02X%02X", f.can_id & CAN_EFF_MASK, f.data[0], f.data[1],
+                f.data[2], f.data[3]);
+  return s;
+}
+
+// What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
+// frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
+LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller) {
+  Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  SimulatedRobot world(c, 0.05, {}, seed);
+  VescMotor left(c.devices.left_controller_id), right(c.devices.right_controller_id);
+  J1939Imu imu(c.devices.imu_source_address);
+  InMemoryCanBusConfig bc;
+  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
+    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+  bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
+  InMemoryCanBus wire(bc);
+  SimTimeBus bus(wire, kMs);
+  WorldSpi spi(world);
+  As5047pEncoder encoder(spi);
+  std::array<std::unique_ptr<Controller>, 4> controllers;
+  LoopControllers lc;
+  for (const ControllerKind k : kAllControllers) {
+    controllers[static_cast<std::size_t>(k)] = make_controller(k, c);
+    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+  }
+  lc.active = controller;
+  LogRing log;
+  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log);
+  LockstepRun r;
+  const auto periods = static_cast<std::uint64_t>(std::llround(seconds / c.control.period_s));
+  for (std::uint64_t n = 0; n <= periods; ++n) {
+    if (n > 0) {
+      world.step();
+      std::array<can_frame, 6> frames;
+      const std::size_t k = world.device_frames(frames);
+      for (std::size_t i = 0; i < k; ++i) (void)wire.deliver(frames[i], 0);
+      r.truth.insert(r.truth.end(),
+                     {world.state().tilt_rad, world.state().wheel_rad, world.state().motor_rad});
+      r.max_abs_tilt = std::max(r.max_abs_tilt, std::abs(world.state().tilt_rad));
+    }
+    EXPECT_TRUE(wire.deliver(sim_sync::encode(n), 0));
+    EXPECT_TRUE(bus.next_period());
+    EXPECT_EQ(bus.now_ns(), static_cast<std::int64_t>(n) * kMs);
+    loop.cycle(bus.now_ns());
+    unsigned answered = 0;
+    for (const can_frame& f : wire.take_sent()) {
+      answered |= world.on_frame(f);
+      r.duty_frames.push_back(text(f));
+    }
+    EXPECT_EQ(answered, 3u) << "period " << n << ": one command to each motor";
+  }
+  r.state = loop.state();
+  r.balancing_cycles = loop.stats().balancing_cycles;
+  r.fell = world.fell();
+  return r;
+}
+
+TEST(Lockstep, TheDaemonsLoopBalancesTheSimulatedRobotInSimulatedTime) {
+  const LockstepRun r = lockstep_run(1, 8.0, ControllerKind::kLqr);
+  EXPECT_EQ(r.state, LoopState::kBalancing);
+  EXPECT_FALSE(r.fell);
+  EXPECT_LT(r.max_abs_tilt, 0.1) << "held at 0.05 rad, then balanced";
+  // Fresh at period 1 (the first device frames), warm-up rt.estimator_warmup_s = 1 s, then a
+  // command every period: all of it in simulated time, none of it on the wall clock.
+  EXPECT_EQ(r.balancing_cycles, 8000u - 1 - 1000);
+  EXPECT_EQ(r.duty_frames.size(), 2 * 8001u);
+}
+
+TEST(Lockstep, TwoRunsWithTheSameSeedAreIdenticalAndAnotherSeedIsNot) {
+  const LockstepRun a = lockstep_run(1, 3.0, ControllerKind::kWeighted);
+  const LockstepRun b = lockstep_run(1, 3.0, ControllerKind::kWeighted);
+  const LockstepRun other = lockstep_run(2, 3.0, ControllerKind::kWeighted);
+  ASSERT_EQ(a.state, LoopState::kBalancing);
+  EXPECT_EQ(a.duty_frames, b.duty_frames);
+  ASSERT_EQ(a.truth.size(), b.truth.size());
+  EXPECT_EQ(std::memcmp(a.truth.data(), b.truth.data(), a.truth.size() * sizeof(double)), 0);
+  EXPECT_NE(a.duty_frames, other.duty_frames) << "the sensor noise differs with the seed";
+  EXPECT_NE(a.truth, other.truth);
+}
+
+}  // namespace
+}  // namespace balancer
