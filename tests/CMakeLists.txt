@@ -56,7 +56,9 @@ gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
 add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)
 target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest_main
   balancer::warnings)
-gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 DISCOVERY_MODE PRE_TEST)
+# One at a time on the bus, whatever -j says (a second closed loop on vcan0 would meet the first).
+gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 RESOURCE_LOCK vcan0
+  DISCOVERY_MODE PRE_TEST)
 
 add_executable(balancer_e2e_tests test_e2e_vcan.cpp)
 target_link_libraries(balancer_e2e_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json
@@ -68,18 +70,20 @@ target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>"
   BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo)
-gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 300 DISCOVERY_MODE PRE_TEST)
+gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 600 RESOURCE_LOCK vcan0
+  DISCOVERY_MODE PRE_TEST)
 
 # DDS on loopback (the project's Cyclone config), label "unit".
 add_executable(balancer_dds_tests test_dds_roundtrip.cpp test_telemetry_publisher.cpp)
 target_link_libraries(balancer_dds_tests PRIVATE balancer::telemetry spdlog::spdlog GTest::gtest_main
   balancer::warnings)
 target_compile_definitions(balancer_dds_tests PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60)
+# The DDS tests one at a time: a domain id from the process id may meet another test's.
+gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOURCE_LOCK dds)
 add_executable(balancer_echo_tests test_echo_cli.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_echo_tests balancer-echo)
-gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 60)
+gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 60 RESOURCE_LOCK dds)

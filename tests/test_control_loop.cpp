@@ -20,25 +20,12 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/emergency_stop.hpp"
-#include "balancer/sim/as5047p_server.hpp"
+#include "chip_spi.hpp"
 
 namespace balancer {
 namespace {
 
 constexpr std::int64_t kMs = 1000000;
-
-// The simulator's chip model behind the SpiDevice interface.
-class ModelSpi final : public SpiDevice {
- public:
-  std::uint16_t counts = 1000;
-  bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
-    for (std::size_t i = 0; i < tx.size(); ++i) rx[i] = chip_.exchange(tx[i], counts);
-    return true;
-  }
-
- private:
-  As5047pModel chip_;
-};
 
 InMemoryCanBusConfig bus_for(const MotorDriver& left, const MotorDriver& right, const J1939Imu& imu,
                              int mirror_fd = -1) {
@@ -62,7 +49,8 @@ struct Rig {
   VescMotor right{c.devices.right_controller_id};
   J1939Imu imu{c.devices.imu_source_address};
   InMemoryCanBus bus;
-  ModelSpi spi;
+  std::uint16_t counts = 1000;  // the encoder's angle within the turn
+  test::ChipSpi spi{[this] { return counts; }};
   As5047pEncoder encoder{spi};
   std::array<std::unique_ptr<Controller>, 4> controllers;
   LogRing log;
@@ -109,7 +97,7 @@ struct Rig {
   void warm_up() {
     for (int i = 0; i < 150 && loop->state() != LoopState::kBalancing; ++i) {
       feed(true);
-      spi.counts = static_cast<std::uint16_t>(1000 + (i % 7));
+      counts = static_cast<std::uint16_t>(1000 + (i % 7));
       cycle();
     }
   }
@@ -136,7 +124,7 @@ TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   EXPECT_EQ(r.sent().nonzero, 0);  // only stops while waiting
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  r.spi.counts = 3000;  // a tilt-free robot whose wheel moved: the controller answers
+  r.counts = 3000;  // a tilt-free robot whose wheel moved: the controller answers
   r.feed(true);
   r.cycle();
   EXPECT_EQ(r.sent().nonzero, 2) << "balancing, the loop drives both motors";
@@ -214,7 +202,7 @@ TEST(ControlLoop, EveryCycleSendsExactlyOneCommandToEachMotorInEveryState) {
   }
   for (int i = 0; i < 150; ++i) {
     r.feed(true);
-    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.counts = static_cast<std::uint16_t>(3000 + i);
     r.cycle();
     check("warm-up, balancing");
   }
@@ -285,7 +273,7 @@ TEST(ControlLoop, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   }
   const std::uint64_t dropped_before = r.telemetry.state.dropped();
   (void)r.sent();
-  r.spi.counts = 3000;  // the wheel moved: a non-zero command
+  r.counts = 3000;  // the wheel moved: a non-zero command
   r.feed(true);
   r.cycle();
   const std::vector<double> duties = r.sent().duties;
@@ -352,7 +340,7 @@ TEST(ControlLoop, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
   int nonzero = 0;
   for (int i = 0; i < 100; ++i) {
     r.feed(true);
-    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.counts = static_cast<std::uint16_t>(3000 + i);
     r.cycle();
     nonzero += r.sent().nonzero;
   }
@@ -380,12 +368,12 @@ TEST(ControlLoop, ASelectedControllerHoldsTheRobotWhereItIs) {
   const double start = r.loop->estimate().wheel_rad;
   // The robot rolls upright by 3 motor turns (1.05 rad of wheel at 18:1) along a smooth
   // (half-cosine) profile over 1 s, so that the estimator is hardly shaken, then stands.
-  const std::uint32_t from = r.spi.counts;
+  const std::uint32_t from = r.counts;
   for (int i = 1; i <= 1300; ++i) {
     const double x = std::min(i, 1000) / 1000.0;
     const auto counts = static_cast<std::uint32_t>(
         from + std::lround(3 * 16384 * (1.0 - std::cos(std::numbers::pi * x)) / 2.0));
-    r.spi.counts = static_cast<std::uint16_t>(counts & 0x3FFF);
+    r.counts = static_cast<std::uint16_t>(counts & 0x3FFF);
     r.feed(true);
     r.cycle();
   }
@@ -419,7 +407,7 @@ TEST(ControlLoop, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
   int nonzero = 0;
   for (int i = 0; i < 200; ++i) {
     r.feed(true);
-    r.spi.counts = static_cast<std::uint16_t>(3000 + i);
+    r.counts = static_cast<std::uint16_t>(3000 + i);
     r.cycle();
     nonzero += r.sent().nonzero;
   }

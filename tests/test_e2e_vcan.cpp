@@ -10,6 +10,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -35,9 +36,11 @@ using namespace std::chrono_literals;
 const std::string kConfig = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
 const std::string kLockstepConfig = BALANCER_SOURCE_DIR "/config/lockstep.yaml";
 
+// A child that dies with the test (ctest's timeout kills the test, not what it started).
 pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file) {
   const pid_t pid = fork();
   if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
@@ -51,8 +54,9 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file
 }
 
 // The exit status, or -1 if the process had not ended within `limit` (then it is killed). The
-// limit only bounds a hung run: lockstep makes no result depend on how fast the machine is.
-int wait_exit(pid_t pid, std::chrono::seconds limit = 600s) {
+// limit only bounds a hung run (below ctest's TIMEOUT of 600 s for the whole test): lockstep makes
+// no result depend on how fast the machine is.
+int wait_exit(pid_t pid, std::chrono::seconds limit = 300s) {
   const auto end = std::chrono::steady_clock::now() + limit;
   int status = 0;
   while (waitpid(pid, &status, WNOHANG) == 0) {
@@ -140,9 +144,10 @@ class DutyRecorder {
 
  private:
   void run() {
-    while (!stop_) {
+    for (bool last = false; !last;) {
+      last = stop_;  // one more drain after stop(): nothing queued is left behind
       pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, 100) != 1) continue;
+      if (poll(&p, 1, last ? 0 : 100) != 1) continue;
       can_frame f{};
       char control[CMSG_SPACE(sizeof(std::uint32_t))];
       iovec iov{&f, sizeof f};
@@ -346,7 +351,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   double estop_seen_s = -1.0;
   const auto wait_world = [&](double t_s, bool after_estop = false) {
     balancer_msg_dds__Diagnostics_ d[8];
-    const auto end = std::chrono::steady_clock::now() + 600s;
+    const auto end = std::chrono::steady_clock::now() + 300s;
     while (std::chrono::steady_clock::now() < end) {
       const std::size_t n = diagnostics.take(std::span(d));
       for (std::size_t i = 0; i < n; ++i) {
@@ -363,21 +368,26 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     return wait_exit(
         spawn({"taskset", "-c", "0", echo, "--send", what, "--cyclone-config", dds_cfg}, ""));
   };
+  // The switch as an operator sends it (balancer-echo --send, also tested on the host:
+  // EchoCli.SendsEachCommandAndWaitsForItsAcknowledgement); a malformed command and the e-stop
+  // from the test's own writer, which has long been matched and has no start-up to go through.
   ASSERT_TRUE(wait_world(3.0));
   EXPECT_EQ(send("controller=lqr"), 0);
-  ASSERT_TRUE(wait_world(5.0));
-  {  // A command no CLI would send: unknown command number, written by the test's own writer.
-    dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
-                                              dds::kCommandTopic, dds::kCommandQos);
-    ASSERT_TRUE(w.wait_for_match(60s));
-    balancer_msg_dds__Command_ bad{};
-    bad.sequence_number = 777001;
-    bad.command = 9;
-    ASSERT_TRUE(w.write(bad));
-    EXPECT_TRUE(w.wait_for_acks(60s));
-  }
-  ASSERT_TRUE(wait_world(7.0));
-  EXPECT_EQ(send("estop"), 0);
+  dds::Writer<balancer_msg_dds__Command_> commands(p, &balancer_msg_dds__Command__desc,
+                                                   dds::kCommandTopic, dds::kCommandQos);
+  ASSERT_TRUE(commands.wait_for_match(60s));
+  const auto command = [&](std::uint64_t seq, std::uint8_t kind) {
+    balancer_msg_dds__Command_ c{};
+    c.sequence_number = seq;
+    c.command = kind;
+    ASSERT_TRUE(commands.write(c));
+    EXPECT_TRUE(commands.wait_for_acks(60s));
+  };
+  command(777001, 9);            // a command number no CLI would send
+  ASSERT_TRUE(wait_world(0.0));  // the newest diagnostics: the world time now
+  const double switched_s = world_s;
+  ASSERT_TRUE(wait_world(switched_s + 1.5)) << "LQR drives for a while";
+  command(777002, 2);  // e-stop
   ASSERT_TRUE(wait_world(2.0, true)) << "the e-stop never showed in the diagnostics";
   kill(robot.balancerd(), SIGTERM);
   EXPECT_EQ(robot.wait_balancerd(), 0) << "balancerd exits 0 on SIGTERM";
@@ -427,7 +437,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     est_rate.push_back(st["tilt_rate_rad_s"][i]);
     true_rate.push_back(truth["tilt_rate_rad_s"][n]);
   }
-  ASSERT_GT(est_tilt.size(), 5000u) << "balancing from 1 s to the e-stop at 7 s";
+  ASSERT_GT(est_tilt.size(), 3000u) << "balancing from 1 s to the e-stop, at 4.5 s or later";
   const auto rms_diff = [](const std::vector<double>& a, const std::vector<double>& b) {
     double s = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]) * (a[i] - b[i]);
@@ -481,7 +491,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   for (std::size_t i = 0; i < duties.size(); ++i) {
     if (duties[i].raw != 0) last_nonzero = i + 1;
   }
-  EXPECT_GT(last_nonzero, 2 * 7000u) << "the robot was driven until the e-stop (7 s or later)";
+  EXPECT_GT(last_nonzero, 2 * 4500u) << "the robot was driven until the e-stop (4.5 s or later)";
   EXPECT_GE(duties.size() - last_nonzero, 2 * 2000u) << "then zero duty for 2 s of world time";
   std::size_t estop_row = 0;
   while (estop_row < st["loop_state"].size() && st["loop_state"][estop_row] != 6) ++estop_row;

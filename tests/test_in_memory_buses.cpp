@@ -37,10 +37,18 @@ TEST(CanFilters, TheKernelsRuleForDataFramesAndTheErrorMaskForErrorFrames) {
   const can_filter not_sync = {CAN_INV_FILTER | 0x080, CAN_SFF_MASK};
   EXPECT_FALSE(passes_filters(frame(0x080), std::span(&not_sync, 1), 0));
   EXPECT_TRUE(passes_filters(frame(0x081), std::span(&not_sync, 1), 0));
-  // Error frames: only by class, through the error mask; never through a data filter.
+  // An SFF-only filter (EFF flag in the mask, not in the id) compares the 11 id bits alone.
+  const can_filter sff = {0x123 | 0x1000, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFF};
+  EXPECT_TRUE(passes_filters(frame(0x123), std::span(&sff, 1), 0)) << "bit 12 is not an SFF bit";
+  EXPECT_FALSE(passes_filters(frame(CAN_EFF_FLAG | 0x1123), std::span(&sff, 1), 0));
+  // Error frames: only by class, through the error mask or an error-class filter (CAN_ERR_FLAG
+  // in its mask); never through a data filter.
   EXPECT_FALSE(passes_filters(frame(CAN_ERR_FLAG | CAN_ERR_BUSOFF), std::span(&all, 1), 0));
   EXPECT_TRUE(passes_filters(frame(CAN_ERR_FLAG | CAN_ERR_BUSOFF), {}, CAN_ERR_BUSOFF));
   EXPECT_FALSE(passes_filters(frame(CAN_ERR_FLAG | CAN_ERR_LOSTARB), {}, kDefaultErrorMask));
+  const can_filter lostarb = {0, CAN_ERR_FLAG | CAN_ERR_LOSTARB};
+  EXPECT_TRUE(passes_filters(frame(CAN_ERR_FLAG | CAN_ERR_LOSTARB), std::span(&lostarb, 1), 0));
+  EXPECT_FALSE(passes_filters(frame(0x123), std::span(&lostarb, 1), 0));
 }
 
 InMemoryCanBus vesc1_bus(std::size_t queue = 1024, std::size_t sent = 4096) {

@@ -5,6 +5,8 @@
 
 #include <cstring>
 
+#include "chip_spi.hpp"
+
 #include "balancer/config/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/sim_sync.hpp"
@@ -12,7 +14,6 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
-#include "balancer/sim/as5047p_server.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/simulated_robot.hpp"
 #include "balancer/sim/vesc_model.hpp"
@@ -53,16 +54,24 @@ TEST(VescModel, SendsItsStatusFramesAtTheirRatesExactly) {
   EXPECT_EQ(status5, 10);
 }
 
+using Mode = LockstepGate::Mode;
+
+LockstepGate gate() {
+  return LockstepGate(5000 * kMs, kMs, 10 * kMs, 50 * kMs);
+}
+
 TEST(LockstepGate, StepsOnceBothMotorsAnsweredOrWhenTheControllerHadItsChance) {
-  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+  LockstepGate g = gate();
   g.open();
   EXPECT_EQ(g.next_wait_ns(), 10 * kMs);
   g.answered(1);
   EXPECT_FALSE(g.complete());
+  EXPECT_EQ(g.answers(), 1u);
   g.answered(2);
   EXPECT_TRUE(g.complete());
   g.close();
   EXPECT_EQ(g.missed_periods(), 0u);
+  EXPECT_EQ(g.mode(), Mode::kLocked);
   g.open();
   EXPECT_FALSE(g.complete()) << "each SYNC needs its own answers";
   for (int i = 0; i < 499; ++i) g.waited(10 * kMs, 10 * kMs);
@@ -71,11 +80,11 @@ TEST(LockstepGate, StepsOnceBothMotorsAnsweredOrWhenTheControllerHadItsChance) {
   EXPECT_TRUE(g.expired()) << "5 s of the simulator's own time";
   g.close();
   EXPECT_EQ(g.missed_periods(), 1u);
-  EXPECT_FALSE(g.locked());
+  EXPECT_EQ(g.mode(), Mode::kFreeRun);
 }
 
 TEST(LockstepGate, AStallOfTheWholeMachineIsNotCountedAgainstTheController) {
-  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+  LockstepGate g = gate();
   g.open();
   for (int i = 0; i < 249; ++i) g.waited(10 * kMs, 3000 * kMs);  // 12 minutes of stalls
   EXPECT_FALSE(g.expired()) << "each 3 s stall of a 10 ms wait counts as 20 ms";
@@ -83,8 +92,10 @@ TEST(LockstepGate, AStallOfTheWholeMachineIsNotCountedAgainstTheController) {
   EXPECT_TRUE(g.expired());
 }
 
-TEST(LockstepGate, AfterAMissTheWorldGoesOnInRealTimeUntilAWholePeriodIsAnswered) {
-  LockstepGate g(5000 * kMs, kMs, 10 * kMs);
+// A command carries no period number: after a miss a late answer to an old SYNC must not be
+// taken for the answer to the newest, so the lock is taken up again only once the bus is quiet.
+TEST(LockstepGate, AfterAMissTheWorldRunsInRealTimeThenSettlesOnAQuietBusBeforeLockingAgain) {
+  LockstepGate g = gate();
   g.open();
   while (!g.expired()) g.waited(g.next_wait_ns(), g.next_wait_ns());
   g.close();
@@ -94,29 +105,25 @@ TEST(LockstepGate, AfterAMissTheWorldGoesOnInRealTimeUntilAWholePeriodIsAnswered
     g.waited(kMs, kMs);
     EXPECT_TRUE(g.expired());
     g.close();
+    EXPECT_EQ(g.mode(), Mode::kFreeRun);
   }
-  EXPECT_EQ(g.missed_periods(), 4u);
   g.open();
-  g.answered(3);
+  g.answered(3);  // it answers again, but perhaps a SYNC from before
   g.close();
-  EXPECT_TRUE(g.locked());
+  EXPECT_EQ(g.mode(), Mode::kSettling);
+  EXPECT_EQ(g.missed_periods(), 5u) << "an answer while running free is not taken as one";
+  for (int i = 0; i < 4; ++i) g.settle(10 * kMs, 10 * kMs, false);
+  g.settle(10 * kMs, 10 * kMs, true);  // a late answer: the quiet starts over
+  for (int i = 0; i < 4; ++i) g.settle(10 * kMs, 10 * kMs, false);
+  EXPECT_EQ(g.mode(), Mode::kSettling);
+  g.settle(10 * kMs, 10 * kMs, false);
+  EXPECT_EQ(g.mode(), Mode::kLocked) << "50 ms of quiet";
   g.open();
   EXPECT_EQ(g.next_wait_ns(), 10 * kMs) << "locked again: the whole patience";
+  g.answered(3);
+  g.close();
+  EXPECT_EQ(g.missed_periods(), 5u);
 }
-
-// The simulator's encoder, read by the loop's AS5047P driver.
-class WorldSpi final : public SpiDevice {
- public:
-  explicit WorldSpi(const SimulatedRobot& w) : w_(w) {}
-  bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
-    for (std::size_t i = 0; i < tx.size(); ++i) rx[i] = chip_.exchange(tx[i], w_.encoder_counts());
-    return true;
-  }
-
- private:
-  const SimulatedRobot& w_;
-  As5047pModel chip_;
-};
 
 struct LockstepRun {
   std::vector<std::string> duty_frames;  // id#data, in bus order
@@ -147,7 +154,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
-  WorldSpi spi(world);
+  test::ChipSpi spi([&world] { return world.encoder_counts(); });
   As5047pEncoder encoder(spi);
   std::array<std::unique_ptr<Controller>, 4> controllers;
   LoopControllers lc;

@@ -71,7 +71,7 @@ TEST(LoopStateMachine, BalancingBeginsWhenTheWarmupHasLastedItsTimeAndNotBefore)
   EXPECT_TRUE(m.estimate(0.3, 51 * kMs).drive);
 }
 
-TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAndDisarms) {
+TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAfterWhichNothingIsWatched) {
   LoopStateMachine m(rules());
   const std::int64_t t = to_balancing(m, 0) + kMs;
   (void)m.devices(true, t);
@@ -123,22 +123,22 @@ TEST(LoopStateMachine, AFaultDuringTheWarmupStartsItOver) {
 
 TEST(LoopStateMachine, CommandsDisarmEstopAndRearm) {
   LoopStateMachine m(rules());
-  const std::int64_t t = to_balancing(m, 0);
-  const auto again = m.command(LoopStateMachine::Command::kArm, t);
+  (void)to_balancing(m, 0);
+  const auto again = m.command(LoopStateMachine::Command::kArm);
   EXPECT_EQ(again.event, LoopEvent::kArmed);
   EXPECT_EQ(again.a, 0) << "armed already";
   EXPECT_EQ(m.state(), LoopState::kBalancing);
-  EXPECT_EQ(m.command(LoopStateMachine::Command::kDisarm, t).event, LoopEvent::kDisarmed);
+  EXPECT_EQ(m.command(LoopStateMachine::Command::kDisarm).event, LoopEvent::kDisarmed);
   EXPECT_EQ(m.state(), LoopState::kDisarmed);
   EXPECT_FALSE(m.armed());
-  const auto arm = m.command(LoopStateMachine::Command::kArm, t);
+  const auto arm = m.command(LoopStateMachine::Command::kArm);
   EXPECT_EQ(arm.a, 1);
   EXPECT_EQ(m.state(), LoopState::kWaiting) << "armed again: a warm-up before any drive";
-  EXPECT_EQ(m.command(LoopStateMachine::Command::kEstop, t).event, LoopEvent::kEmergencyStop);
+  EXPECT_EQ(m.command(LoopStateMachine::Command::kEstop).event, LoopEvent::kEmergencyStop);
   EXPECT_EQ(m.state(), LoopState::kEstop);
-  EXPECT_FALSE(m.command(LoopStateMachine::Command::kDisarm, t).happened);
+  EXPECT_FALSE(m.command(LoopStateMachine::Command::kDisarm).happened);
   EXPECT_EQ(m.state(), LoopState::kEstop) << "disarm does not clear an e-stop";
-  (void)m.command(LoopStateMachine::Command::kArm, t);
+  (void)m.command(LoopStateMachine::Command::kArm);
   EXPECT_EQ(m.state(), LoopState::kWaiting);
 }
 
@@ -148,15 +148,15 @@ TEST(LoopStateMachine, ArmAfterAFallStartsOverAndEstopLatchesFromAnyState) {
   (void)m.devices(true, t);
   (void)m.estimate(1.0, t);
   ASSERT_EQ(m.state(), LoopState::kFallen);
-  EXPECT_EQ(m.command(LoopStateMachine::Command::kArm, t).a, 1);
+  EXPECT_EQ(m.command(LoopStateMachine::Command::kArm).a, 1);
   EXPECT_EQ(m.state(), LoopState::kWaiting);
   (void)m.devices(true, t);
   ASSERT_EQ(m.state(), LoopState::kWarmup);
-  (void)m.command(LoopStateMachine::Command::kEstop, t);
+  (void)m.command(LoopStateMachine::Command::kEstop);
   EXPECT_EQ(m.state(), LoopState::kEstop);
-  (void)m.command(LoopStateMachine::Command::kArm, t);
+  (void)m.command(LoopStateMachine::Command::kArm);
   (void)m.devices(false, t);
-  (void)m.command(LoopStateMachine::Command::kEstop, t);
+  (void)m.command(LoopStateMachine::Command::kEstop);
   EXPECT_EQ(m.state(), LoopState::kEstop) << "from waiting too";
 }
 

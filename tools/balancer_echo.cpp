@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <type_traits>
@@ -51,7 +52,9 @@ struct Options {
 template <typename T>
 int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_descriptor_t* type,
          const char* topic, const balancer::dds::Qos& q) {
-  balancer::dds::Reader<T> reader(p, type, topic, q);
+  std::optional<balancer::dds::Reader<T>> reader;
+  reader.emplace(p, type, topic, q);
+  bool best_effort = !q.reliable;
   std::ofstream csv;
   if (!o.csv.empty()) {
     csv.open(o.csv);
@@ -68,12 +71,23 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
   const auto start = std::chrono::steady_clock::now();
   auto first_at = start, last_at = start;
   T samples[64];
-  while (!g_stop && (o.count == 0 || received < o.count)) {
-    if (o.duration_s > 0 &&
-        std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.duration_s))
-      break;
-    const std::size_t n = reader.take(std::span<T>(samples, 64));
+  bool stopping = false;  // a signal or the duration: take what the reader holds, then end
+  while (o.count == 0 || received < o.count) {
+    stopping = stopping || g_stop ||
+               (o.duration_s > 0 && std::chrono::steady_clock::now() - start >
+                                        std::chrono::duration<double>(o.duration_s));
+    const std::size_t n = reader->take(std::span<T>(samples, 64));
+    if (n == 0 && stopping) break;
     if (n == 0) {
+      // A reliable reader does not match a best-effort writer (balancerd on the wall clock
+      // publishes its state so): record what it offers instead, and count what it loses.
+      if (!best_effort && received == 0 && reader->offered_less()) {
+        std::cerr << "balancer-echo: " << topic
+                  << ": the writer offers best effort; recording best effort (samples lost on "
+                     "the way are counted from their sequence numbers)\n";
+        reader.emplace(p, type, topic, balancer::dds::Qos{false, q.transient_local, 4096});
+        best_effort = true;
+      }
       std::this_thread::sleep_for(1ms);
       continue;
     }

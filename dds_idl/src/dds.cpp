@@ -59,6 +59,12 @@ Endpoint::~Endpoint() {
   dds_delete(topic_);
 }
 
+bool Endpoint::offered_less() const noexcept {
+  dds_requested_incompatible_qos_status_t s;
+  return !writer_ && dds_get_requested_incompatible_qos_status(handle_, &s) == DDS_RETCODE_OK &&
+         s.total_count > 0;
+}
+
 bool Endpoint::wait_for_match(std::chrono::milliseconds timeout) const {
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {

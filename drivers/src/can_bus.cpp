@@ -50,12 +50,18 @@ const char* to_string(CanErrorState::Level l) noexcept {
 
 bool passes_filters(const can_frame& f, std::span<const can_filter> filters,
                     can_err_mask_t error_mask) noexcept {
-  if (f.can_id & CAN_ERR_FLAG) return (f.can_id & CAN_ERR_MASK & error_mask) != 0;
-  constexpr canid_t kFlags = CAN_EFF_FLAG | CAN_RTR_FLAG;
+  // As net/can/af_can.c registers a filter (can_rcv_list_find) and applies it (can_rcv_filter).
+  constexpr canid_t kEffRtr = CAN_EFF_FLAG | CAN_RTR_FLAG;
+  const bool error = (f.can_id & CAN_ERR_FLAG) != 0;
+  if (error && (f.can_id & CAN_ERR_MASK & error_mask) != 0) return true;  // CAN_RAW_ERR_FILTER
   for (const can_filter& k : filters) {
-    // As af_can.c reduces a filter when it is registered: the id bits of its frame format.
-    const canid_t mask =
-        k.can_mask & (((k.can_id & CAN_EFF_FLAG) ? CAN_EFF_MASK : CAN_SFF_MASK) | kFlags);
+    canid_t mask = k.can_mask;
+    if (mask & CAN_ERR_FLAG) {  // an error-class filter: error frames of those classes only
+      if (error && (f.can_id & mask & CAN_ERR_MASK) != 0) return true;
+      continue;
+    }
+    if (error) continue;  // error frames never pass a data filter
+    if ((mask & CAN_EFF_FLAG) && !(k.can_id & CAN_EFF_FLAG)) mask &= CAN_SFF_MASK | kEffRtr;
     const bool match = (f.can_id & mask) == (k.can_id & mask);
     if (match != ((k.can_id & CAN_INV_FILTER) != 0)) return true;
   }

@@ -109,6 +109,11 @@ SocketSpi::~SocketSpi() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+bool SocketSpi::connected() const noexcept {
+  pollfd p{fd_, 0, 0};
+  return ::poll(&p, 1, 0) == 0 || (p.revents & (POLLHUP | POLLERR)) == 0;
+}
+
 bool SocketSpi::transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept {
   if (tx.size() > kMaxFrames || rx.size() != tx.size()) return false;
   std::uint8_t out[2 * kMaxFrames];

@@ -22,6 +22,7 @@
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
+#include "balancer/rt/emergency_stop.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
@@ -99,15 +100,21 @@ int run(const Options& o, spdlog::logger& log) {
   }
   if (simulated) bus_config.filters.push_back(balancer::sim_sync::kFilter);
   balancer::SocketCanBus bus(bus_config);
+  // From here on a crash (std::terminate, SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT) first puts
+  // both motors' stop frames on the bus.
+  balancer::arm_emergency_stop(bus.fd(), left.stop_command(), right.stop_command());
   std::optional<balancer::SimTimeBus> sim_bus;
   if (simulated) sim_bus.emplace(bus, period_ns);
   balancer::CanBus& loop_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
   std::unique_ptr<balancer::SpiDevice> spi;
+  balancer::SocketSpi* simulator = nullptr;  // the encoder's socket, when simulated
   if (dc.encoder_spi == "socket") {
     // In simulated time a reply is waited for: the wall clock does not time the simulator out.
-    spi = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, simulated ? -1 : 500);
+    auto socket = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, simulated ? -1 : 500);
+    simulator = socket.get();
+    spi = std::move(socket);
     log.info("encoder: AS5047P over the simulator socket {}", dc.spi_socket_path);
   } else {
     balancer::SpidevConfig sc;
@@ -182,13 +189,15 @@ int run(const Options& o, spdlog::logger& log) {
     // Telemetry is lossless here: the loop waits while the state ring is half full (simulated
     // time does not pass meanwhile); the robot's loop never waits, it overwrites the oldest.
     const bool watch_ring = c.telemetry.enabled;
-    balancer::run_lockstep(
+    const bool gone = balancer::run_lockstep(
         *sim_bus, bus.fd(), duration_ns, g_stop, *timing, telemetry_waits,
         [&](std::int64_t t) { loop->cycle(t); },
         [&] {
           return !watch_ring ||
                  telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2;
-        });
+        },
+        [&] { return simulator->connected(); });
+    if (gone) log.info("the simulator closed its encoder socket: the simulated run is over");
     loop->stop(sim_bus->now_ns());  // always: zero duty on the bus before exit
   } else {
     balancer::run_cyclic(

@@ -11,8 +11,10 @@
 namespace balancer {
 namespace {
 
-constexpr std::int64_t seconds_to_ns(double s) {
-  return static_cast<std::int64_t>(s * 1e9);
+// Rounded, not truncated: 0.003 s is 3000000 ns, not 2999999 (ages in a lockstep run are whole
+// periods, and a truncated timeout would flip freshness one period early).
+std::int64_t seconds_to_ns(double s) noexcept {
+  return std::llround(s * 1e9);
 }
 
 }  // namespace
@@ -120,13 +122,13 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
   ++stats_.commands_applied;
   switch (cmd.kind) {  // e-stop and disarm take effect in this cycle: control() sends the stops
     case CommandKind::kArm:
-      note(sm_.command(LoopStateMachine::Command::kArm, mono_ns), mono_ns);
+      note(sm_.command(LoopStateMachine::Command::kArm), mono_ns);
       return;
     case CommandKind::kDisarm:
-      note(sm_.command(LoopStateMachine::Command::kDisarm, mono_ns), mono_ns);
+      note(sm_.command(LoopStateMachine::Command::kDisarm), mono_ns);
       return;
     case CommandKind::kEstop:
-      note(sm_.command(LoopStateMachine::Command::kEstop, mono_ns), mono_ns);
+      note(sm_.command(LoopStateMachine::Command::kEstop), mono_ns);
       return;
     case CommandKind::kSelectController:
       if (cmd.controller != active_) {

@@ -32,7 +32,7 @@ bool LoopStateMachine::armed() const noexcept {
          state_ != LoopState::kFallen;
 }
 
-LoopTransition LoopStateMachine::command(Command c, std::int64_t) noexcept {
+LoopTransition LoopStateMachine::command(Command c) noexcept {
   switch (c) {
     case Command::kArm:
       if (armed()) return {true, LoopEvent::kArmed, 0, 0.0};

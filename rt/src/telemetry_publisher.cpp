@@ -125,6 +125,7 @@ TelemetryPublisher::TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, s
     : t_(t),
       c_(c),
       log_(log),
+      lossless_state_(lossless_state),
       participant_(open_participant(c)),
       state_(participant_, &balancer_msg_dds__State__desc, dds::kStateTopic,
              lossless_state ? dds::kStateLosslessQos : dds::kStateQos),
@@ -162,7 +163,8 @@ TelemetryPublisher::~TelemetryPublisher() {
 void TelemetryPublisher::stop() noexcept {
   if (!running_.exchange(false)) return;
   thread_.join();
-  drain();
+  while (drain()) {
+  }
   event_now(LoopEvent::kStopping, 0, "");
 }
 
@@ -173,17 +175,27 @@ PublisherCounters TelemetryPublisher::counters() const {
 
 void TelemetryPublisher::run() noexcept {
   while (running_.load(std::memory_order_relaxed)) {
-    drain();
+    // Commands between every bounded batch of state: a backlog of telemetry never holds an
+    // e-stop back.
+    const bool more = drain();
     take_commands();
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));  // about 2 samples a packet
+    if (!more) std::this_thread::sleep_for(std::chrono::milliseconds(2));  // ~2 samples a packet
   }
 }
 
-void TelemetryPublisher::drain() noexcept {
+bool TelemetryPublisher::drain() noexcept {
+  constexpr int kBatch = 256;
   PublisherCounters n;
   StateSample s;
-  while (t_.state.pop(s)) {
-    ++(state_.write(to_dds(s)) ? n.state_written : n.write_failures);
+  int taken = 0;
+  while (taken < kBatch && t_.state.pop(s)) {
+    ++taken;
+    const balancer_msg_dds__State_ d = to_dds(s);
+    // Lossless (lockstep): a reader that does not keep up holds this writer; the wait is tried
+    // again until the sample is out, or the publisher stops.
+    const bool ok = lossless_state_ ? state_.write_waiting(d, [this] { return running_.load(); })
+                                    : state_.write(d);
+    ++(ok ? n.state_written : n.write_failures);
   }
   if (n.state_written > 0) state_.flush();
   DiagnosticsSample g;
@@ -197,6 +209,7 @@ void TelemetryPublisher::drain() noexcept {
   counters_.diagnostics_written += n.diagnostics_written;
   counters_.write_failures += n.write_failures;
   counters_.state_dropped = t_.state.dropped();
+  return taken == kBatch;
 }
 
 void TelemetryPublisher::take_commands() noexcept {

@@ -15,6 +15,7 @@
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <deque>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -137,17 +138,30 @@ struct Bench {
   balancer::As5047pServer& encoder;
   balancer::SimulatedRobot& world;
   balancer::BusLoadMeter& load;
-  /// Takes every received frame; returns the VESCs that took a command (bits, as on_frame).
-  unsigned take_commands() {
+  std::deque<can_frame> held{};  // commands for a VESC that already has its command this period
+
+  /// Gives the world every frame received, in order. With one_each (a locked lockstep period),
+  /// a VESC takes one command per period: a second one (balancerd's exit stops right after its
+  /// last answer, say) waits for the next period. Returns the VESCs that took a command (bits).
+  unsigned take_commands(bool one_each, unsigned already = 0) {
     std::array<balancer::RxFrame, balancer::CanBus::kMaxBatch> rx;
-    unsigned answered = 0;
     for (std::size_t n; (n = bus.receive(rx)) > 0;) {
       for (std::size_t i = 0; i < n; ++i) {
         load.add(rx[i].frame);
-        answered |= world.on_frame(rx[i].frame);
+        held.push_back(rx[i].frame);
       }
       if (n < rx.size()) break;
     }
+    unsigned answered = 0;
+    std::deque<can_frame> later;  // each VESC's own frames keep their order
+    for (const can_frame& f : held) {
+      if (one_each && (world.addressed(f) & (already | answered)) != 0) {
+        later.push_back(f);
+      } else {
+        answered |= world.on_frame(f);
+      }
+    }
+    held.swap(later);
     return answered;
   }
   void send(const can_frame& f) {
@@ -161,21 +175,53 @@ struct Bench {
   }
 };
 
+// What happens to the robot, logged as it happens (with its world time).
+class WorldLog {
+ public:
+  explicit WorldLog(spdlog::logger& log) : log_(log) {}
+  void after_step(const balancer::SimulatedRobot& w, double vesc_timeout_s) {
+    if (!released_ && w.released_at_s() >= 0.0) {
+      released_ = true;
+      log_.info("[{:.3f}] motors engaged: robot released", w.released_at_s());
+    }
+    if (!fell_ && w.fell()) {
+      fell_ = true;
+      log_.warn("[{:.3f}] the robot fell (tilt {:.3f} rad)", w.time_s(), w.state().tilt_rad);
+    }
+    for (int i = 0; i < 2; ++i) {
+      if (!timed_out_[i] && w.vesc(i).timed_out(w.time_ns())) {
+        timed_out_[i] = true;
+        log_.warn("[{:.3f}] VESC {}: no command for {:.2f} s: motor released (firmware timeout)",
+                  w.time_s(), w.vesc(i).id(), vesc_timeout_s);
+      }
+    }
+  }
+
+ private:
+  spdlog::logger& log_;
+  bool released_ = false;
+  bool fell_ = false;
+  bool timed_out_[2] = {false, false};
+};
+
 struct LockstepCounts {
   std::uint64_t handshake_syncs = 0;
   std::uint64_t missed_periods = 0;
+  std::uint64_t relocks = 0;
 };
 
 // Real time: one step per period of CLOCK_MONOTONIC, whatever the controller does.
-void run_wall_clock(Bench& b, const Options& o, balancer::RealTimePacer& pacer, TruthLog& truth) {
+void step_in_real_time(Bench& b, const Options& o, balancer::RealTimePacer& pacer, TruthLog& truth,
+                       WorldLog& notes, double vesc_timeout_s) {
   truth.row(b.world, now_ns());
   while (!g_stop.load()) {
     sleep_until(pacer.next_deadline());
     const std::int64_t woke = now_ns();
     (void)pacer.on_wake(woke);  // a simulator that cannot keep up plays the robot late: counted
     if (o.duration_s > 0.0 && b.world.time_s() + 1e-9 >= o.duration_s) break;
-    b.take_commands();
+    b.take_commands(false);
     b.world.step();
+    notes.after_step(b.world, vesc_timeout_s);
     b.publish_devices();
     truth.row(b.world, woke);
   }
@@ -183,26 +229,43 @@ void run_wall_clock(Bench& b, const Options& o, balancer::RealTimePacer& pacer, 
 
 // Lockstep: period n's device frames, then SYNC(n); the world steps to n + 1 once both motors
 // have their command for n (or the controller missed its chance), never faster than real time.
-// Before the first answer the world stands still and SYNC(0) is repeated every 10 ms (a SYNC
-// balancerd threw away with its start-up backlog cannot deadlock the two).
-LockstepCounts run_lockstep(Bench& b, const Options& o, balancer::RealTimePacer& pacer,
-                            TruthLog& truth, std::int64_t period_ns, spdlog::logger& log) {
+// Period 0 is the handshake: the world stands still and SYNC 0 alone is repeated every 10 ms
+// until balancerd answers (a SYNC it threw away with its start-up backlog cannot deadlock the
+// two); device frames begin with period 1.
+LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePacer& pacer,
+                                TruthLog& truth, WorldLog& notes, double vesc_timeout_s,
+                                std::int64_t period_ns, spdlog::logger& log) {
+  constexpr std::int64_t kSliceNs = 10000000;
   LockstepCounts n;
   const auto timeout_ns = static_cast<std::int64_t>(std::llround(o.lockstep_timeout_s * 1e9));
-  balancer::LockstepGate gate(timeout_ns, period_ns, 10000000);
-  const auto wait = [&](std::int64_t asked_ns) {
+  balancer::LockstepGate gate(timeout_ns, period_ns, kSliceNs, 5 * kSliceNs);
+  // One wait on the bus, up to asked_ns; true if frames came.
+  const auto wait = [&](std::int64_t asked_ns, std::int64_t& took_ns) {
     pollfd p{b.bus.fd(), POLLIN, 0};
     const std::int64_t before = now_ns();
-    (void)::poll(&p, 1, static_cast<int>((asked_ns + 999999) / 1000000));
-    gate.waited(asked_ns, now_ns() - before);
-    gate.answered(b.take_commands());
+    const int ready = ::poll(&p, 1, static_cast<int>((asked_ns + 999999) / 1000000));
+    took_ns = now_ns() - before;
+    return ready == 1;
+  };
+  const auto wait_for_answers = [&] {
+    std::int64_t took = 0;
+    gate.answered(b.take_commands(true));  // held over from the period before
+    while (!g_stop.load() && !gate.complete() && !gate.expired()) {
+      const std::int64_t asked = gate.next_wait_ns();
+      (void)wait(asked, took);
+      gate.waited(asked, took);
+      gate.answered(
+          b.take_commands(gate.mode() == balancer::LockstepGate::Mode::kLocked, gate.answers()));
+    }
   };
   truth.row(b.world, 0);
   gate.open();
   while (!g_stop.load() && !gate.complete()) {
     b.send(balancer::sim_sync::encode(0));
     ++n.handshake_syncs;
-    wait(10000000);
+    std::int64_t took = 0;
+    (void)wait(kSliceNs, took);
+    gate.answered(b.take_commands(true, gate.answers()));
   }
   if (g_stop.load()) return n;
   gate.close();
@@ -211,6 +274,7 @@ LockstepCounts run_lockstep(Bench& b, const Options& o, balancer::RealTimePacer&
   pacer = balancer::RealTimePacer(now_ns(), period_ns, std::llround(o.max_catch_up_s * 1e9));
   while (!g_stop.load()) {
     b.world.step();
+    notes.after_step(b.world, vesc_timeout_s);
     sleep_until(pacer.next_deadline());
     (void)pacer.on_wake(now_ns());
     b.publish_devices();
@@ -218,15 +282,30 @@ LockstepCounts run_lockstep(Bench& b, const Options& o, balancer::RealTimePacer&
     if (o.duration_s > 0.0 && b.world.period() >= last) break;
     b.send(balancer::sim_sync::encode(b.world.period()));
     gate.open();
-    while (!g_stop.load() && !gate.complete() && !gate.expired()) wait(gate.next_wait_ns());
+    wait_for_answers();
     if (g_stop.load()) break;
-    if (!gate.complete() && gate.locked()) {
+    const balancer::LockstepGate::Mode before = gate.mode();
+    gate.close();
+    if (before == balancer::LockstepGate::Mode::kLocked &&
+        gate.mode() == balancer::LockstepGate::Mode::kFreeRun) {
       log.warn(
           "[{:.3f}] lockstep: no answer to SYNC {} within {} s: the world goes on in real "
           "time (missed periods counted) until the controller answers again",
           b.world.time_s(), b.world.period(), o.lockstep_timeout_s);
     }
-    gate.close();
+    if (gate.mode() == balancer::LockstepGate::Mode::kSettling) {
+      // Every late answer in before the next SYNC: the bus quiet for 50 ms, the world still.
+      while (!g_stop.load() && gate.mode() == balancer::LockstepGate::Mode::kSettling) {
+        std::int64_t took = 0;
+        const bool frames = wait(kSliceNs, took);
+        (void)b.take_commands(false);
+        gate.settle(kSliceNs, took, frames);
+      }
+      ++n.relocks;
+      log.info("[{:.3f}] lockstep: the controller answers again; in lockstep from SYNC {}",
+               b.world.time_s(), b.world.period() + 1);
+      pacer = balancer::RealTimePacer(now_ns(), period_ns, std::llround(o.max_catch_up_s * 1e9));
+    }
   }
   n.missed_periods = gate.missed_periods();
   return n;
@@ -276,13 +355,12 @@ int run(const Options& o, spdlog::logger& log) {
   const std::int64_t start = now_ns();
   balancer::RealTimePacer pacer(start, period_ns, std::llround(o.max_catch_up_s * 1e9));
   LockstepCounts lockstep;
+  WorldLog notes(log);
   if (o.lockstep) {
-    lockstep = run_lockstep(bench, o, pacer, truth, period_ns, log);
+    lockstep = step_in_lockstep(bench, o, pacer, truth, notes, dc.vesc_timeout_s, period_ns, log);
   } else {
-    run_wall_clock(bench, o, pacer, truth);
+    step_in_real_time(bench, o, pacer, truth, notes, dc.vesc_timeout_s);
   }
-  if (world.released_at_s() >= 0.0) log.info("robot released at {:.3f} s", world.released_at_s());
-  if (world.fell()) log.warn("the robot fell (tilt {:.3f} rad)", world.state().tilt_rad);
   const double elapsed = (now_ns() - start) * 1e-9;
   const std::int64_t t = world.time_ns();
   nlohmann::json j;
@@ -297,6 +375,7 @@ int run(const Options& o, spdlog::logger& log) {
   j["pauses"] = pacer.pauses();
   if (o.lockstep) {
     j["missed_periods"] = lockstep.missed_periods;
+    j["relocks"] = lockstep.relocks;
     j["handshake_syncs"] = lockstep.handshake_syncs;
   }
   j["released_at_s"] = world.released_at_s();

@@ -40,6 +40,14 @@ unsigned SimulatedRobot::on_frame(const can_frame& f) noexcept {
   return (vescs_[0].on_frame(f, t) ? 1u : 0u) | (vescs_[1].on_frame(f, t) ? 2u : 0u);
 }
 
+unsigned SimulatedRobot::addressed(const can_frame& f) const noexcept {
+  const auto a = vesc::address_of(f);
+  if (!a || !vesc::decode_duty(f)) return 0;
+  if (a->controller_id == vesc::kBroadcastId) return 3;
+  return (a->controller_id == vescs_[0].id() ? 1u : 0u) |
+         (a->controller_id == vescs_[1].id() ? 2u : 0u);
+}
+
 void SimulatedRobot::step() noexcept {
   const std::int64_t t = time_ns();
   const double t_s = t * 1e-9;

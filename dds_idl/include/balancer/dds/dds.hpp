@@ -40,17 +40,21 @@ struct Qos {
   int depth = 1;              ///< keep-last depth; 0: keep all
   int max_blocking_ms = 100;  ///< reliable writer: how long a write may wait for a slow reader
 };
-/// Reliable (lost packets are sent again; a best-effort ROS 2 reader matches it too), keep last:
-/// a recorder stalled for up to 4 s at 1 kHz loses nothing, and a slower one never holds the
-/// robot's loop (the writer drops its oldest unacknowledged samples instead).
-inline constexpr Qos kStateQos{true, false, 4096};
-/// A lockstep run's writer (balancerd --sim-time): keep all, so a slow reader holds the writer,
-/// which holds the loop, whose time is simulated: every sample reaches every reliable reader.
-inline constexpr Qos kStateLosslessQos{true, false, 0, 10000};
-/// A recorder's reader (balancer-echo): keep all, nothing is overwritten on the reader's side.
+/// The robot's: best effort, keep last. No reader can hold the publisher thread (which also takes
+/// the commands, e-stop included); the depth is the reader's: a recorder stalled for up to 4 s at
+/// 1 kHz loses nothing.
+inline constexpr Qos kStateQos{false, false, 4096};
+/// A lockstep run's writer (balancerd --sim-time): reliable, keep all, so a reader that does not
+/// keep up holds the writer, which holds the loop, whose time is simulated: every sample reaches
+/// every reliable reader. A write waits up to 1 s at a time (then it is tried again).
+inline constexpr Qos kStateLosslessQos{true, false, 0, 1000};
+/// A recorder's reader (balancer-echo): reliable, keep all, nothing overwritten on its side; it
+/// falls back to kStateQos when the writer offers only best effort (Reader::offered_less).
 inline constexpr Qos kStateRecorderQos{true, false, 0};
 inline constexpr Qos kDiagnosticsQos{true, true, 1};  ///< late subscribers get the last one
-inline constexpr Qos kEventsQos{true, false, 64};
+/// Reliable, and transient-local: a subscriber that comes later gets the last 64 events (the
+/// start of balancerd among them).
+inline constexpr Qos kEventsQos{true, true, 64};
 inline constexpr Qos kCommandQos{true, false, 0};  ///< keep all: no command is overwritten
 
 class Participant {
@@ -76,6 +80,9 @@ class Endpoint {
   [[nodiscard]] dds_entity_t handle() const noexcept { return handle_; }
   /// Set-up/tests: wait until a matching peer endpoint exists (true) or the timeout passes.
   bool wait_for_match(std::chrono::milliseconds timeout) const;
+  /// A reader: a writer of the topic offers less than it requests (best effort to a reliable
+  /// reader), so the two do not match.
+  [[nodiscard]] bool offered_less() const noexcept;
 
  private:
   dds_entity_t topic_;
@@ -90,6 +97,16 @@ class Writer {
       : e_(p, type, topic, q, true) {}
   /// Non-RT thread. False (counted by the caller) when Cyclone refuses the sample.
   bool write(const T& sample) noexcept { return dds_write(e_.handle(), &sample) == DDS_RETCODE_OK; }
+  /// Non-RT thread, a reliable keep-all writer: a write that timed out waiting for a slow reader
+  /// is tried again while go_on() says so. False when refused for another reason or given up.
+  template <typename GoOn>
+  bool write_waiting(const T& sample, GoOn&& go_on) noexcept {
+    for (;;) {
+      const dds_return_t rc = dds_write(e_.handle(), &sample);
+      if (rc == DDS_RETCODE_OK) return true;
+      if (rc != DDS_RETCODE_TIMEOUT || !go_on()) return false;
+    }
+  }
   /// Set-up/tools: wait until every matched reliable reader acknowledged what was written.
   [[nodiscard]] bool wait_for_acks(std::chrono::milliseconds t) const noexcept {
     return dds_wait_for_acks(e_.handle(), DDS_MSECS(t.count())) == DDS_RETCODE_OK;
@@ -129,6 +146,7 @@ class Reader {
   [[nodiscard]] bool wait_for_match(std::chrono::milliseconds t) const {
     return e_.wait_for_match(t);
   }
+  [[nodiscard]] bool offered_less() const noexcept { return e_.offered_less(); }
 
  private:
   Endpoint e_;

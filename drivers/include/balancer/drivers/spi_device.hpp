@@ -66,6 +66,8 @@ class SocketSpi final : public SpiDevice {
   SocketSpi(const SocketSpi&) = delete;
   SocketSpi& operator=(const SocketSpi&) = delete;
   bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override;
+  /// Realtime, non-blocking: false once the simulator has closed its end (it exited).
+  [[nodiscard]] bool connected() const noexcept;
 
  private:
   int fd_ = -1;

@@ -17,19 +17,26 @@
 namespace balancer {
 
 /// Waits on `fd` (the inner bus's socket) for each SYNC and runs cycle(sim_ns) for its period,
-/// until `stop` is set or `duration_ns` of simulated time (0: forever) have been run. Before a
+/// until `stop` is set, `duration_ns` of simulated time (0: forever) have been run, or, while
+/// waiting, alive() says the simulator is gone (then it returns true: nothing will come). Before a
 /// cycle, while ready() is false (telemetry behind), it waits: simulated time does not pass, so
 /// nothing is lost; those waits are counted in `waits`. s.wake: the SYNC's receive stamp (the
 /// inner bus's clock) to the start of the cycle; s.compute: the cycle's work; s.elapsed_s: the
 /// simulated time run. Wall time is not the loop's clock here: it only measures.
-template <typename Cycle, typename Ready>
-void run_lockstep(SimTimeBus& bus, int fd, std::int64_t duration_ns, const std::atomic<bool>& stop,
-                  CyclicStats& s, std::uint64_t& waits, Cycle&& cycle, Ready&& ready) noexcept {
+template <typename Cycle, typename Ready, typename Alive>
+bool run_lockstep(SimTimeBus& bus, int fd, std::int64_t duration_ns, const std::atomic<bool>& stop,
+                  CyclicStats& s, std::uint64_t& waits, Cycle&& cycle, Ready&& ready,
+                  Alive&& alive) noexcept {
   const std::int64_t period_ns = bus.period_ns();
   std::int64_t first_ns = -1;
   std::int64_t last_ns = 0;
+  bool gone = false;
   while (!stop.load(std::memory_order_relaxed)) {
     if (!bus.next_period()) {
+      if (!alive()) {
+        gone = true;
+        break;
+      }
       pollfd p{fd, POLLIN, 0};
       (void)::poll(&p, 1, 100);  // a slice: a signal or `stop` ends the wait
       continue;
@@ -50,6 +57,7 @@ void run_lockstep(SimTimeBus& bus, int fd, std::int64_t duration_ns, const std::
     if (duration_ns > 0 && last_ns - first_ns + period_ns >= duration_ns) break;
   }
   s.elapsed_s = first_ns < 0 ? 0.0 : (last_ns - first_ns + period_ns) * 1e-9;
+  return gone;
 }
 
 }  // namespace balancer

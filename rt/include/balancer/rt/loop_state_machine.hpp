@@ -44,7 +44,7 @@ class LoopStateMachine {
   enum class Command : std::uint8_t { kArm, kDisarm, kEstop };
   /// An operator's command. Arm re-arms from disarmed, fallen or e-stop (to waiting; a = 1) and
   /// is a no-op otherwise (a = 0); disarm never clears an e-stop; e-stop always latches.
-  LoopTransition command(Command c, std::int64_t now_ns) noexcept;
+  LoopTransition command(Command c) noexcept;
 
   /// Phase 1 of a cycle, only while armed(): whether every device is fresh.
   struct AfterDevices {

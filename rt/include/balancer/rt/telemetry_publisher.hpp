@@ -66,13 +66,14 @@ class TelemetryPublisher {
 
  private:
   void run() noexcept;
-  void drain() noexcept;
+  bool drain() noexcept;  ///< one bounded batch; true if the state ring may hold more
   void take_commands() noexcept;
   void event_now(LoopEvent kind, std::int64_t value, const std::string& text) noexcept;
 
   Telemetry& t_;
   const TelemetryConfig c_;
   spdlog::logger& log_;
+  const bool lossless_state_;
   dds::Participant participant_;
   dds::Writer<balancer_msg_dds__State_> state_;
   dds::Writer<balancer_msg_dds__Diagnostics_> diagnostics_;

@@ -35,6 +35,8 @@ class SimulatedRobot {
   /// A frame from the bus, taken at the current time. Returns a bit per VESC that took it as a
   /// duty command (1 left, 2 right; a broadcast both).
   unsigned on_frame(const can_frame& f) noexcept;
+  /// The VESCs that would take the frame as a duty command (bits as on_frame), taking nothing.
+  [[nodiscard]] unsigned addressed(const can_frame& f) const noexcept;
   /// One control period: the bridges apply what the VESCs hold (duty * battery, or released),
   /// the physics advances, the clock moves one period on.
   void step() noexcept;
