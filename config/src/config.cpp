@@ -345,6 +345,16 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt) {
   return t;
 }
 
+YAML::Node load_yaml(const std::string& path, const std::string& what) {
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw std::runtime_error(path + ": cannot open the " + what + " file");
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(path + ": not valid YAML: " + e.what());
+  }
+}
+
 // A file path in a file is relative to that file's folder, so that a configuration and its
 // Cyclone file travel together, also when a later file (an overlay) sets it.
 void resolve_relative_paths(YAML::Node& root, const std::string& file) {
@@ -392,14 +402,7 @@ Config read(const YAML::Node& root, const std::string& source) {
 }  // namespace
 
 BallScrewParams load_ball_screw(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error(path + ": cannot open the ball-screw file");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ": not valid YAML: " + e.what());
-  }
+  const YAML::Node root = load_yaml(path, "ball-screw");
   Section top(root, "", path);
   BallScrewParams p;
   Section m = top.section("motor");
@@ -463,14 +466,7 @@ Config load_config(const std::vector<std::string>& paths) {
   YAML::Node merged;
   std::string source;
   for (const std::string& path : paths) {
-    YAML::Node root;
-    try {
-      root = YAML::LoadFile(path);
-    } catch (const YAML::BadFile&) {
-      throw std::runtime_error(path + ": cannot open the configuration file");
-    } catch (const YAML::Exception& e) {
-      throw std::runtime_error(path + ": not valid YAML: " + e.what());
-    }
+    YAML::Node root = load_yaml(path, "configuration");
     if (!root.IsMap()) throw std::runtime_error(path + ": the file must be a YAML map");
     resolve_relative_paths(root, path);
     if (source.empty()) {

@@ -301,10 +301,9 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
         (void)b.take_commands(false);
         gate.settle(kSliceNs, took, frames);
       }
-      ++n.relocks;
+      ++n.relocks;  // the time the world stood still shows as a pause of the pacer
       log.info("[{:.3f}] lockstep: the controller answers again; in lockstep from SYNC {}",
                b.world.time_s(), b.world.period() + 1);
-      pacer = balancer::RealTimePacer(now_ns(), period_ns, std::llround(o.max_catch_up_s * 1e9));
     }
   }
   n.missed_periods = gate.missed_periods();
