@@ -70,7 +70,7 @@ target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>"
   BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo)
-gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 600 RESOURCE_LOCK vcan0
+gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 1500 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 
 # DDS on loopback (the project's Cyclone config), label "unit".

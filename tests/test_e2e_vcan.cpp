@@ -54,9 +54,10 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file
 }
 
 // The exit status, or -1 if the process had not ended within `limit` (then it is killed). The
-// limit only bounds a hung run (below ctest's TIMEOUT of 600 s for the whole test): lockstep makes
-// no result depend on how fast the machine is.
-int wait_exit(pid_t pid, std::chrono::seconds limit = 300s) {
+// limit only bounds a hung run: lockstep makes no result depend on how fast the machine is, and
+// the slowest run seen (22 s of world time under a CPU hog beside the emulator) took 182 s. It is
+// below ctest's TIMEOUT for the whole test (tests/CMakeLists.txt).
+int wait_exit(pid_t pid, std::chrono::seconds limit = 1200s) {
   const auto end = std::chrono::steady_clock::now() + limit;
   int status = 0;
   while (waitpid(pid, &status, WNOHANG) == 0) {
@@ -228,7 +229,7 @@ class LockstepRobot {
                                      dir_ + "/truth.csv"};
     if (world_s > 0.0) argv.insert(argv.end(), {"--duration", std::to_string(world_s)});
     sim_ = spawn(argv, "/dev/null");
-    for (int i = 0; i < 600 && access(sock_.c_str(), F_OK) != 0; ++i)
+    for (int i = 0; i < 6000 && access(sock_.c_str(), F_OK) != 0; ++i)
       std::this_thread::sleep_for(100ms);
     return access(sock_.c_str(), F_OK) == 0;
   }
@@ -339,7 +340,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   const pid_t state = spawn({"taskset", "-c", "0", echo, "state", "--csv", dir + "/state.csv",
                              "--stats", "--quiet", "--cyclone-config", dds_cfg},
                             dir + "/echo-stats.json");
-  robot.start_balancerd({"--controller", "pid", "--commands", "--wait-for-subscriber", "120"});
+  robot.start_balancerd({"--controller", "pid", "--commands", "--wait-for-subscriber", "600"});
   // The test follows the simulated time through the diagnostics (10 Hz, stamped on the loop's
   // clock): commands go out at given world times, however slowly the machine runs, and the run
   // ends once the e-stop has been in force for 2 s of world time.
@@ -351,7 +352,7 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   double estop_seen_s = -1.0;
   const auto wait_world = [&](double t_s, bool after_estop = false) {
     balancer_msg_dds__Diagnostics_ d[8];
-    const auto end = std::chrono::steady_clock::now() + 300s;
+    const auto end = std::chrono::steady_clock::now() + 1200s;
     while (std::chrono::steady_clock::now() < end) {
       const std::size_t n = diagnostics.take(std::span(d));
       for (std::size_t i = 0; i < n; ++i) {
@@ -365,8 +366,9 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
     return false;
   };
   const auto send = [&](const std::string& what) {
-    return wait_exit(
-        spawn({"taskset", "-c", "0", echo, "--send", what, "--cyclone-config", dds_cfg}, ""));
+    return wait_exit(spawn({"taskset", "-c", "0", echo, "--send", what, "--timeout", "600",
+                            "--cyclone-config", dds_cfg},
+                           ""));
   };
   // The switch as an operator sends it (balancer-echo --send, also tested on the host:
   // EchoCli.SendsEachCommandAndWaitsForItsAcknowledgement); a malformed command and the e-stop
@@ -375,13 +377,13 @@ TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   EXPECT_EQ(send("controller=lqr"), 0);
   dds::Writer<balancer_msg_dds__Command_> commands(p, &balancer_msg_dds__Command__desc,
                                                    dds::kCommandTopic, dds::kCommandQos);
-  ASSERT_TRUE(commands.wait_for_match(60s));
+  ASSERT_TRUE(commands.wait_for_match(600s));
   const auto command = [&](std::uint64_t seq, std::uint8_t kind) {
     balancer_msg_dds__Command_ c{};
     c.sequence_number = seq;
     c.command = kind;
     ASSERT_TRUE(commands.write(c));
-    EXPECT_TRUE(commands.wait_for_acks(60s));
+    EXPECT_TRUE(commands.wait_for_acks(600s));
   };
   command(777001, 9);            // a command number no CLI would send
   ASSERT_TRUE(wait_world(0.0));  // the newest diagnostics: the world time now

@@ -148,6 +148,9 @@ TEST(EchoCli, SendsEachCommandAndWaitsForItsAcknowledgement) {
 
 TEST(EchoCli, BadArgumentsAreRefused) {
   EXPECT_NE(std::system((std::string(BALANCER_ECHO_EXE) + " bogus 2>/dev/null").c_str()), 0);
+  EXPECT_NE(
+      std::system((std::string(BALANCER_ECHO_EXE) + " --send arm --timeout 0 2>/dev/null").c_str()),
+      0);
   EXPECT_NE(std::system((std::string(BALANCER_ECHO_EXE) + " --send fly --cyclone-config " +
                          balancer::dds::kLoopbackConfig + " 2>/dev/null")
                             .c_str()),

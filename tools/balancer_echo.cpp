@@ -47,6 +47,7 @@ struct Options {
   int domain = 0;
   std::string cyclone_config;
   std::string send;
+  double timeout_s = 10.0;
 };
 
 template <typename T>
@@ -160,14 +161,16 @@ int send(const Options& o, const balancer::dds::Participant& p) {
   balancer::dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
                                                       balancer::dds::kCommandTopic,
                                                       balancer::dds::kCommandQos);
-  if (!w.wait_for_match(10s)) {
+  const auto timeout = std::chrono::milliseconds(std::llround(o.timeout_s * 1000.0));
+  if (!w.wait_for_match(timeout)) {
     std::cerr << "balancer-echo: no subscriber on " << balancer::dds::kCommandTopic
               << " (is balancerd running with commands enabled, on this domain?)\n";
     return 3;
   }
   if (!w.write(c)) throw std::runtime_error("the command could not be written");
-  if (!w.wait_for_acks(5s)) {  // reliable: balancerd has it once it acknowledged
-    std::cerr << "balancer-echo: " << o.send << " was not acknowledged within 5 s\n";
+  if (!w.wait_for_acks(timeout)) {  // reliable: balancerd has it once it acknowledged
+    std::cerr << "balancer-echo: " << o.send << " was not acknowledged within " << o.timeout_s
+              << " s\n";
     return 4;
   }
   std::cerr << "balancer-echo: sent " << o.send << " (acknowledged)\n";
@@ -192,6 +195,11 @@ int main(int argc, char** argv) {
   app.add_option("--cyclone-config", o.cyclone_config,
                  "Cyclone DDS configuration file (default: CYCLONEDDS_URI)");
   app.add_option("--send", o.send, "send a command: arm, disarm, estop, controller=NAME");
+  app.add_option("--timeout", o.timeout_s,
+                 "with --send: seconds to wait for balancerd's subscription, then for its "
+                 "acknowledgement")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
