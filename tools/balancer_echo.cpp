@@ -86,7 +86,7 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
         std::cerr << "balancer-echo: " << topic
                   << ": the writer offers best effort; recording best effort (samples lost on "
                      "the way are counted from their sequence numbers)\n";
-        reader.emplace(p, type, topic, balancer::dds::Qos{false, q.transient_local, 4096});
+        reader.emplace(p, type, topic, balancer::dds::kStateQos);  // only state is best effort
         best_effort = true;
       }
       std::this_thread::sleep_for(1ms);

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "balancer/config/controllers.hpp"
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -87,7 +88,7 @@ int run(const Options& o, spdlog::logger& log) {
     throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
   }
   const balancer::DevicesConfig& dc = c.devices;
-  const auto period_ns = static_cast<std::int64_t>(std::llround(c.control.period_s * 1e9));
+  const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
 
   balancer::VescMotor left(dc.left_controller_id);
   balancer::VescMotor right(dc.right_controller_id);
@@ -181,7 +182,7 @@ int run(const Options& o, spdlog::logger& log) {
   }
 
   const std::int64_t wall_start = balancer::clock_ns(CLOCK_MONOTONIC);
-  const auto duration_ns = static_cast<std::int64_t>(std::llround(o.duration_s * 1e9));
+  const std::int64_t duration_ns = balancer::seconds_to_ns(o.duration_s);
   std::uint64_t telemetry_waits = 0;
   if (simulated) {
     log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",

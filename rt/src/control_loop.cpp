@@ -6,18 +6,11 @@
 #include <stdexcept>
 
 #include "balancer/config/controllers.hpp"
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/rt/cyclic.hpp"
 
 namespace balancer {
-namespace {
-
-// Rounded, not truncated: 0.003 s is 3000000 ns, not 2999999 (ages in a lockstep run are whole
-// periods, and a truncated timeout would flip freshness one period early).
-std::int64_t seconds_to_ns(double s) noexcept {
-  return std::llround(s * 1e9);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
                          Telemetry* telemetry, const CyclicStats* timing)

@@ -21,6 +21,7 @@
 #include <optional>
 
 #include "balancer/config/config.hpp"
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
@@ -237,8 +238,8 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
                                 std::int64_t period_ns, spdlog::logger& log) {
   constexpr std::int64_t kSliceNs = 10000000;
   LockstepCounts n;
-  const auto timeout_ns = static_cast<std::int64_t>(std::llround(o.lockstep_timeout_s * 1e9));
-  balancer::LockstepGate gate(timeout_ns, period_ns, kSliceNs, 5 * kSliceNs);
+  balancer::LockstepGate gate(balancer::seconds_to_ns(o.lockstep_timeout_s), period_ns, kSliceNs,
+                              5 * kSliceNs);
   // One wait on the bus, up to asked_ns; true if frames came.
   const auto wait = [&](std::int64_t asked_ns, std::int64_t& took_ns) {
     pollfd p{b.bus.fd(), POLLIN, 0};
@@ -271,7 +272,7 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
   gate.close();
   log.info("lockstep: the controller answered SYNC 0 (sent {} times)", n.handshake_syncs);
   const auto last = static_cast<std::uint64_t>(std::llround(o.duration_s * 1e9 / period_ns));
-  pacer = balancer::RealTimePacer(now_ns(), period_ns, std::llround(o.max_catch_up_s * 1e9));
+  pacer = balancer::RealTimePacer(now_ns(), period_ns, balancer::seconds_to_ns(o.max_catch_up_s));
   while (!g_stop.load()) {
     b.world.step();
     notes.after_step(b.world, vesc_timeout_s);
@@ -348,11 +349,11 @@ int run(const Options& o, spdlog::logger& log) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  const auto period_ns = static_cast<std::int64_t>(std::llround(c.control.period_s * 1e9));
+  const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
   balancer::BusLoadMeter load(dc.can_bitrate_bps);
   Bench bench{bus, encoder, world, load};
   const std::int64_t start = now_ns();
-  balancer::RealTimePacer pacer(start, period_ns, std::llround(o.max_catch_up_s * 1e9));
+  balancer::RealTimePacer pacer(start, period_ns, balancer::seconds_to_ns(o.max_catch_up_s));
   LockstepCounts lockstep;
   WorldLog notes(log);
   if (o.lockstep) {

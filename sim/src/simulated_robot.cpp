@@ -5,17 +5,10 @@
 #include <numbers>
 
 #include "balancer/drivers/j1939_imu.hpp"
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 
 namespace balancer {
-namespace {
-
-std::int64_t ns(double s) noexcept {
-  return std::llround(s * 1e9);
-}
-
-}  // namespace
-
 SimulatedRobot::SimulatedRobot(const Config& c, double initial_tilt_rad, std::vector<Push> pushes,
                                std::uint64_t seed)
     : c_(c),
@@ -26,9 +19,9 @@ SimulatedRobot::SimulatedRobot(const Config& c, double initial_tilt_rad, std::ve
              VescModel{c.devices.right_controller_id, c.devices.vesc_timeout_s,
                        c.devices.vesc_status1_hz, c.devices.vesc_status5_hz}},
       pushes_(std::move(pushes)),
-      period_ns_(ns(c.control.period_s)),
+      period_ns_(seconds_to_ns(c.control.period_s)),
       substeps_(static_cast<int>(std::lround(c.simulation.physics_rate_hz * c.control.period_s))),
-      imu_period_ns_(ns(1.0 / c.devices.imu_rate_hz)),
+      imu_period_ns_(seconds_to_ns(1.0 / c.devices.imu_rate_hz)),
       s_(model_.rest_state(initial_tilt_rad)) {}
 
 std::int64_t SimulatedRobot::time_ns() const noexcept {

@@ -3,23 +3,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 
 namespace balancer {
-namespace {
-
-std::int64_t ns(double s) noexcept {
-  return std::llround(s * 1e9);
-}
-
-}  // namespace
-
 VescModel::VescModel(std::uint8_t id, double timeout_s, double status1_hz,
                      double status5_hz) noexcept
     : id_(id),
-      timeout_ns_(ns(timeout_s)),
-      status1_period_ns_(ns(1.0 / status1_hz)),
-      status5_period_ns_(ns(1.0 / status5_hz)) {}
+      timeout_ns_(seconds_to_ns(timeout_s)),
+      status1_period_ns_(seconds_to_ns(1.0 / status1_hz)),
+      status5_period_ns_(seconds_to_ns(1.0 / status5_hz)) {}
 
 bool VescModel::on_frame(const can_frame& f, std::int64_t now_ns) noexcept {
   const auto a = vesc::address_of(f);
