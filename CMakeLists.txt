@@ -26,7 +26,8 @@ add_library(balancer::warnings ALIAS balancer_warnings)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# Data flow: drivers (bytes <-> quantities); config -> (sim | estimation -> control) -> lab
+# Data flow: drivers (bytes <-> quantities), control, estimation; config (a robot file) -> rt;
+# config + sim (a simulation file) -> lab
 add_subdirectory(drivers)
 add_subdirectory(control)
 add_subdirectory(estimation)

@@ -4,7 +4,10 @@
 
 #include <cmath>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/config.hpp"
+#include "balancer/control/controllers.hpp"
+#include "balancer/estimation/control_input.hpp"
+#include "balancer/sim/robot_model.hpp"
 
 namespace {
 
@@ -16,7 +19,7 @@ const balancer::Config& paper() {
 void BM_EstimateAndControl(benchmark::State& st, balancer::ControllerKind kind) {
   const balancer::Config& c = paper();
   balancer::StateEstimator estimator(c.estimation);
-  auto controller = balancer::make_controller(kind, c);
+  auto controller = balancer::make_controller(kind, c.robot, c.control);
   long k = 0;
   for (auto _ : st) {
     balancer::Measurements m;

@@ -9,7 +9,9 @@
 #include <iostream>
 #include <memory>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/config.hpp"
+#include "balancer/control/controllers.hpp"
+#include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 
@@ -24,7 +26,8 @@ int main(int argc, char** argv) {
     c.rt.priority = std::atoi(argv[3]);
     c.rt.cpu = std::atoi(argv[4]);
     balancer::StateEstimator estimator(c.estimation);
-    auto controller = balancer::make_controller(balancer::ControllerKind::kWeighted, c);
+    auto controller =
+        balancer::make_controller(balancer::ControllerKind::kWeighted, c.robot, c.control);
     balancer::enter_realtime(c.rt, "bench-loop", [](const std::string&) {});
     auto stats = std::make_unique<balancer::CyclicStats>();
     std::atomic<bool> stop{false};

@@ -24,7 +24,9 @@
 #include <thread>
 #include <vector>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/config.hpp"
+#include "balancer/control/controllers.hpp"
+#include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"
@@ -79,7 +81,8 @@ int main(int argc, char** argv) {
                 << "); timing as an ordinary process\n";
     }
     balancer::StateEstimator estimator(c.estimation);
-    auto controller = balancer::make_controller(balancer::ControllerKind::kWeighted, c);
+    auto controller =
+        balancer::make_controller(balancer::ControllerKind::kWeighted, c.robot, c.control);
     std::array<std::vector<std::int64_t>, 3> ns;
     for (auto& v : ns) v.reserve(static_cast<std::size_t>(cycles));
     auto stats = std::make_unique<balancer::CyclicStats>();

@@ -1,7 +1,7 @@
 # The table of seed 001: a DC motor driving a table through a ball screw with backlash between
 # nut and table. The seed names the structure (two-mass system, motor + lead screw + table) but
 # gives no numbers: every value below is an assumption of a typical small machine axis, stated
-# with its reasoning. Loaded by balancer-lab ball-screw (config/src/config.cpp, load_ball_screw).
+# with its reasoning. Loaded by balancer-lab ball-screw (config/src/simulation_file.cpp, load_ball_screw).
 motor:                           # a 24 V, ~100 W permanent-magnet DC servo motor (assumed)
   resistance_ohm: 1.0
   inductance_H: 0.002            # L/R = 2 ms

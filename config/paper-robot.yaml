@@ -1,5 +1,8 @@
 # The robot of Durdevic & Yang 2013 (../shared/seeds/000_*.txt), nomenclature values, with every
 # reinterpretation next to the value. SI units; the unit is in each key's name.
+# A robot's file: all that balancerd reads (balancerd --check-config FILE checks it). What the
+# simulator and the lab add (power stage, sensor models, the run, the VESC firmware) is in
+# simulation.yaml beside it. Every key is required and every number has a range.
 
 robot:
   body_mass_kg: 2.150            # mp
@@ -30,26 +33,8 @@ robot:
   shaft_stiffness_Nm_per_rad: 44.0   # ks per drive, wheel side
   shaft_damping_Nm_s_per_rad: 0.0175 # cs per drive, wheel side: damping ratio ~0.05 (assumed,
                                      # a lightly damped plastic gear train)
+  imu_height_m: 0.10             # assumed mounting height of the IMU above the axle
   gravity_mps2: 9.81
-
-power_stage:
-  battery_V: 12.0                # 12 V Li-ion
-  pwm_bits: 8                    # PIC32 8-bit PWM into the VNH2SP30 H-bridges (sign = direction)
-  adc_bits: 10                   # PIC32 10-bit ADC reads the battery for duty = u / V_battery
-  adc_full_scale_V: 15.0         # battery voltage at the top ADC code (divider; assumed)
-
-sensors:
-  imu_height_m: 0.10             # assumed mounting height above the axle
-  accel_noise_std_mps2: 0.04     # ADXL345 ~4 mg rms at 100-800 Hz output rate
-  accel_bias_x_mps2: 0.05        # residual zero-g offset after calibration (assumed)
-  accel_bias_z_mps2: -0.08
-  accel_lsb_mps2: 0.0383         # 3.9 mg/LSB, full-resolution mode
-  accel_range_mps2: 19.62        # +-2 g
-  gyro_noise_std_rad_s: 0.0066   # ITG-3200 0.38 deg/s rms
-  gyro_bias_rad_s: 0.02          # zero-rate offset left after calibration (assumed)
-  gyro_lsb_rad_s: 0.0012141      # 1/14.375 deg/s per LSB
-  gyro_range_rad_s: 34.9         # +-2000 deg/s
-  encoder_counts_per_turn: 512   # AM512B, on the motor shaft
 
 estimation:
   tilt_filter: kalman            # kalman | complementary
@@ -85,21 +70,6 @@ control:
     hb_rad: 0.17                 # eq. 11
     mb_rad: 0.6
 
-simulation:
-  backlash_model: sandwich       # none | hysteresis | sandwich: the plant the lab runs
-  physics_rate_hz: 20000         # RK4; see docs/results.md for the half-step check
-  duration_s: 10.0
-  initial_tilt_rad: 0.1
-  estimator_warmup_s: 1.0        # held still at the initial tilt, motors off, before control starts
-  steady_start_s: 2.0            # metrics (p2p, rms, FFT) use t >= this
-  fall_tilt_rad: 1.0             # |tilt| beyond this counts as fallen and ends the run
-  seed: 1
-  disturbance:                   # pushes on the body, the same sequence for every controller
-    first_push_s: 3.0
-    mean_interval_s: 2.0
-    torque_std_Nm: 0.3
-    push_duration_s: 0.05
-
 # balancerd and balancer-sim: the devices on the robot's bus and SPI.
 # Bus budget at 1 Mbit/s, worst-case stuffing (docs/bus-budget.md): 2 duty commands at 1 kHz
 # (EFF, 4 bytes, 120 bit) 24.0 %; IMU ARI + ACCS at 1 kHz (EFF, 8 bytes, 160 bit) 32.0 %;
@@ -116,7 +86,6 @@ devices:
     status_timeout_s: 0.1        # no STATUS for 100 ms: the motor's data is stale
     status1_rate_hz: 100         # VESC Tool: CAN status rate 1, STATUS (9)
     status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer
-    firmware_timeout_s: 1.0      # APPCONF_TIMEOUT_MSEC default: the VESC releases the motor
   imu:
     source_address: 128          # 0x80, the Aceinna default
     rate_priority: 3             # ARI

@@ -1,4 +1,5 @@
 add_library(balancer_control
+  src/controllers.cpp
   src/dare.cpp
   src/frequency_analysis.cpp
   src/linear_model.cpp

@@ -18,7 +18,7 @@ target_include_directories(balancer_lab PUBLIC
 target_compile_definitions(balancer_lab PRIVATE
   BALANCER_BALL_SCREW_CONFIG="${PROJECT_SOURCE_DIR}/config/ball-screw.yaml")
 target_link_libraries(balancer_lab
-  PUBLIC balancer::config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
+  PUBLIC balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11
   PRIVATE balancer::warnings)
 

@@ -3,6 +3,13 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
+# The rt and telemetry sections' structs alone, for the robot file's loader (config/), which the
+# loop's library itself links.
+add_library(balancer_rt_params INTERFACE)
+add_library(balancer::rt_params ALIAS balancer_rt_params)
+target_include_directories(balancer_rt_params INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+
 add_library(balancer_rt
   src/control_loop.cpp
   src/loop_state_machine.cpp

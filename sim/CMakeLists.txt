@@ -23,7 +23,7 @@ find_package(nlohmann_json 3 REQUIRED)
 # The robot's hardware for balancer-sim, built from a robot's configuration.
 add_library(balancer_sim_robot src/simulated_robot.cpp)
 add_library(balancer::sim_robot ALIAS balancer_sim_robot)
-target_link_libraries(balancer_sim_robot PUBLIC balancer::sim balancer::config PRIVATE balancer::warnings)
+target_link_libraries(balancer_sim_robot PUBLIC balancer::sim balancer::sim_config PRIVATE balancer::warnings)
 
 add_executable(balancer-sim src/balancer_sim_main.cpp)
 target_link_libraries(balancer-sim PRIVATE balancer::sim_robot spdlog::spdlog CLI11::CLI11

@@ -29,24 +29,27 @@ add_executable(balancer_unit_tests
   test_control_loop.cpp
   test_lockstep.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim_robot balancer::sim
-  balancer::estimation balancer::control balancer_alloc_counter GTest::gtest_main balancer::warnings)
+  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
+  balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
-  BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+  BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Simulation-in-the-loop and command-line tests: label "sim".
 add_executable(balancer_sim_tests
   test_closed_loop.cpp
   test_lab_cli.cpp
   test_results_doc.cpp
-  test_servo.cpp)
+  test_servo.cpp
+  test_balancerd_cli.cpp)
 target_link_libraries(balancer_sim_tests PRIVATE
   balancer::lab balancer::config GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_sim_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")
-add_dependencies(balancer_sim_tests balancer-lab)
+  BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>"
+  BALANCERD_EXE="$<TARGET_FILE:balancerd>")
+add_dependencies(balancer_sim_tests balancer-lab balancerd)
 
 include(GoogleTest)
 gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <numbers>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/sim/ball_screw.hpp"
 
 namespace balancer {

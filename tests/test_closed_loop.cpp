@@ -4,20 +4,20 @@
 #include <algorithm>
 #include <cmath>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
 #include "balancer/lab/metrics.hpp"
 
 namespace balancer {
 namespace {
 
-Config paper() {
-  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+SimulationSetup paper() {
+  return load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
 }
 
 TEST(ClosedLoop, LqrBalancesTheBacklashFreeRobotFrom01Rad) {
-  const Config c = paper();
-  auto lqr = make_controller(ControllerKind::kLqr, c);
+  const SimulationSetup c = paper();
+  auto lqr = make_controller(ControllerKind::kLqr, c.robot, c.control);
   RunOptions o = default_run_options(c);
   o.plant = BacklashModelKind::kNone;
   o.disturbances = false;
@@ -33,11 +33,11 @@ TEST(ClosedLoop, LqrBalancesTheBacklashFreeRobotFrom01Rad) {
 }
 
 TEST(ClosedLoop, SameSeedSameNumbersBitForBit) {
-  const Config c = paper();
+  const SimulationSetup c = paper();
   RunOptions o = default_run_options(c);
   o.duration_s = 3.0;
-  auto a = make_controller(ControllerKind::kWeighted, c);
-  auto b = make_controller(ControllerKind::kWeighted, c);
+  auto a = make_controller(ControllerKind::kWeighted, c.robot, c.control);
+  auto b = make_controller(ControllerKind::kWeighted, c.robot, c.control);
   const RunResult ra = run_closed_loop(c, *a, o);
   const RunResult rb = run_closed_loop(c, *b, o);
   ASSERT_EQ(ra.trace.size(), rb.trace.size());
@@ -46,7 +46,7 @@ TEST(ClosedLoop, SameSeedSameNumbersBitForBit) {
     ASSERT_EQ(ra.trace[i].voltage_applied_V, rb.trace[i].voltage_applied_V) << i;
   }
   o.seed += 1;
-  auto d = make_controller(ControllerKind::kWeighted, c);
+  auto d = make_controller(ControllerKind::kWeighted, c.robot, c.control);
   const RunResult rd = run_closed_loop(c, *d, o);
   EXPECT_NE(rd.trace.back().tilt_rad, ra.trace.back().tilt_rad);
 }

@@ -1,17 +1,26 @@
-// The YAML loader: the shipped file loads, and each kind of mistake is named.
+// The YAML loaders: the shipped files load, each kind of mistake is named with its key, and every
+// key of every shipped file rejects every mutation of it (generated from the files themselves).
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
+#include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "balancer/config/config.hpp"
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/simulation_file.hpp"
+#include "balancer/control/controllers.hpp"
 
 namespace balancer {
 namespace {
 
-std::string paper_text() {
-  std::ifstream in(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+const std::string kRobotFile = BALANCER_CONFIG_DIR "/paper-robot.yaml";
+const std::string kSimulationFile = BALANCER_CONFIG_DIR "/simulation.yaml";
+const std::string kBallScrewFile = BALANCER_CONFIG_DIR "/ball-screw.yaml";
+
+std::string text_of(const std::string& path) {
+  std::ifstream in(path);
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
@@ -20,89 +29,156 @@ std::string paper_text() {
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const auto at = text.find(from);
   EXPECT_NE(at, std::string::npos) << from;
-  return text.replace(at, from.size(), to);
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
 }
 
-std::string error_of(const std::string& text) {
+// The problems of a load, one per line ("no error" if it loaded).
+std::string robot_error(const std::string& text) {
   try {
-    (void)parse_config(text, "test.yaml");
-  } catch (const std::runtime_error& e) {
+    (void)parse_config(text, kRobotFile);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+std::string simulation_error(const std::string& text) {
+  try {
+    (void)parse_simulation(load_config(kRobotFile), text, kSimulationFile);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+std::string ball_screw_error(const std::string& text) {
+  try {
+    (void)parse_ball_screw(text, kBallScrewFile);
+  } catch (const ConfigError& e) {
     return e.what();
   }
   return "no error";
 }
 
 TEST(Config, PaperRobotLoadsWithTheDocumentedReinterpretations) {
-  const Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  const SimulationSetup c = load_simulation(kRobotFile);
   EXPECT_DOUBLE_EQ(c.robot.body_mass_kg, 2.150);
   EXPECT_DOUBLE_EQ(c.robot.wheel_radius_m, 0.05);  // the printed 0.1 read as the diameter
   EXPECT_DOUBLE_EQ(c.robot.backlash_gap_motor_rad, 0.366);
   EXPECT_NEAR(c.robot.rotor_inertia_kgm2(), 0.001401 / 324.0, 1e-15);
   EXPECT_DOUBLE_EQ(c.control.hb_rad, 0.17);
   EXPECT_DOUBLE_EQ(c.control.mb_rad, 0.6);
-  EXPECT_EQ(c.simulation.backlash_model, BacklashModelKind::kSandwich);
   EXPECT_DOUBLE_EQ(c.estimation.backlash.gap_rad, 0.366);
+  EXPECT_DOUBLE_EQ(c.estimation.imu_height_m, 0.10) << "the robot's geometry, not the simulator's";
+  EXPECT_EQ(c.simulation.backlash_model, BacklashModelKind::kSandwich);
+  EXPECT_DOUBLE_EQ(c.simulation.vesc_firmware_timeout_s, 1.0);
+  EXPECT_DOUBLE_EQ(c.power.battery_V, 12.0);
+  EXPECT_EQ(c.source, kRobotFile);
+  EXPECT_EQ(c.simulation_source, kSimulationFile) << "simulation.yaml beside the robot's file";
 }
 
 TEST(Config, MistakesAreNamedWithTheirKey) {
-  const std::string ok = paper_text();
-  EXPECT_NE(error_of(replaced(ok, "body_mass_kg: 2.150", "body_mas_kg: 2.150"))
+  const std::string ok = text_of(kRobotFile);
+  EXPECT_NE(robot_error(replaced(ok, "body_mass_kg: 2.150", "body_mas_kg: 2.150"))
                 .find("robot.body_mass_kg: missing"),
             std::string::npos);
   EXPECT_NE(
-      error_of(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
+      robot_error(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
           .find("robot.colour: unknown key"),
       std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen"))
-                .find("robot.gear_ratio: must be a number"),
+  EXPECT_NE(robot_error(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen"))
+                .find("robot.gear_ratio: must be a number, got 'eighteen'"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "gear_ratio: 18", "gear_ratio: -18"))
-                .find("robot.gear_ratio: must be > 0"),
+  EXPECT_NE(robot_error(replaced(ok, "gear_ratio: 18", "gear_ratio: -18"))
+                .find("robot.gear_ratio: must be within 1..1000, got -18"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "backlash_model: sandwich", "backlash_model: rubber"))
-                .find("simulation.backlash_model: unknown backlash model 'rubber'"),
-            std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "physics_rate_hz: 20000", "physics_rate_hz: 15500"))
-                .find("simulation.physics_rate_hz: must be a whole multiple"),
-            std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7"))
+  EXPECT_NE(robot_error(replaced(ok, "fall_tilt_rad: 0.8", "fall_tilt_rad: 1e300"))
+                .find("rt.fall_tilt_rad: must be within"),
+            std::string::npos)
+      << "every number has an upper bound";
+  EXPECT_NE(robot_error(replaced(ok, "can_interface: can0", "can_interface: {a: 1}"))
+                .find("devices.can_interface: must be text, got a map"),
+            std::string::npos)
+      << "not yaml-cpp's bare 'bad conversion'";
+  EXPECT_NE(robot_error(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7"))
                 .find("control.weighting.hb_rad: must be < mb_rad"),
             std::string::npos);
-  EXPECT_NE(error_of("robot: [1, 2").find("not valid YAML"), std::string::npos);
+  EXPECT_NE(robot_error("robot: [1, 2").find("not valid YAML"), std::string::npos);
+  const std::string sim = text_of(kSimulationFile);
+  EXPECT_NE(simulation_error(replaced(sim, "backlash_model: sandwich", "backlash_model: rubber"))
+                .find("simulation.backlash_model: must be one of none, hysteresis, sandwich, got "
+                      "'rubber'"),
+            std::string::npos);
+  EXPECT_NE(simulation_error(replaced(sim, "physics_rate_hz: 20000", "physics_rate_hz: 15500"))
+                .find("simulation.physics_rate_hz: must be a whole multiple"),
+            std::string::npos);
+}
+
+TEST(Config, EveryMistakeOfAFileIsReportedAtOnce) {
+  std::string text = text_of(kRobotFile);
+  text = replaced(text, "gear_ratio: 18", "gear_ratio: 0");
+  text = replaced(text, "priority: 80", "priority: 100");
+  text = replaced(text, "  spi: spidev", "  spi: usb");
+  try {
+    (void)parse_config(text, kRobotFile);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    ASSERT_EQ(e.problems().size(), 3u) << e.what();
+    EXPECT_NE(e.problems()[0].find("robot.gear_ratio"), std::string::npos);
+    EXPECT_NE(e.problems()[1].find("devices.encoder.spi"), std::string::npos);
+    EXPECT_NE(e.problems()[2].find("rt.priority"), std::string::npos);
+  }
+}
+
+TEST(Config, TheRobotFileHoldsNothingOfTheSimulator) {
+  const std::string ok = text_of(kRobotFile);
+  for (const char* section : {"power_stage", "sensors", "simulation"}) {
+    EXPECT_NE(
+        robot_error(ok + section + ":\n  x: 1\n").find(std::string(section) + ": unknown key"),
+        std::string::npos)
+        << section;
+  }
+  EXPECT_NE(robot_error(replaced(ok, "    status5_rate_hz: 10",
+                                 "    status5_rate_hz: 10\n    firmware_timeout_s: 1.0"))
+                .find("devices.motors.firmware_timeout_s: unknown key"),
+            std::string::npos)
+      << "the VESC firmware's behaviour is the simulation file's";
 }
 
 TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
-  const std::string ok = paper_text();
-  const Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  const std::string ok = text_of(kRobotFile);
+  const Config c = load_config(kRobotFile);
   EXPECT_FALSE(c.telemetry.commands_enabled) << "commands are off unless enabled";
   EXPECT_NE(c.telemetry.cyclone_config.find("cyclonedds-loopback.xml"), std::string::npos);
   EXPECT_EQ(c.telemetry.cyclone_config.front(), '/') << "resolved beside the robot's file";
-  EXPECT_NE(error_of(replaced(ok, "publisher_priority: 10", "publisher_priority: 80"))
+  EXPECT_NE(robot_error(replaced(ok, "publisher_priority: 10", "publisher_priority: 80"))
                 .find("telemetry.publisher_priority: must be below rt.priority"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "start_armed: true", "start_armed: false"))
+  EXPECT_NE(robot_error(replaced(ok, "start_armed: true", "start_armed: false"))
                 .find("telemetry.commands.start_armed: false needs"),
             std::string::npos)
       << "nothing could ever arm it";
-  EXPECT_NE(error_of(replaced(ok, "state_decimation: 1", "state_decimation: 0"))
+  EXPECT_NE(robot_error(replaced(ok, "state_decimation: 1", "state_decimation: 0"))
                 .find("telemetry.state_decimation: must be within 1..1000"),
             std::string::npos);
-  EXPECT_NE(error_of(replaced(ok, "  enabled: true\n  domain_id", "  enabled: yes\n  domain_id"))
+  EXPECT_NE(robot_error(replaced(ok, "  enabled: true\n  domain_id", "  enabled: yes\n  domain_id"))
                 .find("telemetry.enabled: must be true or false"),
+            std::string::npos);
+  EXPECT_NE(robot_error(replaced(ok, "cyclonedds-loopback.xml", "no-such.xml"))
+                .find("telemetry.cyclone_config: no such file"),
             std::string::npos);
 }
 
 // Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).
 TEST(Config, AnOverlayReplacesKeysAndMessagesNameEveryFile) {
-  const std::string robot = BALANCER_CONFIG_DIR "/paper-robot.yaml";
-  const Config wall = load_config(robot);
+  const Config wall = load_config(kRobotFile);
   EXPECT_EQ(wall.rt.clock, "wall") << "a robot's file runs on the wall clock";
-  const Config sim = load_config({robot, BALANCER_CONFIG_DIR "/lockstep.yaml"});
+  const Config sim = load_config({kRobotFile, BALANCER_CONFIG_DIR "/lockstep.yaml"});
   EXPECT_EQ(sim.rt.clock, "simulation");
   EXPECT_EQ(sim.rt.priority, wall.rt.priority) << "keys the overlay does not name stay";
   EXPECT_EQ(sim.telemetry.cyclone_config, wall.telemetry.cyclone_config)
       << "a path stays relative to the file that set it";
-  EXPECT_EQ(sim.source, robot + " + " BALANCER_CONFIG_DIR "/lockstep.yaml");
+  EXPECT_EQ(sim.source, kRobotFile + " + " BALANCER_CONFIG_DIR "/lockstep.yaml");
   const std::string dir = ::testing::TempDir();
   const auto write = [&](const std::string& name, const std::string& text) {
     std::ofstream(dir + name) << text;
@@ -110,24 +186,26 @@ TEST(Config, AnOverlayReplacesKeysAndMessagesNameEveryFile) {
   };
   const std::string bad = write("overlay-bad.yaml", "rt:\n  clock: sundial\n");
   try {
-    (void)load_config({robot, bad});
+    (void)load_config({kRobotFile, bad});
     FAIL() << "no error";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(robot + " + " + bad + ": rt.clock: must be 'wall'"),
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(kRobotFile + " + " + bad +
+                                         ": rt.clock: must be one of "
+                                         "wall, simulation"),
               std::string::npos)
         << e.what();
   }
   const std::string typo = write("overlay-typo.yaml", "rt:\n  clok: simulation\n");
-  EXPECT_THROW((void)load_config({robot, typo}), std::runtime_error) << "rt.clok: unknown key";
+  EXPECT_THROW((void)load_config({kRobotFile, typo}), ConfigError) << "rt.clok: unknown key";
   const std::string list = write("overlay-list.yaml", "- rt\n");
-  EXPECT_THROW((void)load_config({robot, list}), std::runtime_error) << "not a map";
+  EXPECT_THROW((void)load_config({kRobotFile, list}), ConfigError) << "not a map";
 }
 
 TEST(Config, MissingFileIsNamed) {
   try {
     (void)load_config("/nonexistent/robot.yaml");
     FAIL() << "no error";
-  } catch (const std::runtime_error& e) {
+  } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/robot.yaml: cannot open"),
               std::string::npos);
   }
@@ -136,6 +214,164 @@ TEST(Config, MissingFileIsNamed) {
 TEST(Config, ControllerNames) {
   for (const auto k : kAllControllers) EXPECT_EQ(parse_controller(to_string(k)), k);
   EXPECT_THROW((void)parse_controller("mpc"), std::invalid_argument);
+}
+
+// --- Every key of every shipped file, mutated -------------------------------------------------
+
+using Path = std::vector<std::string>;
+
+std::string dotted(const Path& p) {
+  std::string s;
+  for (const std::string& k : p) s += (s.empty() ? "" : ".") + k;
+  return s;
+}
+
+void collect_keys(const YAML::Node& map, Path at, std::vector<Path>& out) {
+  for (const auto& kv : map) {
+    Path p = at;
+    p.push_back(kv.first.Scalar());
+    out.push_back(p);
+    if (kv.second.IsMap()) collect_keys(kv.second, p, out);
+  }
+}
+
+// The node at `p` of a deep copy of `root`, changed by `change(parent, key)`.
+std::string mutated(const YAML::Node& root, const Path& p,
+                    const std::function<void(YAML::Node&, const std::string&)>& change) {
+  YAML::Node copy = YAML::Clone(root);
+  YAML::Node parent = copy;
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) parent.reset(parent[p[i]]);
+  change(parent, p.back());
+  YAML::Emitter out;
+  out << copy;
+  return out.c_str();
+}
+
+struct Mutation {
+  std::string name;
+  std::function<void(YAML::Node&, const std::string&)> change;
+  std::string expected_key_suffix;  ///< the key the message must name, after the dotted path
+};
+
+std::vector<Mutation> mutations_of(const YAML::Node& value) {
+  const auto set = [](const std::string& v) {
+    return [v](YAML::Node& parent, const std::string& key) { parent[key] = v; };
+  };
+  std::vector<Mutation> m = {
+      {"missing", [](YAML::Node& parent, const std::string& key) { parent.remove(key); }, ""},
+      {"unknown sibling",
+       [](YAML::Node& parent, const std::string& key) {
+         parent[key + "_unknown"] = YAML::Clone(parent[key]);
+       },
+       "_unknown"},
+  };
+  if (value.IsMap()) {
+    m.push_back({"a scalar for a map", set("1"), ""});
+    return m;
+  }
+  m.push_back({"a map for a value",
+               [](YAML::Node& parent, const std::string& key) {
+                 YAML::Node map(YAML::NodeType::Map);
+                 map["x"] = 1;
+                 parent[key] = map;
+               },
+               ""});
+  m.push_back({"a list for a value",
+               [](YAML::Node& parent, const std::string& key) {
+                 YAML::Node list(YAML::NodeType::Sequence);
+                 list.push_back(1);
+                 parent[key] = list;
+               },
+               ""});
+  double x = 0.0;
+  if (YAML::convert<double>::decode(value, x)) {
+    m.push_back({"NaN", set(".nan"), ""});
+    m.push_back({"infinity", set(".inf"), ""});
+    m.push_back({"far above any range", set("1e300"), ""});
+    m.push_back({"far below any range", set("-1e300"), ""});
+    m.push_back({"text for a number", set("twelve"), ""});
+  } else {
+    m.push_back({"300 characters", set(std::string(300, 'x')), ""});
+  }
+  return m;
+}
+
+struct ShippedFile {
+  std::string path;
+  std::function<std::string(const std::string&)> error_of;
+};
+
+TEST(ConfigMutation, EveryKeyOfEveryShippedFileRejectsEveryMutationByName) {
+  const std::vector<ShippedFile> files = {{kRobotFile, robot_error},
+                                          {kSimulationFile, simulation_error},
+                                          {kBallScrewFile, ball_screw_error}};
+  std::size_t tried = 0;
+  for (const ShippedFile& f : files) {
+    const YAML::Node root = YAML::LoadFile(f.path);
+    ASSERT_EQ(f.error_of(text_of(f.path)), "no error") << f.path;
+    std::vector<Path> keys;
+    collect_keys(root, {}, keys);
+    ASSERT_GT(keys.size(), 10u) << f.path;
+    for (const Path& key : keys) {
+      YAML::Node value = root;
+      for (const std::string& k : key) value.reset(value[k]);
+      for (const Mutation& m : mutations_of(value)) {
+        ++tried;
+        const std::string error = f.error_of(mutated(root, key, m.change));
+        const std::string named = f.path + ": " + dotted(key) + m.expected_key_suffix + ": ";
+        EXPECT_NE(error.find(named), std::string::npos)
+            << m.name << " of " << dotted(key) << " in " << f.path << ": " << error;
+      }
+    }
+  }
+  std::cout << tried << " mutations of the shipped files, each rejected by name\n";
+  EXPECT_GT(tried, 700u);
+}
+
+// --- The layers --------------------------------------------------------------------------------
+
+// Every project header a file includes, transitively ("balancer/LAYER/..." and local "x.hpp").
+void include_closure(const std::filesystem::path& file, std::set<std::string>& seen) {
+  if (!seen.insert(file.lexically_normal().string()).second) return;
+  std::ifstream in(file);
+  ASSERT_TRUE(in) << file;
+  const std::filesystem::path root = BALANCER_SOURCE_DIR;
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto open = line.find("#include \"");
+    if (open != 0) continue;
+    const std::string name = line.substr(10, line.find('"', 10) - 10);
+    if (name.rfind("balancer/", 0) == 0) {
+      const std::string layer = name.substr(9, name.find('/', 9) - 9);
+      const std::filesystem::path header = root / layer / "include" / name;
+      if (std::filesystem::exists(header)) {
+        include_closure(header, seen);
+      } else {
+        seen.insert("(generated) " + name);  // the DDS types of dds_idl/, generated in the build
+      }
+    } else {
+      include_closure(file.parent_path() / name, seen);
+    }
+  }
+}
+
+TEST(ConfigLayers, TheDaemonAndItsConfigIncludeNoSimulatorHeader) {
+  const std::filesystem::path root = BALANCER_SOURCE_DIR;
+  std::vector<std::filesystem::path> daemon = {root / "config/src/config.cpp",
+                                               root / "config/src/yaml_section.cpp"};
+  for (const char* dir : {"rt/src", "rt/include/balancer/rt"}) {
+    for (const auto& e : std::filesystem::directory_iterator(root / dir))
+      daemon.push_back(e.path());
+  }
+  std::set<std::string> closure;
+  for (const auto& f : daemon) include_closure(f, closure);
+  EXPECT_GT(closure.size(), 40u) << "the walk found the daemon's headers";
+  EXPECT_TRUE(closure.contains((root / "config/include/balancer/config/config.hpp").string()));
+  for (const std::string& f : closure) {
+    EXPECT_EQ(f.find("/sim/"), std::string::npos) << f;
+    EXPECT_EQ(f.find("/lab/"), std::string::npos) << f;
+    EXPECT_EQ(f.find("simulation_file"), std::string::npos) << f;
+  }
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "alloc_counter.hpp"
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -67,7 +67,7 @@ struct Rig {
     c.telemetry.start_armed = start_armed;
     LoopControllers lc;
     for (const ControllerKind k : kAllControllers) {
-      controllers[static_cast<std::size_t>(k)] = make_controller(k, c);
+      controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
       lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
     }
     lc.active = ControllerKind::kWeighted;
@@ -379,7 +379,7 @@ TEST(ControlLoop, ASelectedControllerHoldsTheRobotWhereItIs) {
   }
   ASSERT_GT(std::abs(r.loop->estimate().wheel_rad - start), 1.0);
   ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kLqr}));
-  const GainRow K = lqr_design(r.c).K;
+  const GainRow K = lqr_design(r.c.robot, r.c.control).K;
   const double limit = r.c.control.voltage_limit_V;
   double origin = 0.0;
   for (int i = 0; i < 5; ++i) {

@@ -3,7 +3,8 @@
 
 #include <cmath>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/config.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/control/dare.hpp"
 
 namespace balancer {
@@ -72,7 +73,7 @@ TEST(Dare, RejectsMismatchedSizesAndIndefiniteR) {
 
 TEST(Dare, RobotLqrIsStableWithSmallResidual) {
   const Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
-  const LqrDesign d = lqr_design(c);
+  const LqrDesign d = lqr_design(c.robot, c.control);
   const Eigen::MatrixXd r = Eigen::MatrixXd::Constant(1, 1, d.R);
   EXPECT_LT(dare_residual(d.discrete.A, d.discrete.B, d.Q, r, d.X).norm() / d.X.norm(), 1e-9);
   for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(d.closed_loop_eigenvalues[i]), 1.0);

@@ -7,7 +7,7 @@
 
 #include "chip_spi.hpp"
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -144,7 +144,7 @@ std::string text(const can_frame& f) {
 // What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
 // frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
 LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller) {
-  Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   SimulatedRobot world(c, 0.05, {}, seed);
   VescMotor left(c.devices.left_controller_id), right(c.devices.right_controller_id);
   J1939Imu imu(c.devices.imu_source_address);
@@ -159,7 +159,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   std::array<std::unique_ptr<Controller>, 4> controllers;
   LoopControllers lc;
   for (const ControllerKind k : kAllControllers) {
-    controllers[static_cast<std::size_t>(k)] = make_controller(k, c);
+    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
     lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
   }
   lc.active = controller;

@@ -4,7 +4,8 @@
 #include <cmath>
 
 #include "alloc_counter.hpp"
-#include "balancer/config/controllers.hpp"
+#include "balancer/config/simulation_file.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"
 #include "balancer/sim/sensors.hpp"
@@ -14,8 +15,8 @@ namespace {
 
 using test::CountAllocations;
 
-Config paper() {
-  return load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+SimulationSetup paper() {
+  return load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
 }
 
 TEST(NoAllocation, TheCounterCountsEvenOneSmallAllocation) {
@@ -27,9 +28,9 @@ TEST(NoAllocation, TheCounterCountsEvenOneSmallAllocation) {
 }
 
 TEST(NoAllocation, EveryControllerStep) {
-  const Config c = paper();
+  const SimulationSetup c = paper();
   for (const auto kind : kAllControllers) {
-    auto controller = make_controller(kind, c);
+    auto controller = make_controller(kind, c.robot, c.control);
     double sink = 0.0;
     CountAllocations guard;
     for (int k = 0; k < 2000; ++k) {
@@ -47,7 +48,7 @@ TEST(NoAllocation, EveryControllerStep) {
 }
 
 TEST(NoAllocation, EstimatorUpdate) {
-  const Config c = paper();
+  const SimulationSetup c = paper();
   for (const auto filter : {TiltFilterKind::kKalman, TiltFilterKind::kComplementary}) {
     StateEstimatorParams p = c.estimation;
     p.tilt_filter = filter;
@@ -67,7 +68,7 @@ TEST(NoAllocation, EstimatorUpdate) {
 }
 
 TEST(NoAllocation, PlantSensorsPowerStageAndDisturbances) {
-  const Config c = paper();
+  const SimulationSetup c = paper();
   const PowerStage power(c.power);
   const DisturbanceSequence pushes(c.simulation.disturbance, 10.0, 1);
   SensorModel sensors(c.sensors, 1);

@@ -83,7 +83,7 @@ TEST(Servo, HarmonicBalancePredictsTheSimulatedLimitCycle) {
 }  // namespace
 }  // namespace balancer
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/lab/ball_screw_study.hpp"
 
 namespace balancer {

@@ -3,7 +3,8 @@
 #include <chrono>
 #include <cmath>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
+#include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"
@@ -12,7 +13,7 @@
 
 namespace balancer {
 
-RunOptions default_run_options(const Config& c) {
+RunOptions default_run_options(const SimulationSetup& c) {
   RunOptions o;
   o.plant = c.simulation.backlash_model;
   o.duration_s = c.simulation.duration_s;
@@ -23,7 +24,7 @@ RunOptions default_run_options(const Config& c) {
   return o;
 }
 
-RunResult run_closed_loop(const Config& c, Controller& controller, const RunOptions& o) {
+RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, const RunOptions& o) {
   const RobotModel model(c.robot, o.plant);
   SensorModel sensors(c.sensors, o.seed);
   const PowerStage power(c.power);

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
 #include "balancer/lab/metrics.hpp"
 #include "balancer/lab/report.hpp"
@@ -17,9 +17,10 @@
 namespace {
 
 using balancer::Config;
+using balancer::SimulationSetup;
 
 int cmd_lqr(const Config& c, bool json) {
-  const balancer::LqrDesign d = balancer::lqr_design(c);
+  const balancer::LqrDesign d = balancer::lqr_design(c.robot, c.control);
   if (json) {
     std::cout << balancer::to_json(d).dump() << '\n';
     return 0;
@@ -43,7 +44,7 @@ struct CompareArgs {
   std::string plot_dir;
 };
 
-int cmd_compare(const Config& c, const CompareArgs& a) {
+int cmd_compare(const SimulationSetup& c, const CompareArgs& a) {
   balancer::RunOptions o = balancer::default_run_options(c);
   if (a.duration_s > 0.0) o.duration_s = a.duration_s;
   if (a.seed >= 0) o.seed = static_cast<std::uint64_t>(a.seed);
@@ -67,6 +68,7 @@ int cmd_compare(const Config& c, const CompareArgs& a) {
   if (a.json) {
     nlohmann::json j;
     j["config"] = c.source;
+    j["sim_config"] = c.simulation_source;
     j["plant"] = balancer::to_string(o.plant);
     j["duration_s"] = o.duration_s;
     j["seed"] = o.seed;
@@ -92,6 +94,8 @@ int main(int argc, char** argv) {
       "servo loops with backlash"};
   app.require_subcommand(1);
   std::string config_path = BALANCER_DEFAULT_CONFIG;
+  std::string sim_config_path;  // "": simulation.yaml beside the robot's file
+  const char* sim_config_help = "simulation YAML file (default: simulation.yaml beside --config)";
 
   auto* lqr = app.add_subcommand("lqr", "LQR design on the discretised linear model");
   lqr->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
@@ -102,6 +106,7 @@ int main(int argc, char** argv) {
       "compare", "LQR, PID, switching and weighted switching on the nonlinear model");
   CompareArgs ca;
   compare->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  compare->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
   compare->add_option("--duration", ca.duration_s, "simulated seconds (default: the config's)")
       ->check(CLI::PositiveNumber);
   compare->add_option("--seed", ca.seed, "noise and disturbance seed (default: the config's)")
@@ -115,6 +120,7 @@ int main(int argc, char** argv) {
 
   auto* results = app.add_subcommand("results", "the generated part of docs/results.md (Markdown)");
   results->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  results->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
 
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =
@@ -138,8 +144,10 @@ int main(int argc, char** argv) {
       std::cout << balancer::servo_results_markdown(figures);
       return 0;
     }
-    const Config c = balancer::load_config(config_path);
-    if (*lqr) return cmd_lqr(c, lqr_json);
+    if (*lqr) return cmd_lqr(balancer::load_config(config_path), lqr_json);
+    const SimulationSetup c = balancer::load_simulation(
+        {config_path},
+        sim_config_path.empty() ? balancer::default_simulation_file(config_path) : sim_config_path);
     if (*results) {
       std::cout << balancer::results_markdown(c);
       return 0;

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/lab/spectrum.hpp"
 
 namespace balancer {
@@ -60,10 +60,10 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   return m;
 }
 
-Comparison compare_controllers(const Config& c, const RunOptions& o) {
+Comparison compare_controllers(const SimulationSetup& c, const RunOptions& o) {
   Comparison out;
   for (const auto kind : kAllControllers) {
-    auto controller = make_controller(kind, c);
+    auto controller = make_controller(kind, c.robot, c.control);
     out.names.emplace_back(to_string(kind));
     out.runs.push_back(run_closed_loop(c, *controller, o));
     out.metrics.push_back(summarize(out.names.back(), out.runs.back(), c.simulation.steady_start_s,

@@ -6,7 +6,7 @@
 #include <sstream>
 #include <vector>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
 #include "balancer/lab/metrics.hpp"
 
@@ -30,7 +30,8 @@ std::string fmt(const char* f, double v) {
   return b;
 }
 
-std::vector<RunMetrics> compare(const Config& c, BacklashModelKind plant, std::uint64_t seed) {
+std::vector<RunMetrics> compare(const SimulationSetup& c, BacklashModelKind plant,
+                                std::uint64_t seed) {
   RunOptions o = default_run_options(c);
   o.plant = plant;
   o.seed = seed;
@@ -67,7 +68,7 @@ StepCheck step_size_check(const RobotParams& p, BacklashModelKind kind, double h
           coarse.tilt_rad};
 }
 
-std::string results_markdown(const Config& c) {
+std::string results_markdown(const SimulationSetup& c) {
   std::ostringstream md;
   const SimulationConfig& sim = c.simulation;
   md << "Config `config/" << std::filesystem::path(c.source).filename().string()

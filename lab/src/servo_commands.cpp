@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/control/frequency_analysis.hpp"
 #include "balancer/lab/ball_screw_study.hpp"
 #include "balancer/lab/servo.hpp"

@@ -16,7 +16,7 @@
 #include <optional>
 #include <vector>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
@@ -46,6 +46,7 @@ nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
 
 struct Options {
   std::vector<std::string> configs;
+  std::vector<std::string> check_configs;
   bool sim_time = false;
   double wait_for_subscriber_s = 0.0;
   double duration_s = 0.0;
@@ -55,6 +56,26 @@ struct Options {
   std::string controller;
   bool commands = false;
 };
+
+// --check-config: the files as balancerd would read them, and everything designed from them (the
+// controllers, the estimator), without touching a device. One line per mistake.
+int check_config(const std::vector<std::string>& files) {
+  try {
+    const balancer::Config c = balancer::load_config(files);
+    for (const balancer::ControllerKind k : balancer::kAllControllers)
+      (void)balancer::make_controller(k, c.robot, c.control);
+    (void)balancer::StateEstimator(c.estimation);
+    std::cout << c.source << ": ok\n";
+    return 0;
+  } catch (const balancer::ConfigError& e) {
+    for (const std::string& p : e.problems()) std::cerr << p << '\n';
+  } catch (const std::exception& e) {
+    std::string source;
+    for (const std::string& f : files) source += (source.empty() ? "" : " + ") + f;
+    std::cerr << source << ": " << e.what() << '\n';
+  }
+  return 1;
+}
 
 int run(const Options& o, spdlog::logger& log) {
   balancer::Config c = balancer::load_config(o.configs);
@@ -132,7 +153,7 @@ int run(const Options& o, spdlog::logger& log) {
   lc.active = balancer::parse_controller(c.rt.controller);
   for (const balancer::ControllerKind k : balancer::kAllControllers) {
     const auto i = static_cast<std::size_t>(k);
-    controllers[i] = balancer::make_controller(k, c);
+    controllers[i] = balancer::make_controller(k, c.robot, c.control);
     lc.by_kind[i] = controllers[i].get();
   }
   log.info("controller: {}", c.rt.controller);
@@ -285,10 +306,14 @@ int run(const Options& o, spdlog::logger& log) {
 int main(int argc, char** argv) {
   CLI::App app{"balancerd: real-time balancing controller (SocketCAN motors and IMU, SPI encoder)"};
   Options o;
-  app.add_option("--config", o.configs,
-                 "robot YAML file; repeat to add overlays, later keys replacing earlier ones")
-      ->required()
-      ->check(CLI::ExistingFile);
+  auto* config =
+      app.add_option("--config", o.configs,
+                     "robot YAML file; repeat to add overlays, later keys replacing earlier ones");
+  config->check(CLI::ExistingFile);
+  app.add_option("--check-config", o.check_configs,
+                 "check robot YAML file(s) as --config reads them and exit: 0 when valid, else 1 "
+                 "with one line per mistake; touches no device")
+      ->excludes(config);
   app.add_flag("--sim-time", o.sim_time,
                "follow balancer-sim --lockstep's SYNC frames and simulated time (needs rt.clock: "
                "simulation, e.g. --config config/lockstep.yaml); never on a robot");
@@ -308,6 +333,11 @@ int main(int argc, char** argv) {
   app.add_flag("--commands", o.commands,
                "accept rt/balancer/command (overrides telemetry.commands.enabled)");
   CLI11_PARSE(app, argc, argv);
+  if (!o.check_configs.empty()) return check_config(o.check_configs);
+  if (o.configs.empty()) {
+    std::cerr << "balancerd: --config is required (or --check-config)\n";
+    return 2;
+  }
   auto log = spdlog::stderr_color_mt("balancerd");  // stdout carries the JSON summary
   try {
     return run(o, *log);

@@ -5,8 +5,9 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
+#include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
 
 namespace balancer {

@@ -4,7 +4,7 @@
 
 #include <chrono>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 
 namespace balancer {
 

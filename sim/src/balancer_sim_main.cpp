@@ -20,7 +20,7 @@
 #include <iostream>
 #include <optional>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
@@ -51,6 +51,7 @@ void sleep_until(std::int64_t t_ns) {
 
 struct Options {
   std::string config;
+  std::string sim_config;  ///< "": simulation.yaml beside the robot's file
   std::string can;
   std::string spi_socket;
   double duration_s = 0.0;
@@ -312,7 +313,9 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
 }
 
 int run(const Options& o, spdlog::logger& log) {
-  balancer::Config c = balancer::load_config(o.config);
+  const balancer::SimulationSetup c = balancer::load_simulation(
+      {o.config},
+      o.sim_config.empty() ? balancer::default_simulation_file(o.config) : o.sim_config);
   const balancer::DevicesConfig& dc = c.devices;
   const std::string iface = o.can.empty() ? dc.can_interface : o.can;
   const std::string socket_path = o.spi_socket.empty() ? dc.spi_socket_path : o.spi_socket;
@@ -357,9 +360,10 @@ int run(const Options& o, spdlog::logger& log) {
   LockstepCounts lockstep;
   WorldLog notes(log);
   if (o.lockstep) {
-    lockstep = step_in_lockstep(bench, o, pacer, truth, notes, dc.vesc_timeout_s, period_ns, log);
+    lockstep = step_in_lockstep(bench, o, pacer, truth, notes, c.simulation.vesc_firmware_timeout_s,
+                                period_ns, log);
   } else {
-    step_in_real_time(bench, o, pacer, truth, notes, dc.vesc_timeout_s);
+    step_in_real_time(bench, o, pacer, truth, notes, c.simulation.vesc_firmware_timeout_s);
   }
   const double elapsed = (now_ns() - start) * 1e-9;
   const std::int64_t t = world.time_ns();
@@ -409,6 +413,10 @@ int main(int argc, char** argv) {
       "or in lockstep with the controller"};
   Options o;
   app.add_option("--config", o.config, "robot YAML file")->required()->check(CLI::ExistingFile);
+  app.add_option("--sim-config", o.sim_config,
+                 "simulation YAML file: power stage, sensors, the VESC firmware (default: "
+                 "simulation.yaml beside --config)")
+      ->check(CLI::ExistingFile);
   app.add_option("--can", o.can, "CAN interface (default devices.can_interface)");
   app.add_option("--spi-socket", o.spi_socket,
                  "Unix socket path of the SPI encoder (default devices.encoder.socket_path)");

@@ -266,4 +266,23 @@ RobotState RobotModel::rest_state(double tilt_rad) const noexcept {
   return s;
 }
 
+BacklashModelKind parse_backlash_model(const std::string& name) {
+  if (name == "none") return BacklashModelKind::kNone;
+  if (name == "hysteresis") return BacklashModelKind::kHysteresis;
+  if (name == "sandwich") return BacklashModelKind::kSandwich;
+  throw std::invalid_argument("unknown backlash model '" + name + "' (none, hysteresis, sandwich)");
+}
+
+const char* to_string(BacklashModelKind kind) noexcept {
+  switch (kind) {
+    case BacklashModelKind::kNone:
+      return "none";
+    case BacklashModelKind::kHysteresis:
+      return "hysteresis";
+    case BacklashModelKind::kSandwich:
+      return "sandwich";
+  }
+  return "?";
+}
+
 }  // namespace balancer

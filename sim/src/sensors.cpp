@@ -40,7 +40,7 @@ std::pair<double, double> SensorModel::specific_force(const RobotState& s,
 Measurements SensorModel::sample(const RobotState& s, const RobotAccelerations& a,
                                  const RobotParams& robot) noexcept {
   const auto [fx, fz] =
-      specific_force(s, a, robot.wheel_radius_m, p_.imu_height_m, robot.gravity_mps2);
+      specific_force(s, a, robot.wheel_radius_m, robot.imu_height_m, robot.gravity_mps2);
   Measurements m;
   m.accel_x_mps2 = quantize(fx + p_.accel_bias_x_mps2 + p_.accel_noise_std_mps2 * unit_(rng_),
                             p_.accel_lsb_mps2, p_.accel_range_mps2);

@@ -9,14 +9,14 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 
 namespace balancer {
-SimulatedRobot::SimulatedRobot(const Config& c, double initial_tilt_rad, std::vector<Push> pushes,
-                               std::uint64_t seed)
+SimulatedRobot::SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad,
+                               std::vector<Push> pushes, std::uint64_t seed)
     : c_(c),
       model_(c.robot, c.simulation.backlash_model),
       sensors_(c.sensors, seed),
-      vescs_{VescModel{c.devices.left_controller_id, c.devices.vesc_timeout_s,
+      vescs_{VescModel{c.devices.left_controller_id, c.simulation.vesc_firmware_timeout_s,
                        c.devices.vesc_status1_hz, c.devices.vesc_status5_hz},
-             VescModel{c.devices.right_controller_id, c.devices.vesc_timeout_s,
+             VescModel{c.devices.right_controller_id, c.simulation.vesc_firmware_timeout_s,
                        c.devices.vesc_status1_hz, c.devices.vesc_status5_hz}},
       pushes_(std::move(pushes)),
       period_ns_(seconds_to_ns(c.control.period_s)),

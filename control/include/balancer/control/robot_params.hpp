@@ -29,9 +29,7 @@ struct RobotParams {
   double backlash_gap_motor_rad = 0.0;      ///< 2*alpha, total gap in motor angle
   double shaft_stiffness_Nm_per_rad = 0.0;  ///< ks, wheel side, per drive (sandwich model)
   double shaft_damping_Nm_s_per_rad = 0.0;  ///< cs, wheel side, per drive (sandwich model)
-  // Power stage.
-  double battery_V = 12.0;
-  int pwm_bits = 8;
+  double imu_height_m = 0.1;                ///< IMU above the axle, on the body's axis
   double gravity_mps2 = 9.81;
 
   /// Rotor inertia of one motor about its own axis (motor side).

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controller.hpp"
 
 namespace balancer {
@@ -52,10 +52,10 @@ struct RunResult {
 };
 
 /// RunOptions from the configuration's simulation section.
-[[nodiscard]] RunOptions default_run_options(const Config& c);
+[[nodiscard]] RunOptions default_run_options(const SimulationSetup& c);
 
 /// Set-up allocates the trace; the loop itself allocates nothing. Stops early if the robot falls.
-[[nodiscard]] RunResult run_closed_loop(const Config& c, Controller& controller,
+[[nodiscard]] RunResult run_closed_loop(const SimulationSetup& c, Controller& controller,
                                         const RunOptions& o);
 
 }  // namespace balancer

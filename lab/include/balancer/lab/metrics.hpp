@@ -36,6 +36,6 @@ struct Comparison {
   std::vector<RunResult> runs;
   std::vector<RunMetrics> metrics;
 };
-[[nodiscard]] Comparison compare_controllers(const Config& c, const RunOptions& o);
+[[nodiscard]] Comparison compare_controllers(const SimulationSetup& c, const RunOptions& o);
 
 }  // namespace balancer

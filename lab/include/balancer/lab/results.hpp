@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/sim/robot_model.hpp"
 
 namespace balancer {
@@ -18,6 +18,6 @@ struct StepCheck {
 [[nodiscard]] StepCheck step_size_check(const RobotParams& p, BacklashModelKind kind, double h);
 
 /// The Markdown between docs/results.md's markers. Runs every comparison (a few seconds).
-[[nodiscard]] std::string results_markdown(const Config& c);
+[[nodiscard]] std::string results_markdown(const SimulationSetup& c);
 
 }  // namespace balancer

@@ -6,8 +6,8 @@
 #include <cstdint>
 
 #include "balancer/config/config.hpp"
-#include "balancer/config/controllers.hpp"
 #include "balancer/control/controller.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/can_bus.hpp"
 #include "balancer/drivers/j1939_imu_driver.hpp"

@@ -6,7 +6,7 @@
 #include <atomic>
 #include <cstdint>
 
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 #include "balancer/rt/latest_ring.hpp"
 #include "balancer/rt/spsc_ring.hpp"
 

@@ -21,12 +21,15 @@
 //                alpha].
 
 #include <Eigen/Dense>
+#include <string>
 
 #include "balancer/control/robot_params.hpp"
 
 namespace balancer {
 
 enum class BacklashModelKind { kNone, kHysteresis, kSandwich };
+[[nodiscard]] BacklashModelKind parse_backlash_model(const std::string& name);  ///< throws
+[[nodiscard]] const char* to_string(BacklashModelKind kind) noexcept;
 
 struct RobotState {
   double tilt_rad = 0.0;

@@ -10,7 +10,6 @@
 namespace balancer {
 
 struct SensorParams {
-  double imu_height_m = 0.1;  ///< IMU above the axle, on the body's axis
   double accel_noise_std_mps2 = 0.04;
   double accel_bias_x_mps2 = 0.0;
   double accel_bias_z_mps2 = 0.0;

@@ -13,7 +13,7 @@
 #include <span>
 #include <vector>
 
-#include "balancer/config/config.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/sim/robot_model.hpp"
 #include "balancer/sim/sensors.hpp"
 #include "balancer/sim/vesc_model.hpp"
@@ -29,7 +29,7 @@ struct Push {
 class SimulatedRobot {
  public:
   /// Set-up; throws what the model refuses.
-  SimulatedRobot(const Config& c, double initial_tilt_rad, std::vector<Push> pushes,
+  SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad, std::vector<Push> pushes,
                  std::uint64_t seed);
 
   /// A frame from the bus, taken at the current time. Returns a bit per VESC that took it as a
@@ -60,7 +60,7 @@ class SimulatedRobot {
   }
 
  private:
-  const Config& c_;
+  const SimulationSetup& c_;
   RobotModel model_;
   SensorModel sensors_;
   std::array<VescModel, 2> vescs_;

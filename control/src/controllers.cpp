@@ -1,4 +1,4 @@
-#include "balancer/config/controllers.hpp"
+#include "balancer/control/controllers.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -30,24 +30,25 @@ ControllerKind parse_controller(std::string_view name) {
                               "' (lqr, pid, switching, weighted)");
 }
 
-LqrDesign lqr_design(const Config& c) {
-  return design_lqr(c.robot, c.control.lqr, c.control.period_s);
+LqrDesign lqr_design(const RobotParams& robot, const ControlConfig& control) {
+  return design_lqr(robot, control.lqr, control.period_s);
 }
 
-std::unique_ptr<Controller> make_controller(ControllerKind kind, const Config& c) {
-  const double limit = c.control.voltage_limit_V;
+std::unique_ptr<Controller> make_controller(ControllerKind kind, const RobotParams& robot,
+                                            const ControlConfig& control) {
+  const double limit = control.voltage_limit_V;
   if (kind == ControllerKind::kPid)
-    return std::make_unique<TiltPidController>(c.control.pid,
-                                               c.control.pid_wheel_rate_gain_V_s_per_rad);
-  const LqrController lqr(lqr_design(c).K, limit);
+    return std::make_unique<TiltPidController>(control.pid,
+                                               control.pid_wheel_rate_gain_V_s_per_rad);
+  const LqrController lqr(lqr_design(robot, control).K, limit);
   if (kind == ControllerKind::kLqr) return std::make_unique<LqrController>(lqr);
-  // eq. 10: theta_b_max is the whole gap 2*alpha.
-  const BacklashController backlash(c.control.backlash_u_max_V, c.robot.backlash_gap_motor_rad);
+  // seed 000, eq. 10: theta_b_max is the whole gap 2*alpha.
+  const BacklashController backlash(control.backlash_u_max_V, robot.backlash_gap_motor_rad);
   if (kind == ControllerKind::kSwitching) {
     return std::make_unique<SwitchingController>(lqr, backlash, limit);
   }
   return std::make_unique<SwitchingController>(
-      lqr, backlash, TiltWeighting(c.control.hb_rad, c.control.mb_rad), limit);
+      lqr, backlash, TiltWeighting(control.hb_rad, control.mb_rad), limit);
 }
 
 }  // namespace balancer

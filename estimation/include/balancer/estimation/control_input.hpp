@@ -1,0 +1,16 @@
+#pragma once
+// Realtime. What the controllers see of an estimate (the loop, the lab and the benchmarks).
+
+#include "balancer/control/controller.hpp"
+#include "balancer/estimation/state_estimator.hpp"
+
+namespace balancer {
+
+/// The wheel angle is taken from `wheel_origin_rad`, the place the controller holds.
+[[nodiscard]] inline ControlInput control_input(const EstimatedState& e,
+                                                double wheel_origin_rad = 0.0) noexcept {
+  return {e.tilt_rad,         e.tilt_rate_rad_s,        e.wheel_rad - wheel_origin_rad,
+          e.wheel_rate_rad_s, e.backlash.backlash_mode, e.backlash.backlash_rad};
+}
+
+}  // namespace balancer

@@ -1,0 +1,40 @@
+#pragma once
+// The rt and telemetry sections of a robot's file: balancerd's real-time set-up, its states'
+// thresholds, and its DDS telemetry and commands.
+
+#include <cstddef>
+#include <string>
+
+namespace balancer {
+
+struct RtConfig {
+  std::string scheduling = "fifo";  ///< fifo (the robot) | other (a development machine, no RT)
+  int priority = 80;
+  int cpu = -1;  ///< -1: no affinity
+  bool lock_memory = true;
+  std::size_t stack_prefault_bytes = 512 * 1024;
+  std::string controller = "weighted";  ///< lqr | pid | switching | weighted
+  double fall_tilt_rad = 0.8;
+  double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
+  double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
+  /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
+  /// --lockstep, on its simulated time; balancerd also needs --sim-time for it.
+  std::string clock = "wall";
+};
+
+/// DDS telemetry and commands (rt/balancer/...).
+struct TelemetryConfig {
+  bool enabled = true;
+  int domain_id = 0;
+  std::string
+      cyclone_config;        ///< Cyclone XML (relative to the file that set it); "": CYCLONEDDS_URI
+  int state_decimation = 1;  ///< publish the state every Nth cycle
+  double diagnostics_rate_hz = 10.0;
+  /// The publisher thread: 0 SCHED_OTHER; 1..rt.priority-1 SCHED_FIFO, so that other programs on
+  /// the robot cannot starve telemetry and commands (the loop still preempts it).
+  int publisher_priority = 0;
+  bool commands_enabled = false;  ///< accept rt/balancer/command at all
+  bool start_armed = true;        ///< false: wait for an arm command before balancing
+};
+
+}  // namespace balancer

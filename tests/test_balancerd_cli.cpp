@@ -1,0 +1,89 @@
+// balancerd --check-config as an operator runs it: the shipped robot file passes, a file with
+// mistakes fails with one line per mistake naming its key, and no device is touched.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct Output {
+  int status;
+  std::string out;
+  std::string err;
+};
+
+Output run(const std::string& args) {
+  const std::string err_file = ::testing::TempDir() + "balancerd-cli.err";
+  const std::string cmd = std::string(BALANCERD_EXE) + " " + args + " 2>" + err_file;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) return {-1, "", "popen failed"};
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), pipe) != nullptr) out += buf.data();
+  const int rc = pclose(pipe);
+  std::stringstream err;
+  err << std::ifstream(err_file).rdbuf();
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, out, err.str()};
+}
+
+std::string robot_text() {
+  std::stringstream s;
+  s << std::ifstream(BALANCER_CONFIG_DIR "/paper-robot.yaml").rdbuf();
+  return s.str();
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return at == std::string::npos ? text : text.replace(at, from.size(), to);
+}
+
+// Beside the shipped file, so that its relative Cyclone path still resolves.
+std::string write_beside_shipped(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::string t = replaced(text, "cyclone_config: ../dds_idl/",
+                           "cyclone_config: " BALANCER_SOURCE_DIR "/dds_idl/");
+  std::ofstream(path) << t;
+  return path;
+}
+
+TEST(BalancerdCli, TheShippedRobotFileChecksOk) {
+  const Output o = run("--check-config " BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  EXPECT_EQ(o.status, 0) << o.err;
+  EXPECT_EQ(o.out, BALANCER_CONFIG_DIR "/paper-robot.yaml: ok\n");
+  EXPECT_EQ(o.err, "");
+}
+
+TEST(BalancerdCli, EachMistakeIsOneLineNamingItsKeyAndNoDeviceIsOpened) {
+  std::string t = robot_text();
+  t = replaced(t, "can_interface: can0", "can_interface: nocan9");  // exists nowhere: not opened
+  t = replaced(t, "spidev_device: /dev/spidev0.0", "spidev_device: /dev/nospi9.9");
+  const std::string good = write_beside_shipped("check-good.yaml", t);
+  const Output ok = run("--check-config " + good);
+  EXPECT_EQ(ok.status, 0) << ok.err;
+
+  t = replaced(t, "fall_tilt_rad: 0.8", "fall_tilt_rad: 1e300");
+  t = replaced(t, "timeout_s: 0.01", "timeout_s: .nan");
+  t = replaced(t, "gear_ratio: 18", "gear_ration: 18");
+  const std::string bad = write_beside_shipped("check-bad.yaml", t);
+  const Output o = run("--check-config " + bad);
+  EXPECT_EQ(o.status, 1);
+  EXPECT_EQ(o.out, "");
+  const std::string p = bad + ": ";
+  EXPECT_EQ(o.err, p + "robot.gear_ratio: missing\n" + p +
+                       "robot.gear_ration: unknown key (misspelt, or not used by this version)\n" +
+                       p + "devices.imu.timeout_s: must be a finite number, got '.nan'\n" + p +
+                       "rt.fall_tilt_rad: must be within 0.05..1.5, got 1e+300\n");
+}
+
+TEST(BalancerdCli, AFileThatIsNotThereIsNamed) {
+  const Output o = run("--check-config /nonexistent/robot.yaml");
+  EXPECT_EQ(o.status, 1);
+  EXPECT_EQ(o.err, "/nonexistent/robot.yaml: cannot open the configuration file\n");
+}
+
+}  // namespace
