@@ -114,6 +114,11 @@ rt:
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
   fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again
+                                 # and upright; any longer fault needs an arm command (or a restart)
+  start_tilt_rad: 0.15           # after the warm-up, balancing starts only this close to upright
+  resume_tilt_rad: 0.2           # a short fault resumes only this close to upright
+  latch_file: /run/balancer/abnormal-exit  # left by a run that did not end cleanly: the next
+                                 # start is disarmed until armed (or balancerd --clear-latch)
   clock: wall                    # wall on a robot; simulation only for a lockstep run against
                                  # balancer-sim --lockstep (config/lockstep.yaml and --sim-time)
 

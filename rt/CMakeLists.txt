@@ -15,6 +15,7 @@ add_library(balancer_rt
   src/loop_state_machine.cpp
   src/sim_time_bus.cpp
   src/emergency_stop.cpp
+  src/exit_latch.cpp
   src/events.cpp
   src/realtime_setup.cpp)
 add_library(balancer::rt ALIAS balancer_rt)

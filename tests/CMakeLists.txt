@@ -26,6 +26,7 @@ add_executable(balancer_unit_tests
   test_real_time_pacer.cpp
   test_in_memory_buses.cpp
   test_loop_state_machine.cpp
+  test_exit_latch.cpp
   test_control_loop.cpp
   test_lockstep.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE

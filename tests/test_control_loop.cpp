@@ -152,8 +152,8 @@ TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   EXPECT_EQ(s.nonzero, 0);
 }
 
-TEST(ControlLoop, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
-  Rig r;
+TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
+  Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   // IMU silent for 30 ms: stale after the 10 ms timeout, fresh again well within 100 ms.
@@ -166,19 +166,107 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneNeedsAWarmup) {
   r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
   EXPECT_EQ(r.loop->stats().resumes, 1u);
-  // Silent for 300 ms: beyond rt.fault_resume_s, the loop warms up again before it drives.
+  // Silent for 300 ms: beyond rt.fault_resume_s. Fresh and upright again for 5 s, the loop
+  // still sends only stops: a robot that was picked up does not drive off by itself.
   for (int i = 0; i < 300; ++i) {
     r.feed(false);
     r.cycle();
   }
+  (void)r.sent();
+  int nonzero = 0;
+  for (int i = 0; i < 5000; ++i) {
+    r.feed(true);
+    r.counts = static_cast<std::uint16_t>(1000 + i % 7);
+    r.cycle();
+    const Sent s = r.sent();
+    ASSERT_EQ(s.to_left + s.to_right, 2) << "stops every cycle";
+    nonzero += s.nonzero;
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_EQ(nonzero, 0);
+  EXPECT_EQ(r.loop->stats().resumes, 1u);
+  // The arm is the request: a warm-up, then balancing.
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
   r.feed(true);
   r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kWarmup);
-  EXPECT_EQ(r.loop->stats().resumes, 1u);
-  (void)r.sent();
-  r.feed(true);
-  r.cycle();
   EXPECT_EQ(r.sent().nonzero, 0) << "no drive during the warm-up";
+  r.warm_up();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+  // Every transition was an event, with its cause.
+  std::vector<LogRecord> events;
+  LogRecord e;
+  while (r.log.pop(e)) events.push_back(e);
+  const auto count = [&](LoopEvent k) {
+    return std::count_if(events.begin(), events.end(),
+                         [&](const LogRecord& x) { return x.event == k; });
+  };
+  EXPECT_EQ(count(LoopEvent::kFault), 2);
+  EXPECT_EQ(count(LoopEvent::kResumed), 1);
+  EXPECT_EQ(count(LoopEvent::kFaultLatched), 1);
+  EXPECT_EQ(count(LoopEvent::kBalancing), 2);
+  for (const LogRecord& x : events) {
+    if (x.event == LoopEvent::kFault) {
+      EXPECT_EQ(x.a, kFaultImuStale);
+    }
+  }
+}
+
+// A controller whose command is not a number, as a bug or a poisoned estimate would give.
+class NanController final : public Controller {
+ public:
+  ControlOutput step(const ControlInput&) noexcept override {
+    return {std::numeric_limits<double>::quiet_NaN(), ControlLaw::kLqr, 0.0};
+  }
+  void reset() noexcept override {}
+};
+
+TEST(ControlLoop, ANonFiniteCommandIsAFaultAndNeverAFrame) {
+  Rig r(true);
+  NanController nan;
+  LoopControllers lc;
+  for (const ControllerKind k : kAllControllers)
+    lc.by_kind[static_cast<std::size_t>(k)] = r.controllers[static_cast<std::size_t>(k)].get();
+  lc.by_kind[static_cast<std::size_t>(ControllerKind::kPid)] = &nan;
+  lc.active = ControllerKind::kWeighted;
+  r.loop = std::make_unique<ControlLoop>(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
+                                         lc, r.log, &r.telemetry, &r.timing);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kPid}));
+  (void)r.sent();
+  for (int i = 0; i < 100; ++i) {
+    r.feed(true);
+    r.cycle();
+    for (const can_frame& f : r.bus.take_sent()) {
+      const auto d = vesc::decode_duty(f);
+      ASSERT_TRUE(d.has_value());
+      ASSERT_EQ(*d, 0.0) << "cycle " << i << ": only stops";
+    }
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_EQ(r.loop->stats().non_finite, 1u) << "one cycle: after it the fault needs an arm";
+}
+
+TEST(ControlLoop, AfterAnAbnormalExitTheLoopStartsDisarmed) {
+  Rig r(true);
+  r.loop->disarm_after_abnormal_exit(r.now);
+  (void)r.sent();
+  int nonzero = 0;
+  for (int i = 0; i < 2000; ++i) {
+    r.feed(true);
+    r.counts = static_cast<std::uint16_t>(1000 + i % 7);
+    r.cycle();
+    nonzero += r.sent().nonzero;
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kDisarmed);
+  EXPECT_EQ(nonzero, 0);
+  LogRecord e;
+  ASSERT_TRUE(r.log.pop(e));
+  EXPECT_EQ(e.event, LoopEvent::kStartedDisarmed);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
+  r.warm_up();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
 }
 
 // The lockstep simulator steps its world when both motors have their command for the period,

@@ -43,6 +43,18 @@ TEST(Vesc, CommandsAreBigEndianScaledInt32) {
   expect_bytes(vesc::set_duty(5, 3.0), CAN_EFF_FLAG | 0x005, {0x00, 0x01, 0x86, 0xA0});
 }
 
+// A NaN cast to int32 is undefined (INT32_MIN on x86-64: full reverse to the firmware). The
+// codec refuses non-finite values: a duty of NaN or infinity goes out as zero, a stop.
+TEST(Vesc, NonFiniteValuesGoOutAsZero) {
+  for (const double bad : {std::nan(""), double{INFINITY}, double{-INFINITY}}) {
+    expect_bytes(vesc::set_duty(5, bad), CAN_EFF_FLAG | 0x005, {0, 0, 0, 0});
+    expect_bytes(vesc::set_current(5, bad), CAN_EFF_FLAG | 0x105, {0, 0, 0, 0});
+    const auto s = vesc::decode_status5(vesc::encode_status5(5, {7, bad}));
+    ASSERT_TRUE(s.has_value());
+    EXPECT_EQ(s->input_V, 0.0);
+  }
+}
+
 TEST(Vesc, StatusFramesDecode) {
   // STATUS (9) from VESC 5: ERPM -1000 = FFFFFC18, 12.3 A = 123 = 007B, duty -0.25 = -250 = FF06.
   const auto s1 = vesc::decode_status1(
@@ -150,6 +162,18 @@ TEST(J1939, InvalidFramesAreRejectedWithAReason) {
                 make(CAN_EFF_FLAG | 0x08F02D80u, {0, 0x7D, 0, 0x7D, 0, 0x7D, 0x20, 0}))
                 .error,
             E::kSensorError);  // vertical figure of merit 2
+}
+
+// A non-finite measurement goes out as J1939's "not available", which the decoder rejects.
+TEST(J1939, NonFiniteValuesGoOutAsNotAvailable) {
+  const can_frame rate = j1939::encode_angular_rate(3, 0x80, {.pitch_rad_s = std::nan("")});
+  EXPECT_EQ(rate.data[0], 0xFF);
+  EXPECT_EQ(rate.data[1], 0xFF);
+  EXPECT_EQ(j1939::decode_angular_rate(rate).error, j1939::DecodeError::kNotAvailable);
+  const can_frame late = j1939::encode_angular_rate(3, 0x80, {.latency_s = INFINITY});
+  EXPECT_EQ(late.data[7], 0xFF) << "latency not available";
+  const can_frame accel = j1939::encode_acceleration(2, 0x80, {0.0, -INFINITY, 9.81});
+  EXPECT_EQ(j1939::decode_acceleration(accel).error, j1939::DecodeError::kNotAvailable);
 }
 
 // --- AS5047P (4.2, 4.3, 6.4) ---

@@ -142,6 +142,8 @@ class DutyRecorder {
     return duties_;
   }
   [[nodiscard]] std::uint32_t dropped() const { return dropped_; }
+  /// Non-zero duties seen so far (while recording).
+  [[nodiscard]] std::size_t nonzero() const { return nonzero_.load(); }
 
  private:
   void run() {
@@ -168,6 +170,7 @@ class DutyRecorder {
             (std::uint32_t{f.data[0]} << 24) | (std::uint32_t{f.data[1]} << 16) |
             (std::uint32_t{f.data[2]} << 8) | std::uint32_t{f.data[3]});
         duties_.push_back({static_cast<int>(f.can_id & CAN_EFF_MASK), raw});
+        if (raw != 0) ++nonzero_;
       }
     }
   }
@@ -175,6 +178,7 @@ class DutyRecorder {
   bool ok_ = false;
   std::atomic<bool> stop_{false};
   std::uint32_t dropped_ = 0;
+  std::atomic<std::size_t> nonzero_{0};
   std::vector<Duty> duties_;
   std::thread thread_;
 };
@@ -234,22 +238,16 @@ class LockstepRobot {
     return access(sock_.c_str(), F_OK) == 0;
   }
   // balancerd on CPU 1 (its loop by rt.cpu, its SCHED_FIFO publisher by taskset), simulated time.
+  // Its abnormal-exit latch is this run's own (latch_file()), so that no test meets another's.
   void start_balancerd(std::vector<std::string> args) {
-    std::vector<std::string> argv = {"taskset",
-                                     "-c",
-                                     "1",
-                                     BALANCERD_EXE,
-                                     "--config",
-                                     kConfig,
-                                     "--config",
-                                     kLockstepConfig,
-                                     "--sim-time",
-                                     "--can",
-                                     "vcan0",
-                                     "--spi-socket",
-                                     sock_,
-                                     "--stats-json",
-                                     dir_ + "/rt.json"};
+    const std::string overlay = dir_ + "/latch.yaml";
+    std::ofstream(overlay) << "rt:\n  latch_file: " << latch_file() << "\n";
+    std::vector<std::string> argv = {
+        "taskset",        "-c",           "1",          BALANCERD_EXE,
+        "--config",       kConfig,        "--config",   kLockstepConfig,
+        "--config",       overlay,        "--sim-time", "--can",
+        "vcan0",          "--spi-socket", sock_,        "--stats-json",
+        dir_ + "/rt.json"};
     argv.insert(argv.end(), args.begin(), args.end());
     rt_ = spawn(argv, "/dev/null");
   }
@@ -261,6 +259,7 @@ class LockstepRobot {
     EXPECT_EQ(wait_exit(sim_), 0) << "balancer-sim exits 0 on SIGTERM";
   }
   pid_t balancerd() const { return rt_; }
+  [[nodiscard]] std::string latch_file() const { return dir_ + "/abnormal-exit"; }
 
  private:
   std::string dir_, keep_, sock_;
@@ -532,6 +531,47 @@ TEST(EndToEnd, TwoLockstepRunsWithTheSameSeedAreIdentical) {
     nonzero += runs[0][i].raw != 0 ? 1 : 0;
   }
   EXPECT_GT(nonzero, 3000u) << "the runs compared balanced the robot";
+}
+
+// A balancerd killed while balancing (SIGKILL: no handler runs) leaves its latch; the next start,
+// as systemd's automatic restart would make it, comes up disarmed: the bus carries only stop
+// commands from it, every cycle, until an operator arms it. Its clean end then clears the latch.
+TEST(EndToEnd, AfterAKillTheNextStartIsDisarmedOnTheBus) {
+  LockstepRobot robot("e2e-latch");
+  DutyRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(0.0, 1));
+  robot.start_balancerd({"--controller", "lqr"});
+  // Wait for the drive on the bus (not for a time): 1 s of warm-up in simulated time first.
+  for (int i = 0; i < 60000 && bus.nonzero() < 100; ++i) std::this_thread::sleep_for(20ms);
+  ASSERT_GE(bus.nonzero(), 100u) << "the first balancerd never drove";
+  ASSERT_EQ(access(robot.latch_file().c_str(), F_OK), 0) << "the latch exists while it runs";
+  kill(robot.balancerd(), SIGKILL);
+  EXPECT_EQ(robot.wait_balancerd(), 128 + SIGKILL);
+  ASSERT_EQ(access(robot.latch_file().c_str(), F_OK), 0) << "a killed run leaves its latch";
+
+  robot.start_balancerd({"--controller", "lqr", "--duration", "3"});
+  EXPECT_EQ(robot.wait_balancerd(), 0) << "the second balancerd ends after 3 s of its time";
+  robot.stop_simulator();
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
+  const auto r = read_json(robot.dir() + "/rt.json");  // the second run's summary
+  EXPECT_TRUE(r["started_disarmed_after_abnormal_exit"].get<bool>()) << r.dump(2);
+  EXPECT_EQ(r["state"], "disarmed");
+  EXPECT_EQ(r["balancing_cycles"], 0);
+  const std::size_t cycles = r["cycles"].get<std::size_t>();
+  EXPECT_GT(cycles, 2000u) << "late cycles after the relock are skipped, not made up";
+  EXPECT_NE(access(robot.latch_file().c_str(), F_OK), 0) << "its clean end removed the latch";
+  // From the bus: after the first run's last drive, only zero duties, at least a pair for every
+  // cycle of the second run (and its exit stops).
+  EXPECT_EQ(bus.dropped(), 0u);
+  std::size_t last_drive = 0;
+  for (std::size_t i = 0; i < duties.size(); ++i) {
+    if (duties[i].raw != 0) last_drive = i;
+  }
+  ASSERT_GT(last_drive, 0u);
+  EXPECT_GE(duties.size() - last_drive - 1, 2 * cycles + 2)
+      << "the second run's commands all came after the first run's last drive, all zero";
 }
 
 }  // namespace

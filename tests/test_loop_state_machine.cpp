@@ -1,30 +1,38 @@
 // The loop's states, transition by transition, without a bus or a clock (time passed in).
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "balancer/rt/loop_state_machine.hpp"
 
 namespace balancer {
 namespace {
 
 constexpr std::int64_t kMs = 1000000;
+constexpr std::uint32_t kFresh = 0;
 
 LoopRules rules() {
   LoopRules r;
   r.warmup_ns = 50 * kMs;
   r.fault_resume_ns = 100 * kMs;
   r.fall_tilt_rad = 0.8;
+  r.start_tilt_rad = 0.15;
+  r.resume_tilt_rad = 0.2;
   return r;
 }
 
-// Fresh devices every cycle from t0 until balancing; returns the time balancing began.
+// Fresh devices and an upright robot every cycle from t0 until balancing; returns the time
+// balancing began.
 std::int64_t to_balancing(LoopStateMachine& m, std::int64_t t0) {
   std::int64_t t = t0;
-  while (m.state() != LoopState::kBalancing) {
-    const auto d = m.devices(true, t);
+  while (m.state() != LoopState::kBalancing && t < t0 + 1000 * kMs) {
+    const auto d = m.devices(kFresh, t);
     EXPECT_TRUE(d.estimate);
     (void)m.estimate(0.0, t);
     t += kMs;
   }
+  EXPECT_EQ(m.state(), LoopState::kBalancing);
   return t - kMs;
 }
 
@@ -41,42 +49,50 @@ TEST(LoopStateMachine, StartsWaitingOrDisarmedAsConfigured) {
 
 TEST(LoopStateMachine, WaitsWhileStaleThenWarmsUpWithAResetEstimator) {
   LoopStateMachine m(rules());
-  const auto stale = m.devices(false, 0);
+  const auto stale = m.devices(kFaultImuStale, 0);
   EXPECT_FALSE(stale.estimate);
-  EXPECT_FALSE(stale.transition.happened);
+  EXPECT_FALSE(stale.transition.happened) << "not all devices heard yet is no fault";
   EXPECT_EQ(m.state(), LoopState::kWaiting);
-  const auto fresh = m.devices(true, kMs);
+  const auto fresh = m.devices(kFresh, kMs);
   EXPECT_TRUE(fresh.estimate);
   EXPECT_TRUE(fresh.reset_estimator);
   EXPECT_EQ(fresh.transition.event, LoopEvent::kSensorsFresh);
   EXPECT_EQ(m.state(), LoopState::kWarmup);
 }
 
-TEST(LoopStateMachine, BalancingBeginsWhenTheWarmupHasLastedItsTimeAndNotBefore) {
+TEST(LoopStateMachine, BalancingBeginsAfterTheWarmupAndOnlyUpright) {
   LoopStateMachine m(rules());
-  (void)m.devices(true, 0);  // warm-up from t = 0
+  (void)m.devices(kFresh, 0);  // warm-up from t = 0
   for (std::int64_t t = 0; t < 50 * kMs; t += kMs) {
-    ASSERT_TRUE(m.devices(true, t).estimate);
+    ASSERT_TRUE(m.devices(kFresh, t).estimate);
     const auto e = m.estimate(0.0, t);
     EXPECT_FALSE(e.drive) << t;
     EXPECT_FALSE(e.take_over) << t;
   }
-  EXPECT_FALSE(m.devices(true, 50 * kMs).reset_estimator) << "still the same warm-up";
-  const auto e = m.estimate(0.0, 50 * kMs);
+  // Warm-up done, but the robot lies at 0.5 rad: it waits, and says so once.
+  const auto lying = m.estimate(0.5, 50 * kMs);
+  EXPECT_FALSE(lying.take_over);
+  EXPECT_FALSE(lying.drive);
+  EXPECT_EQ(lying.transition.event, LoopEvent::kWaitingUpright);
+  EXPECT_DOUBLE_EQ(lying.transition.x, 0.5);
+  EXPECT_FALSE(m.estimate(0.151, 51 * kMs).transition.happened) << "said once";
+  EXPECT_EQ(m.state(), LoopState::kWarmup);
+  EXPECT_FALSE(m.devices(kFresh, 52 * kMs).reset_estimator) << "still the same warm-up";
+  const auto e = m.estimate(-0.15, 52 * kMs);  // at the bound is within it
   EXPECT_TRUE(e.take_over);
   EXPECT_FALSE(e.drive) << "the controller drives from the next cycle";
   EXPECT_EQ(e.transition.event, LoopEvent::kBalancing);
   EXPECT_EQ(m.state(), LoopState::kBalancing);
-  (void)m.devices(true, 51 * kMs);
-  EXPECT_TRUE(m.estimate(0.3, 51 * kMs).drive);
+  (void)m.devices(kFresh, 53 * kMs);
+  EXPECT_TRUE(m.estimate(0.3, 53 * kMs).drive) << "balancing holds beyond the start bound";
 }
 
 TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAfterWhichNothingIsWatched) {
   LoopStateMachine m(rules());
   const std::int64_t t = to_balancing(m, 0) + kMs;
-  (void)m.devices(true, t);
+  (void)m.devices(kFresh, t);
   EXPECT_TRUE(m.estimate(-0.8, t).drive) << "at the limit is not beyond it";
-  (void)m.devices(true, t + kMs);
+  (void)m.devices(kFresh, t + kMs);
   const auto e = m.estimate(-0.81, t + kMs);
   EXPECT_FALSE(e.drive);
   EXPECT_EQ(e.transition.event, LoopEvent::kFell);
@@ -85,40 +101,106 @@ TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAfterWhichNothingIsWatched) {
   EXPECT_FALSE(m.armed());
 }
 
-TEST(LoopStateMachine, AFaultWhileBalancingResumesWithinTheResumeTimeAndNotAfter) {
-  for (const std::int64_t gap : {100 * kMs, 100 * kMs + 1}) {
+TEST(LoopStateMachine, AShortFaultWhileBalancingResumesOnlyUprightAndInTime) {
+  struct Case {
+    std::int64_t gap;
+    double tilt;
+    bool resumes;
+  };
+  for (const Case c : {Case{100 * kMs, 0.2, true}, Case{100 * kMs, -0.2, true},
+                       Case{100 * kMs + 1, 0.0, false}, Case{10 * kMs, 0.21, false}}) {
+    SCOPED_TRACE(testing::Message() << "gap " << c.gap << " ns, tilt " << c.tilt);
     LoopStateMachine m(rules());
     const std::int64_t t = to_balancing(m, 0) + kMs;
-    const auto stale = m.devices(false, t);
+    const auto stale = m.devices(kFaultLeftMotorStale, t);
     EXPECT_FALSE(stale.estimate);
+    EXPECT_EQ(stale.transition.event, LoopEvent::kFault);
+    EXPECT_EQ(stale.transition.a, kFaultLeftMotorStale) << "the cause";
+    EXPECT_EQ(stale.transition.x, 1.0) << "it may resume";
     EXPECT_EQ(m.state(), LoopState::kFault);
-    (void)m.devices(false, t + gap / 2);  // still stale: the fault began at t
-    const auto back = m.devices(true, t + gap);
-    EXPECT_TRUE(back.estimate);
-    if (gap <= 100 * kMs) {
+    EXPECT_TRUE(m.armed());
+    EXPECT_FALSE(m.devices(kFaultLeftMotorStale, t + c.gap / 2).transition.happened);
+    const auto back = m.devices(kFresh, t + c.gap);
+    const auto e =
+        back.estimate ? m.estimate(c.tilt, t + c.gap) : LoopStateMachine::AfterEstimate{};
+    EXPECT_FALSE(back.reset_estimator);
+    if (c.resumes) {
       EXPECT_EQ(m.state(), LoopState::kBalancing);
-      EXPECT_EQ(back.transition.event, LoopEvent::kResumed);
-      EXPECT_EQ(back.transition.a, gap / 1000) << "the fault's length in us";
-      EXPECT_FALSE(back.reset_estimator);
+      EXPECT_TRUE(e.drive) << "drives in the cycle it resumes";
+      EXPECT_EQ(e.transition.event, LoopEvent::kResumed);
+      EXPECT_EQ(e.transition.a, c.gap / 1000) << "the fault's length in us";
     } else {
-      EXPECT_EQ(m.state(), LoopState::kWarmup);
-      EXPECT_EQ(back.transition.event, LoopEvent::kSensorsFresh);
-      EXPECT_TRUE(back.reset_estimator);
+      EXPECT_EQ(m.state(), LoopState::kFault);
+      EXPECT_FALSE(e.drive);
+      EXPECT_FALSE(m.armed()) << "only an arm brings it back";
+      const LoopTransition latched = back.estimate ? e.transition : back.transition;
+      EXPECT_EQ(latched.event, LoopEvent::kFaultLatched);
     }
   }
 }
 
-TEST(LoopStateMachine, AFaultDuringTheWarmupStartsItOver) {
+TEST(LoopStateMachine, ALongFaultNeverResumesByItselfEvenWhenFreshAndUpright) {
   LoopStateMachine m(rules());
-  (void)m.devices(true, 0);
+  std::int64_t t = to_balancing(m, 0) + kMs;
+  (void)m.devices(kFaultImuStale, t);
+  const auto latched = m.devices(kFaultImuStale, t + 101 * kMs);
+  EXPECT_EQ(latched.transition.event, LoopEvent::kFaultLatched) << "as the window closes";
+  EXPECT_EQ(latched.transition.a, 101000);
+  EXPECT_FALSE(m.armed());
+  // An hour of fresh devices and an upright robot changes nothing.
+  for (t += 200 * kMs; t < 3600LL * 1000 * kMs; t += 10LL * 1000 * kMs) {
+    const auto d = m.devices(kFresh, t);
+    const auto e = m.estimate(0.0, t);
+    ASSERT_FALSE(d.estimate || d.transition.happened || e.drive || e.take_over ||
+                 e.transition.happened);
+    ASSERT_EQ(m.state(), LoopState::kFault);
+  }
+  EXPECT_EQ(m.command(LoopStateMachine::Command::kArm).a, 1) << "the arm is the request";
+  EXPECT_EQ(m.state(), LoopState::kWaiting);
+  EXPECT_TRUE(m.devices(kFresh, t).reset_estimator) << "a new warm-up";
+  EXPECT_EQ(m.state(), LoopState::kWarmup);
+}
+
+TEST(LoopStateMachine, AFaultDuringTheWarmupNeedsAnArm) {
+  LoopStateMachine m(rules());
+  (void)m.devices(kFresh, 0);
   (void)m.estimate(0.0, 0);
-  (void)m.devices(false, 10 * kMs);
+  const auto f = m.devices(kFaultEncoderStale, 10 * kMs);
+  EXPECT_EQ(f.transition.event, LoopEvent::kFault);
+  EXPECT_EQ(f.transition.x, 0.0) << "it may not resume";
   EXPECT_EQ(m.state(), LoopState::kFault);
-  const auto back = m.devices(true, 11 * kMs);
-  EXPECT_EQ(m.state(), LoopState::kWarmup) << "no resume into a warm-up";
+  EXPECT_FALSE(m.armed());
+  (void)m.command(LoopStateMachine::Command::kArm);
+  const auto back = m.devices(kFresh, 11 * kMs);
+  EXPECT_EQ(m.state(), LoopState::kWarmup);
   EXPECT_TRUE(back.reset_estimator);
   EXPECT_FALSE(m.estimate(0.0, 60 * kMs).take_over) << "the warm-up began at 11 ms";
   EXPECT_TRUE(m.estimate(0.0, 61 * kMs).take_over);
+}
+
+TEST(LoopStateMachine, ANonFiniteTiltOrAFaultFromTheLoopNeedsAnArm) {
+  for (const double bad :
+       {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    LoopStateMachine m(rules());
+    const std::int64_t t = to_balancing(m, 0) + kMs;
+    (void)m.devices(kFresh, t);
+    const auto e = m.estimate(bad, t);
+    EXPECT_FALSE(e.drive) << "|NaN| > limit is false: not a reason to drive";
+    EXPECT_EQ(e.transition.event, LoopEvent::kFault);
+    EXPECT_EQ(e.transition.a, kFaultNonFinite);
+    EXPECT_FALSE(m.armed());
+  }
+  LoopStateMachine m(rules());
+  (void)to_balancing(m, 0);
+  const auto f = m.fault(kFaultNonFinite, 100 * kMs);
+  EXPECT_EQ(f.event, LoopEvent::kFault);
+  EXPECT_EQ(m.state(), LoopState::kFault);
+  EXPECT_FALSE(m.armed());
+  EXPECT_FALSE(m.fault(kFaultNonFinite, 101 * kMs).happened) << "once";
+  LoopStateMachine disarmed(rules());
+  (void)disarmed.command(LoopStateMachine::Command::kDisarm);
+  EXPECT_FALSE(disarmed.fault(kFaultNonFinite, 0).happened);
+  EXPECT_EQ(disarmed.state(), LoopState::kDisarmed) << "a disarmed robot stays disarmed";
 }
 
 TEST(LoopStateMachine, CommandsDisarmEstopAndRearm) {
@@ -145,19 +227,25 @@ TEST(LoopStateMachine, CommandsDisarmEstopAndRearm) {
 TEST(LoopStateMachine, ArmAfterAFallStartsOverAndEstopLatchesFromAnyState) {
   LoopStateMachine m(rules());
   std::int64_t t = to_balancing(m, 0) + kMs;
-  (void)m.devices(true, t);
+  (void)m.devices(kFresh, t);
   (void)m.estimate(1.0, t);
   ASSERT_EQ(m.state(), LoopState::kFallen);
   EXPECT_EQ(m.command(LoopStateMachine::Command::kArm).a, 1);
   EXPECT_EQ(m.state(), LoopState::kWaiting);
-  (void)m.devices(true, t);
+  (void)m.devices(kFresh, t);
   ASSERT_EQ(m.state(), LoopState::kWarmup);
   (void)m.command(LoopStateMachine::Command::kEstop);
   EXPECT_EQ(m.state(), LoopState::kEstop);
   (void)m.command(LoopStateMachine::Command::kArm);
-  (void)m.devices(false, t);
+  (void)m.devices(kFaultImuStale, t);
   (void)m.command(LoopStateMachine::Command::kEstop);
   EXPECT_EQ(m.state(), LoopState::kEstop) << "from waiting too";
+  (void)m.command(LoopStateMachine::Command::kArm);
+  (void)to_balancing(m, t);
+  (void)m.devices(kFaultImuStale, t + 2000 * kMs);
+  ASSERT_EQ(m.state(), LoopState::kFault);
+  (void)m.command(LoopStateMachine::Command::kEstop);
+  EXPECT_EQ(m.state(), LoopState::kEstop) << "and from a fault";
 }
 
 }  // namespace

@@ -168,7 +168,7 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   return d;
 }
 
-RtConfig read_rt(Section s) {
+RtConfig read_rt(Section s, const Problems& problems) {
   RtConfig r;
   r.scheduling = s.choice("scheduling", {"fifo", "other"});
   r.priority = static_cast<int>(s.integer("priority", 1, 99));
@@ -180,6 +180,13 @@ RtConfig read_rt(Section s) {
   r.fall_tilt_rad = s.number("fall_tilt_rad", 0.05, 1.5);
   r.estimator_warmup_s = s.number("estimator_warmup_s", 0.0, 60.0);
   r.fault_resume_s = s.number("fault_resume_s", 0.0, 1.0);
+  r.start_tilt_rad = s.number("start_tilt_rad", 0.01, 0.5);
+  r.resume_tilt_rad = s.number("resume_tilt_rad", 0.01, 0.5);
+  if (problems.none() && r.start_tilt_rad >= r.fall_tilt_rad)
+    s.fail_key("start_tilt_rad", "must be below fall_tilt_rad");
+  if (problems.none() && r.resume_tilt_rad >= r.fall_tilt_rad)
+    s.fail_key("resume_tilt_rad", "must be below fall_tilt_rad");
+  r.latch_file = absolute_path(s, "latch_file", 4096);
   r.clock = s.choice("clock", {"wall", "simulation"});
   s.finish();
   return r;
@@ -248,7 +255,7 @@ Config read(const YAML::Node& root, const std::string& source) {
   c.control = read_control(top.section("control"), problems);
   c.estimation = read_estimation(top.section("estimation"), c.robot, c.control.period_s, problems);
   c.devices = read_devices(top.section("devices"), problems);
-  c.rt = read_rt(top.section("rt"));
+  c.rt = read_rt(top.section("rt"), problems);
   c.telemetry = read_telemetry(top.section("telemetry"), c.control.period_s, c.rt, problems);
   top.finish();
   problems.throw_if_any();

@@ -17,7 +17,9 @@ void put_u16(std::uint8_t* b, std::uint16_t v) noexcept {
   b[0] = static_cast<std::uint8_t>(v & 0xFF);
   b[1] = static_cast<std::uint8_t>(v >> 8);
 }
+// A non-finite value goes out as "not available" (0xFFFF), which every receiver rejects.
 std::uint16_t to_raw(double value, double resolution, double offset) noexcept {
+  if (!std::isfinite(value)) return 0xFFFF;
   const double raw = std::round((value - offset) / resolution);
   return static_cast<std::uint16_t>(
       std::clamp(raw, 0.0, static_cast<double>(kFirstInvalidRaw - 1)));
@@ -89,7 +91,10 @@ can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa,
   put_u16(f.data + 2, raw(r.roll_rad_s));
   put_u16(f.data + 4, raw(r.yaw_rad_s));
   f.data[6] = 0xC0;  // merits functional (0); bits 6-7 reserved, sent as 1s
-  f.data[7] = static_cast<std::uint8_t>(std::clamp(std::round(r.latency_s / 0.0005), 0.0, 250.0));
+  f.data[7] =
+      std::isfinite(r.latency_s)
+          ? static_cast<std::uint8_t>(std::clamp(std::round(r.latency_s / 0.0005), 0.0, 250.0))
+          : 0xFF;  // not available
   return f;
 }
 

@@ -33,12 +33,15 @@ std::int16_t get_i16(const std::uint8_t* b) noexcept {
   return static_cast<std::int16_t>((b[0] << 8) | b[1]);
 }
 
-// The firmware truncates: (int32_t)(value * scale). Saturate first so no value overflows.
+// The firmware truncates: (int32_t)(value * scale). Saturate first so no value overflows. A
+// non-finite value is refused: it goes out as 0 (for a command, a stop), never as a cast of NaN.
 std::int32_t scaled_i32(double v, double scale) noexcept {
+  if (!std::isfinite(v)) return 0;
   const double x = std::clamp(v * scale, -2147483648.0, 2147483647.0);
   return static_cast<std::int32_t>(x);
 }
 std::int16_t scaled_i16(double v, double scale) noexcept {
+  if (!std::isfinite(v)) return 0;
   return static_cast<std::int16_t>(std::clamp(v * scale, -32768.0, 32767.0));
 }
 
@@ -59,7 +62,7 @@ std::optional<Address> address_of(const can_frame& f) noexcept {
 
 can_frame set_duty(std::uint8_t id, double duty) noexcept {
   can_frame f = frame(Packet::kSetDuty, id, 4);
-  put_i32(f.data, scaled_i32(std::clamp(duty, -1.0, 1.0), 100000.0));
+  put_i32(f.data, std::isfinite(duty) ? scaled_i32(std::clamp(duty, -1.0, 1.0), 100000.0) : 0);
   return f;
 }
 

@@ -24,6 +24,7 @@
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/emergency_stop.hpp"
+#include "balancer/rt/exit_latch.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
@@ -55,6 +56,7 @@ struct Options {
   std::string spi_socket;
   std::string controller;
   bool commands = false;
+  bool clear_latch = false;
 };
 
 // --check-config: the files as balancerd would read them, and everything designed from them (the
@@ -79,6 +81,12 @@ int check_config(const std::vector<std::string>& files) {
 
 int run(const Options& o, spdlog::logger& log) {
   balancer::Config c = balancer::load_config(o.configs);
+  if (o.clear_latch) {
+    const bool removed = balancer::ExitLatch::clear(c.rt.latch_file);
+    std::cout << (removed ? "removed the abnormal-exit latch " : "no abnormal-exit latch at ")
+              << c.rt.latch_file << '\n';
+    return 0;
+  }
   if (!o.can.empty()) c.devices.can_interface = o.can;
   if (!o.spi_socket.empty()) {
     c.devices.encoder_spi = "socket";
@@ -202,6 +210,13 @@ int run(const Options& o, spdlog::logger& log) {
     log.info("CAN {}: {} frame(s) queued during start-up discarded (stale)", dc.can_interface, n);
   }
 
+  // From here until a clean end the latch exists; a run that ends any other way leaves it, and
+  // the next start is disarmed.
+  balancer::ExitLatch latch(c.rt.latch_file);
+  if (latch.was_left()) {
+    log.warn("{} exists: the last run ended abnormally; starting disarmed", latch.path());
+    loop->disarm_after_abnormal_exit(simulated ? 0 : balancer::clock_ns(CLOCK_MONOTONIC));
+  }
   const std::int64_t wall_start = balancer::clock_ns(CLOCK_MONOTONIC);
   const std::int64_t duration_ns = balancer::seconds_to_ns(o.duration_s);
   std::uint64_t telemetry_waits = 0;
@@ -227,6 +242,7 @@ int run(const Options& o, spdlog::logger& log) {
         [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
     loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
   }
+  latch.release();  // a clean end: the stop commands are on the bus
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
   log_thread.reset();  // the last records, also to the event topic
@@ -253,6 +269,8 @@ int run(const Options& o, spdlog::logger& log) {
   j["send_failures"] = s.send_failures;
   j["log_dropped"] = s.log_dropped;
   j["commands_applied"] = s.commands_applied;
+  j["non_finite"] = s.non_finite;
+  j["started_disarmed_after_abnormal_exit"] = latch.was_left();
   j["controller"] = balancer::to_string(loop->active_controller());
   if (simulated) {
     const balancer::SimTimeBus::Counters& lc = sim_bus->sync_counters();
@@ -332,6 +350,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lqr", "pid", "switching", "weighted"}));
   app.add_flag("--commands", o.commands,
                "accept rt/balancer/command (overrides telemetry.commands.enabled)");
+  app.add_flag("--clear-latch", o.clear_latch,
+               "remove rt.latch_file, left by a run that ended abnormally (the next start is "
+               "then armed as configured), and exit");
   CLI11_PARSE(app, argc, argv);
   if (!o.check_configs.empty()) return check_config(o.check_configs);
   if (o.configs.empty()) {

@@ -11,7 +11,15 @@
 #include "balancer/rt/cyclic.hpp"
 
 namespace balancer {
-namespace {}  // namespace
+namespace {
+
+bool finite(const EstimatedState& e) noexcept {
+  return std::isfinite(e.tilt_rad) && std::isfinite(e.tilt_rate_rad_s) &&
+         std::isfinite(e.wheel_rad) && std::isfinite(e.wheel_rate_rad_s) &&
+         std::isfinite(e.backlash.backlash_rad);
+}
+
+}  // namespace
 
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
                          Telemetry* telemetry, const CyclicStats* timing)
@@ -24,7 +32,8 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       timing_(timing),
       estimator_(c.estimation),
       sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
-                    c.rt.fall_tilt_rad, c.telemetry.start_armed}) {
+                    c.rt.fall_tilt_rad, c.rt.start_tilt_rad, c.rt.resume_tilt_rad,
+                    c.telemetry.start_armed}) {
   for (const ControllerKind k : kAllControllers) {
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
@@ -63,33 +72,39 @@ void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexce
   }
 }
 
-bool ControlLoop::devices_fresh(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
+std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
   const DevicesConfig& dc = c_.devices;
   const LoopState state = sm_.state();
   const std::int64_t imu_age = rx_now_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
-  bool fresh = true;
+  std::uint32_t stale = 0;
   if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 ||
       imu_age > seconds_to_ns(dc.imu_timeout_s)) {
     if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
-    fresh = false;
+    stale |= kFaultImuStale;
   }
   if (!have_angle_ || encoder_failures_ >= dc.encoder_max_failures) {
     if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kEncoderStale, encoder_failures_);
-    fresh = false;
+    stale |= kFaultEncoderStale;
   }
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
+  const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   for (int i = 0; i < 2; ++i) {
     const std::int64_t t = motors[i]->status().last_status_ns;
     const std::int64_t age = rx_now_ns - t;
     if (t == 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
       if (!stale_logged_ && state != LoopState::kWaiting)
         log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
-      fresh = false;
+      stale |= motor_bits[i];
     }
   }
-  return fresh;
+  return stale;
+}
+
+void ControlLoop::disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept {
+  (void)sm_.command(LoopStateMachine::Command::kDisarm);
+  log(mono_ns, LoopEvent::kStartedDisarmed);
 }
 
 double ControlLoop::battery_V() const noexcept {
@@ -162,13 +177,14 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
     ++encoder_failures_;
   }
 
-  if (!sm_.armed()) {  // fallen, disarmed or e-stopped: zero duty every cycle
+  if (!sm_.armed()) {  // fallen, disarmed, e-stopped or a fault only an arm clears: zero duty
     send_stop();
     return;
   }
   // 3. No command from stale data: stop.
   const LoopStateMachine::AfterDevices devices =
-      sm_.devices(devices_fresh(mono_ns, rx_now_ns), mono_ns);
+      sm_.devices(stale_devices(mono_ns, rx_now_ns), mono_ns);
+  note(devices.transition, mono_ns);
   if (!devices.estimate) {
     stale_logged_ = sm_.state() != LoopState::kWaiting;
     ++stats_.stale_cycles;
@@ -176,7 +192,6 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
     return;
   }
   stale_logged_ = false;
-  note(devices.transition, mono_ns);
   if (devices.reset_estimator) estimator_.reset();
   // 4. Estimate, from the newest IMU sample (held if none arrived this cycle) and the encoder.
   const DevicesConfig& dc = c_.devices;
@@ -186,6 +201,12 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   m.gyro_rad_s = dc.imu_pitch_rate_sign * d_.imu.rate().pitch_rad_s;
   m.motor_angle_rad = motor_angle_rad_;
   estimate_ = estimator_.update(m);
+  if (!finite(estimate_)) {  // a NaN or infinity never reaches a frame, nor the controller
+    ++stats_.non_finite;
+    note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
+    send_stop();
+    return;
+  }
 
   const LoopStateMachine::AfterEstimate step = sm_.estimate(estimate_.tilt_rad, mono_ns);
   note(step.transition, mono_ns);
@@ -207,6 +228,12 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
       control_input(estimate_, wheel_origin_rad_));
   const double battery = battery_V();
   const double duty = battery > 1.0 ? out.voltage_V / battery : 0.0;
+  if (!std::isfinite(duty)) {
+    ++stats_.non_finite;
+    note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
+    send_stop();
+    return;
+  }
   out_ = out;
   duty_ = duty;
   const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));

@@ -5,8 +5,25 @@
 #include <chrono>
 
 #include "balancer/control/controllers.hpp"
+#include "balancer/rt/loop_state_machine.hpp"
 
 namespace balancer {
+namespace {
+
+std::string fault_causes(std::int64_t bits) {
+  std::string s;
+  const auto add = [&](std::int64_t bit, const char* name) {
+    if ((bits & bit) != 0) s += std::string(s.empty() ? "" : ", ") + name;
+  };
+  add(kFaultImuStale, "IMU stale");
+  add(kFaultEncoderStale, "encoder stale");
+  add(kFaultLeftMotorStale, "left motor driver stale");
+  add(kFaultRightMotorStale, "right motor driver stale");
+  add(kFaultNonFinite, "a non-finite estimate or command");
+  return s.empty() ? "unknown" : s;
+}
+
+}  // namespace
 
 EventText describe(const LogRecord& r) {
   switch (r.event) {
@@ -50,6 +67,26 @@ EventText describe(const LogRecord& r) {
       return {fmt::format("command {} rejected", r.a), true};
     case LoopEvent::kCommandQueueFull:
       return {fmt::format("command {} rejected: the loop's command queue is full", r.a), true};
+    case LoopEvent::kFault:
+      return {fmt::format("FAULT ({}): stop commands; {}", fault_causes(r.a),
+                          r.x != 0.0 ? "resumes if fresh again soon and upright"
+                                     : "balancing again only after an arm command"),
+              true};
+    case LoopEvent::kFaultLatched:
+      return {fmt::format("fault after {} us, tilt {:.3f} rad: balancing again only after an arm "
+                          "command",
+                          r.a, r.x),
+              true};
+    case LoopEvent::kWaitingUpright:
+      return {fmt::format("warm-up done; tilt {:.3f} rad: balancing starts once upright within "
+                          "rt.start_tilt_rad",
+                          r.x),
+              false};
+    case LoopEvent::kStartedDisarmed:
+      return {
+          "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "
+          "command, or until the operator clears the latch (balancerd --clear-latch)",
+          true};
   }
   return {fmt::format("event {}", static_cast<int>(r.event)), true};
 }

@@ -28,8 +28,8 @@ LoopStateMachine::LoopStateMachine(const LoopRules& r) noexcept
     : r_(r), state_(r.start_armed ? LoopState::kWaiting : LoopState::kDisarmed) {}
 
 bool LoopStateMachine::armed() const noexcept {
-  return state_ != LoopState::kDisarmed && state_ != LoopState::kEstop &&
-         state_ != LoopState::kFallen;
+  return state_ == LoopState::kWaiting || state_ == LoopState::kWarmup ||
+         state_ == LoopState::kBalancing || (state_ == LoopState::kFault && fault_may_resume_);
 }
 
 LoopTransition LoopStateMachine::command(Command c) noexcept {
@@ -49,49 +49,97 @@ LoopTransition LoopStateMachine::command(Command c) noexcept {
   return {};
 }
 
-LoopStateMachine::AfterDevices LoopStateMachine::devices(bool fresh, std::int64_t now_ns) noexcept {
-  if (!fresh) {  // no command from stale data
-    if (state_ == LoopState::kWarmup || state_ == LoopState::kBalancing) {
-      fault_from_balancing_ = state_ == LoopState::kBalancing;
-      fault_start_ns_ = now_ns;
-      state_ = LoopState::kFault;
-    }
-    return {};
-  }
+LoopTransition LoopStateMachine::enter_fault(std::uint32_t causes, bool may_resume,
+                                             std::int64_t now_ns) noexcept {
+  state_ = LoopState::kFault;
+  fault_start_ns_ = now_ns;
+  fault_may_resume_ = may_resume;
+  resume_pending_ = false;
+  return {true, LoopEvent::kFault, static_cast<std::int64_t>(causes), may_resume ? 1.0 : 0.0};
+}
+
+LoopTransition LoopStateMachine::latch(double tilt_rad, std::int64_t now_ns) noexcept {
+  fault_may_resume_ = false;
+  resume_pending_ = false;
+  return {true, LoopEvent::kFaultLatched, (now_ns - fault_start_ns_) / 1000, tilt_rad};
+}
+
+LoopTransition LoopStateMachine::fault(std::uint32_t causes, std::int64_t now_ns) noexcept {
+  if (!armed()) return {};
+  return enter_fault(causes, false, now_ns);
+}
+
+LoopStateMachine::AfterDevices LoopStateMachine::devices(std::uint32_t stale,
+                                                         std::int64_t now_ns) noexcept {
   AfterDevices out;
-  out.estimate = true;
-  // A fault that interrupted balancing for at most rt.fault_resume_s resumes it (the estimate is
-  // still good and the robot still up); anything else starts over with a warm-up.
-  if (state_ == LoopState::kFault && fault_from_balancing_ &&
-      now_ns - fault_start_ns_ <= r_.fault_resume_ns) {
-    state_ = LoopState::kBalancing;
-    out.transition = {true, LoopEvent::kResumed, (now_ns - fault_start_ns_) / 1000, 0.0};
-  } else if (state_ == LoopState::kWaiting || state_ == LoopState::kFault) {
+  if (!armed()) return out;  // nothing but an arm changes these states
+  const bool window_open = now_ns - fault_start_ns_ <= r_.fault_resume_ns;
+  if (stale != 0) {  // no command from stale data
+    if (state_ == LoopState::kBalancing) {
+      out.transition = enter_fault(stale, true, now_ns);
+    } else if (state_ == LoopState::kWarmup) {
+      out.transition = enter_fault(stale, false, now_ns);
+    } else if (state_ == LoopState::kFault && !window_open) {
+      out.transition = latch(0.0, now_ns);  // stale for longer than a resume allows
+    }
+    return out;
+  }
+  if (state_ == LoopState::kWaiting) {
     state_ = LoopState::kWarmup;
     warmup_start_ns_ = now_ns;
+    upright_wait_noted_ = false;
     out.reset_estimator = true;
     out.transition = {true, LoopEvent::kSensorsFresh, 0, 0.0};
+  } else if (state_ == LoopState::kFault) {
+    if (!window_open) {
+      out.transition = latch(0.0, now_ns);
+      return out;
+    }
+    resume_pending_ = true;  // estimate() decides on the tilt
   }
+  out.estimate = true;
   return out;
 }
 
 LoopStateMachine::AfterEstimate LoopStateMachine::estimate(double tilt_rad,
                                                            std::int64_t now_ns) noexcept {
   AfterEstimate out;
+  if (!armed()) return out;
+  if (!std::isfinite(tilt_rad)) {
+    out.transition = enter_fault(kFaultNonFinite, false, now_ns);
+    return out;
+  }
+  const double tilt = std::abs(tilt_rad);
   if (state_ == LoopState::kWarmup) {
-    if (now_ns - warmup_start_ns_ >= r_.warmup_ns) {
+    if (now_ns - warmup_start_ns_ < r_.warmup_ns) return out;
+    if (tilt <= r_.start_tilt_rad) {
       state_ = LoopState::kBalancing;
       out.take_over = true;
-      out.transition = {true, LoopEvent::kBalancing, 0, 0.0};
+      out.transition = {true, LoopEvent::kBalancing, 0, tilt_rad};
+    } else if (!upright_wait_noted_) {
+      upright_wait_noted_ = true;
+      out.transition = {true, LoopEvent::kWaitingUpright, 0, tilt_rad};
     }
     return out;
   }
-  if (std::abs(tilt_rad) > r_.fall_tilt_rad) {
+  if (state_ == LoopState::kFault && resume_pending_) {
+    if (tilt > r_.resume_tilt_rad) {
+      out.transition = latch(tilt_rad, now_ns);
+      return out;
+    }
+    resume_pending_ = false;
+    state_ = LoopState::kBalancing;
+    out.drive = true;
+    out.transition = {true, LoopEvent::kResumed, (now_ns - fault_start_ns_) / 1000, tilt_rad};
+    return out;
+  }
+  if (state_ != LoopState::kBalancing) return out;
+  if (tilt > r_.fall_tilt_rad) {
     state_ = LoopState::kFallen;
     out.transition = {true, LoopEvent::kFell, 0, tilt_rad};
     return out;
   }
-  out.drive = state_ == LoopState::kBalancing;
+  out.drive = true;
   return out;
 }
 

@@ -44,7 +44,8 @@ struct LoopStats {
   std::uint64_t send_failures = 0;
   std::uint64_t log_dropped = 0;
   std::uint64_t commands_applied = 0;
-  double tilt_min_rad = 0.0;  ///< estimated, balancing, after the first second
+  std::uint64_t non_finite = 0;  ///< cycles whose estimate or command was NaN or infinite
+  double tilt_min_rad = 0.0;     ///< estimated, balancing, after the first second
   double tilt_max_rad = 0.0;
   bool tilt_seen = false;
   LatencyHistogram sensor_to_command;  ///< newest ARI kernel RX time -> commands sent
@@ -66,6 +67,9 @@ class ControlLoop {
   /// Realtime, noexcept: zero duty to both motors (the safe-stop path every fault ends in).
   void stop(std::int64_t mono_ns) noexcept;
   void note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept;
+  /// Set-up, before the first cycle: the last run ended abnormally (rt.latch_file was left), so
+  /// the loop starts disarmed, whatever telemetry.commands.start_armed says.
+  void disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept;
 
   [[nodiscard]] LoopState state() const noexcept { return sm_.state(); }
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
@@ -81,7 +85,8 @@ class ControlLoop {
   [[nodiscard]] double battery_V() const noexcept;
   void log(std::int64_t t, LoopEvent e, std::int64_t a = 0, double x = 0.0) noexcept;
   void note(const LoopTransition& t, std::int64_t mono_ns) noexcept;
-  bool devices_fresh(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
+  /// FaultCause bits of the devices that are stale now.
+  std::uint32_t stale_devices(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
   void send_stop() noexcept;
 
   const Config& c_;

@@ -36,6 +36,10 @@ enum class LoopEvent : std::uint8_t {
   kControllerSelected,  ///< a = ControllerKind now driving the motors
   kCommandRejected,     ///< publisher thread: a = the command's sequence number; text says why
   kCommandQueueFull,    ///< publisher thread: a valid command the RT thread could not take yet
+  kFault,               ///< a = FaultCause bits; x = 1 if it may still resume, 0 if it needs an arm
+  kFaultLatched,        ///< the fault now needs an arm: a = its length so far in us, x = tilt (rad)
+  kWaitingUpright,      ///< warm-up done, tilt x (rad) beyond rt.start_tilt_rad: not balancing yet
+  kStartedDisarmed,     ///< the last run ended abnormally (rt.latch_file): disarmed until armed
 };
 
 struct LogRecord {

@@ -13,20 +13,31 @@ namespace balancer {
 /// The numbers are State_.loop_state (dds_idl/msg/State.msg): append, never renumber.
 enum class LoopState : std::uint8_t {
   kWaiting,    ///< armed, waiting for every device to be fresh
-  kWarmup,     ///< estimator converging, zero duty
+  kWarmup,     ///< estimator converging, zero duty; then upright within rt.start_tilt_rad
   kBalancing,  ///< the controller drives the motors
-  kFault,      ///< stale data: zero duty
+  kFault,      ///< zero duty; resumes only after a short stale spell while balancing, else armed
   kFallen,     ///< tilt beyond rt.fall_tilt_rad: zero duty until armed again
-  kDisarmed,   ///< disarm command (or telemetry.commands.start_armed false): zero duty
+  kDisarmed,   ///< disarm command, telemetry.commands.start_armed false, or an abnormal last exit
   kEstop,      ///< emergency stop: zero duty, latched until armed
 };
 [[nodiscard]] const char* to_string(LoopState s) noexcept;
+
+/// Why the loop is in FAULT (LoopEvent::kFault's a): bits, several at once.
+enum FaultCause : std::uint32_t {
+  kFaultImuStale = 1u << 0,
+  kFaultEncoderStale = 1u << 1,
+  kFaultLeftMotorStale = 1u << 2,
+  kFaultRightMotorStale = 1u << 3,
+  kFaultNonFinite = 1u << 4,  ///< a NaN or infinity in the estimate or the command
+};
 
 struct LoopRules {
   std::int64_t warmup_ns = 1000000000;       ///< rt.estimator_warmup_s
   std::int64_t fault_resume_ns = 100000000;  ///< rt.fault_resume_s
   double fall_tilt_rad = 0.8;                ///< rt.fall_tilt_rad
-  bool start_armed = true;                   ///< telemetry.commands.start_armed
+  double start_tilt_rad = 0.15;              ///< rt.start_tilt_rad
+  double resume_tilt_rad = 0.2;              ///< rt.resume_tilt_rad
+  bool start_armed = true;  ///< telemetry.commands.start_armed, and no abnormal last exit
 };
 
 /// What a transition tells the log and the events topic (kind, value, measure as in LogRecord).
@@ -37,22 +48,31 @@ struct LoopTransition {
   double x = 0.0;
 };
 
+/// The rules (every state but balancing sends stop commands; the loop sends what it is told):
+/// - Balancing starts only from an arm (or the start), after every device has been fresh for the
+///   warm-up, and only while the robot is upright within start_tilt_rad.
+/// - A stale device while balancing is a fault that resumes by itself only if every device is
+///   fresh again within fault_resume_s and the tilt is then within resume_tilt_rad. Any other
+///   fault (stale during the warm-up, too long, too tilted, non-finite numbers) and a fall stay
+///   until an arm command; a restart of balancerd is the other way back.
 class LoopStateMachine {
  public:
   explicit LoopStateMachine(const LoopRules& r) noexcept;
 
   enum class Command : std::uint8_t { kArm, kDisarm, kEstop };
-  /// An operator's command. Arm re-arms from disarmed, fallen or e-stop (to waiting; a = 1) and
-  /// is a no-op otherwise (a = 0); disarm never clears an e-stop; e-stop always latches.
+  /// An operator's command. Arm re-arms from disarmed, fallen, e-stop or a fault that cannot
+  /// resume (to waiting; a = 1) and is a no-op while armed (a = 0); disarm never clears an
+  /// e-stop; e-stop always latches.
   LoopTransition command(Command c) noexcept;
 
-  /// Phase 1 of a cycle, only while armed(): whether every device is fresh.
+  /// Phase 1 of a cycle, only while armed(): which devices are stale (FaultCause bits).
   struct AfterDevices {
     bool estimate = false;         ///< fresh: update the estimator (else stop the motors)
     bool reset_estimator = false;  ///< warm-up starts: reset it first
     LoopTransition transition;
   };
-  AfterDevices devices(bool fresh, std::int64_t now_ns) noexcept;
+  AfterDevices devices(std::uint32_t stale, std::int64_t now_ns) noexcept;
+  AfterDevices devices(bool, std::int64_t) = delete;  ///< a bool would read as a cause
 
   /// Phase 2, only after devices() said estimate: the estimated tilt.
   struct AfterEstimate {
@@ -62,16 +82,26 @@ class LoopStateMachine {
   };
   AfterEstimate estimate(double tilt_rad, std::int64_t now_ns) noexcept;
 
+  /// A fault that only an arm clears (a non-finite command; later a driver's own fault), from any
+  /// armed state. a = the causes.
+  LoopTransition fault(std::uint32_t causes, std::int64_t now_ns) noexcept;
+
   [[nodiscard]] LoopState state() const noexcept { return state_; }
-  /// Not disarmed, e-stopped or fallen: the devices are watched (else stop, nothing else).
+  /// Waiting, warming up, balancing, or in a fault that may still resume: the devices are
+  /// watched. Anything else sends stop commands and waits for an arm.
   [[nodiscard]] bool armed() const noexcept;
 
  private:
+  LoopTransition enter_fault(std::uint32_t causes, bool may_resume, std::int64_t now_ns) noexcept;
+  LoopTransition latch(double tilt_rad, std::int64_t now_ns) noexcept;
+
   LoopRules r_;
   LoopState state_;
   std::int64_t warmup_start_ns_ = 0;
+  bool upright_wait_noted_ = false;
   std::int64_t fault_start_ns_ = 0;
-  bool fault_from_balancing_ = false;
+  bool fault_may_resume_ = false;
+  bool resume_pending_ = false;
 };
 
 }  // namespace balancer

@@ -17,6 +17,10 @@ struct RtConfig {
   double fall_tilt_rad = 0.8;
   double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
   double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
+  double start_tilt_rad = 0.15;     ///< balancing starts only this close to upright
+  double resume_tilt_rad = 0.2;     ///< a short fault resumes only this close to upright
+  /// Left by a run that did not end cleanly (crash, signal, watchdog): the next start is disarmed.
+  std::string latch_file = "/run/balancer/abnormal-exit";
   /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
   /// --lockstep, on its simulated time; balancerd also needs --sim-time for it.
   std::string clock = "wall";
