@@ -85,7 +85,10 @@ devices:
     right_sign: -1               # mirrored on the other side
     status_timeout_s: 0.1        # no STATUS for 100 ms: the motor's data is stale
     status1_rate_hz: 100         # VESC Tool: CAN status rate 1, STATUS (9)
-    status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer
+    status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer;
+                                 # a reading older than 3 of its periods is stale
+    battery_min_V: 9.0           # each VESC's own reading of the 12 V Li-ion (3S) battery: below
+    battery_max_V: 13.0          # 3.0 V/cell or above 4.33 V/cell is a fault
   imu:
     source_address: 128          # 0x80, the Aceinna default
     rate_priority: 3             # ARI

@@ -77,15 +77,20 @@ struct Rig {
   }
   /// What the devices send, received now: the IMU's two PGNs (if with_imu) and both VESCs'
   /// STATUS and STATUS_5 (12 V).
-  void feed(bool with_imu) {
+  void feed(bool with_imu) { feed(with_imu, {12.0, 12.0}); }
+  /// The same with each VESC's STATUS_5 input voltage (NaN: no STATUS_5 from it).
+  void feed(bool with_imu, std::array<double, 2> input_V) {
     const std::uint8_t sa = c.devices.imu_source_address;
     if (with_imu) {
       ASSERT_TRUE(bus.deliver(j1939::encode_angular_rate(3, sa, {}), now));
       ASSERT_TRUE(bus.deliver(j1939::encode_acceleration(2, sa, {0.0, 0.0, 9.81}), now));
     }
-    for (const std::uint8_t id : {c.devices.left_controller_id, c.devices.right_controller_id}) {
-      ASSERT_TRUE(bus.deliver(vesc::encode_status1(id, {}), now));
-      ASSERT_TRUE(bus.deliver(vesc::encode_status5(id, {0, 12.0}), now));
+    const std::uint8_t ids[2] = {c.devices.left_controller_id, c.devices.right_controller_id};
+    for (int i = 0; i < 2; ++i) {
+      ASSERT_TRUE(bus.deliver(vesc::encode_status1(ids[i], {}), now));
+      if (!std::isnan(input_V[i])) {
+        ASSERT_TRUE(bus.deliver(vesc::encode_status5(ids[i], {0, input_V[i]}), now));
+      }
     }
   }
   /// One period later, one cycle.
@@ -210,6 +215,124 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
       EXPECT_EQ(x.a, kFaultImuStale);
     }
   }
+}
+
+// Each VESC's own battery reading decides its duty, and one that is missing, old or implausible
+// is a fault naming that driver: averaging both once let a silent STATUS_5 halve the voltage
+// and double the loop gain.
+TEST(ControlLoop, EachDriversBatteryReadingIsCheckedAndUsedForItsOwnDuty) {
+  Rig r;
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  (void)r.sent();
+  r.counts = 3000;  // the wheel moved: a command
+  r.feed(true, {12.0, 10.0});
+  r.cycle();
+  const Sent s = r.sent();
+  ASSERT_EQ(s.duties.size(), 2u);
+  ASSERT_NE(s.duties[0], 0.0);
+  // u = duty * V on each side (signs: left +1, right -1 in the shipped file).
+  EXPECT_NEAR(s.duties[0] * 12.0, -s.duties[1] * 10.0, 1e-4) << "the same volts from each";
+  struct Case {
+    std::array<double, 2> volts;
+    std::uint32_t cause;
+  };
+  for (const Case c : {Case{{12.0, 8.9}, kFaultRightBattery}, Case{{13.1, 12.0}, kFaultLeftBattery},
+                       Case{{12.0, std::nan("")}, kFaultRightBattery}}) {
+    Rig q;
+    q.warm_up();
+    ASSERT_EQ(q.loop->state(), LoopState::kBalancing);
+    LogRecord e;
+    while (q.log.pop(e)) {
+    }
+    // A missing STATUS_5 is noticed once the last one is 3 of its periods old (300 ms).
+    for (int i = 0; i < 400 && q.loop->state() == LoopState::kBalancing; ++i) {
+      q.feed(true, c.volts);
+      q.cycle();
+    }
+    EXPECT_EQ(q.loop->state(), LoopState::kFault);
+    bool named = false;
+    while (q.log.pop(e)) named = named || (e.event == LoopEvent::kFault && e.a == c.cause);
+    EXPECT_TRUE(named) << "the fault names the driver";
+  }
+}
+
+// What is ignored is counted, and the count reaches the diagnostics topic, not only the summary.
+TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
+  Rig r(true);
+  for (int i = 0; i < 100; ++i) {
+    r.feed(true);
+    can_frame unknown{};
+    // A VESC STATUS_2 (packet 14) of the left motor: it passes the receive filter, and no
+    // driver here reads it.
+    unknown.can_id = CAN_EFF_FLAG | (14u << 8) | r.c.devices.left_controller_id;
+    unknown.len = 8;
+    ASSERT_TRUE(r.bus.deliver(unknown, r.now));
+    r.cycle();
+  }
+  DiagnosticsSample g, last;
+  bool any = false;
+  while (r.telemetry.diagnostics.pop(g)) {
+    last = g;
+    any = true;
+  }
+  ASSERT_TRUE(any);
+  EXPECT_EQ(last.unknown_frames, last.cycles) << "one per cycle, counted up to the sample";
+  EXPECT_EQ(last.unknown_frames, r.loop->stats().unknown_frames);
+}
+
+// vcan has no bus-off; an error frame on the in-memory bus has the kernel's layout. Bus-off
+// longer than a resume allows is a fault that needs an arm, and no arm starts a bus-off robot.
+TEST(ControlLoop, BusOffIsAFaultThatNeedsAnArm) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  can_frame off{};
+  off.can_id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
+  off.len = CAN_ERR_DLC;
+  ASSERT_TRUE(r.bus.deliver(off, r.now));
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_EQ(r.sent().nonzero, 0);
+  bool named = false;
+  LogRecord e;
+  while (r.log.pop(e)) named = named || (e.event == LoopEvent::kFault && e.a == kFaultCanBusOff);
+  EXPECT_TRUE(named);
+  for (int i = 0; i < 200; ++i) {  // still bus-off: beyond rt.fault_resume_s
+    r.feed(true);
+    r.cycle();
+  }
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
+  for (int i = 0; i < 500; ++i) {
+    r.feed(true);
+    r.cycle();
+    ASSERT_EQ(r.sent().nonzero, 0) << "armed, but the bus is off: no warm-up, no drive";
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kWaiting);
+  can_frame restarted{};
+  restarted.can_id = CAN_ERR_FLAG | CAN_ERR_RESTARTED;
+  restarted.len = CAN_ERR_DLC;
+  ASSERT_TRUE(r.bus.deliver(restarted, r.now));
+  r.warm_up();  // the bus back: the arm given while it was off holds, a warm-up first
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+}
+
+// A receive stamp later than now (a clock that went back) is no fresh device.
+TEST(ControlLoop, AStampFromTheFutureIsStale) {
+  Rig r;
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  const std::uint8_t sa = r.c.devices.imu_source_address;
+  for (int i = 0; i < 20; ++i) {
+    r.feed(false);
+    // The IMU's frames carry a stamp 10 s ahead of the bus's now.
+    ASSERT_TRUE(r.bus.deliver(j1939::encode_angular_rate(3, sa, {}), r.now + 10'000 * kMs));
+    ASSERT_TRUE(
+        r.bus.deliver(j1939::encode_acceleration(2, sa, {0.0, 0.0, 9.81}), r.now + 10'000 * kMs));
+    r.cycle();
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
 }
 
 // A controller whose command is not a number, as a bug or a poisoned estimate would give.

@@ -108,12 +108,16 @@ TEST_F(DdsRoundTrip, Diagnostics) {
   d.bus_load = 0.595;
   d.state_samples_dropped = 11;
   d.log_records_dropped = 13;
+  d.encoder_stuck_replies = 17;
+  d.dds_write_failures = 19;
   const auto r = round_trip(participant, &balancer_msg_dds__Diagnostics__desc, kDiagnosticsTopic,
                             kDiagnosticsQos, d);
   EXPECT_EQ(std::memcmp(&r, &d, sizeof d), 0) << "some field of Diagnostics_ did not survive";
   EXPECT_EQ(r.bus_load, 0.595);
   EXPECT_EQ(r.can_error_level, 2);
   EXPECT_EQ(r.log_records_dropped, 13u);
+  EXPECT_EQ(r.encoder_stuck_replies, 17u);
+  EXPECT_EQ(r.dds_write_failures, 19u);
 }
 
 TEST_F(DdsRoundTrip, EventWithItsBoundedText) {

@@ -206,12 +206,13 @@ class FakeAs5047p final : public SpiDevice {
   std::uint16_t angle = 0;
   int corrupt_frame = -1;  ///< flip a bit of this reply of the next message
   bool fail_transfer = false;
+  int stuck = -1;  ///< MISO stuck: every reply bit reads this (0 or 1)
   std::vector<std::uint16_t> commands;
   bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
     if (fail_transfer) return false;
     for (std::size_t i = 0; i < tx.size(); ++i) {
       commands.push_back(tx[i]);
-      rx[i] = pending_;
+      rx[i] = stuck < 0 ? pending_ : (stuck ? 0xFFFF : 0x0000);
       if (static_cast<int>(i) == corrupt_frame) rx[i] ^= 0x0001;
       const std::uint16_t address = tx[i] & 0x3FFF;
       if (!as5047p::parity_ok(tx[i])) {
@@ -220,6 +221,8 @@ class FakeAs5047p final : public SpiDevice {
       } else if (address == as5047p::kErrfl) {
         pending_ = as5047p::data_reply(error_ ? 0x4 : 0x0, false);  // PARERR
         error_ = false;
+      } else if (address == as5047p::kDiaagc) {
+        pending_ = as5047p::data_reply(as5047p::kDiaagcLf | 0x5A, error_);  // LF, some AGC
       } else {
         pending_ = as5047p::data_reply(angle, error_);
       }
@@ -252,9 +255,9 @@ TEST(As5047pEncoder, UnwrapsOverTurnsBothWays) {
   chip.angle = 16383;  // back through zero
   r = enc.read();
   EXPECT_NEAR(r.angle_rad, 16383 * step, 1e-12);
-  // Each read sent two ANGLECOM commands (the fresh angle is the second reply).
+  // Each read sent ANGLECOM then DIAAGC (the fresh angle is the second reply).
   ASSERT_EQ(chip.commands.size(), 6u);
-  for (const auto c : chip.commands) EXPECT_EQ(c, 0xFFFF);
+  for (std::size_t i = 0; i < 6; ++i) EXPECT_EQ(chip.commands[i], i % 2 == 0 ? 0xFFFF : 0xFFFC);
 }
 
 TEST(As5047pEncoder, BadParityErrorFlagAndFailedTransfersAreCountedNotUsed) {
@@ -278,6 +281,27 @@ TEST(As5047pEncoder, BadParityErrorFlagAndFailedTransfersAreCountedNotUsed) {
   chip.fail_transfer = true;
   EXPECT_FALSE(enc.read().valid);
   EXPECT_EQ(enc.counters().transfer_failures, 1u);
+}
+
+// A disconnected chip: MISO low reads 0x0000 (even parity, EF clear: angle 0 to a parity check),
+// MISO high reads 0xFFFF. Neither is an angle; a real angle of 0 still is.
+TEST(As5047pEncoder, AStuckDataLineIsNotAnAngle) {
+  FakeAs5047p chip;
+  As5047pEncoder enc(chip);
+  chip.angle = 0;
+  ASSERT_TRUE(enc.read().valid);
+  const auto zero = enc.read();
+  ASSERT_TRUE(zero.valid) << "a shaft at count 0 is a real reading";
+  EXPECT_EQ(zero.counts, 0);
+  for (const int level : {0, 1}) {
+    chip.stuck = level;
+    for (int i = 0; i < 5; ++i) EXPECT_FALSE(enc.read().valid) << "stuck " << level;
+  }
+  EXPECT_EQ(enc.counters().stuck_replies, 10u);
+  EXPECT_EQ(enc.counters().parity_errors, 0u);
+  chip.stuck = -1;   // reconnected
+  (void)enc.read();  // its first DIAAGC reply is the stuck line's last word
+  EXPECT_TRUE(enc.read().valid);
 }
 
 // --- spidev message layout (6.3, 6.4) ---

@@ -1,6 +1,7 @@
 // The real SocketCAN path on vcan0 (ctest label "vcan"; run through scripts/with-vcan).
 // Frames are cross-checked with can-utils (cansend, candump), independently of our decoders.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <array>
 #include <atomic>
@@ -10,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 
@@ -37,7 +39,7 @@ TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
   // Only VESC STATUS frames of controller 5.
   SocketCanBus bus(on_vcan0({{CAN_EFF_FLAG | 0x0905, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}}));
   timespec before{};
-  clock_gettime(CLOCK_REALTIME, &before);
+  clock_gettime(CLOCK_MONOTONIC, &before);
   // cansend syntax: 8 hex digits = extended id.
   ASSERT_EQ(std::system("cansend vcan0 00000906#0102030405060708"),
             0);                                             // controller 6: filtered out
@@ -49,9 +51,41 @@ TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
   EXPECT_EQ(rx[0].frame.can_id, CAN_EFF_FLAG | 0x0905u);
   EXPECT_EQ(rx[0].frame.data[3], 0x18);
   const std::int64_t t0 = before.tv_sec * 1000000000LL + before.tv_nsec;
-  EXPECT_GE(rx[0].rx_time_ns, t0);  // a kernel timestamp, after we started
+  EXPECT_GE(rx[0].rx_time_ns, t0);  // the kernel's stamp on CLOCK_MONOTONIC, after we started
   EXPECT_LT(rx[0].rx_time_ns, t0 + 5'000'000'000LL);
   EXPECT_EQ(bus.counters().rx_frames, 1u);
+}
+
+// SocketCAN stamps on CLOCK_REALTIME only; the bus maps its stamps onto CLOCK_MONOTONIC, so a
+// step of the wall clock (NTP, `date -s`) between a frame's arrival and its receive moves no
+// age. Steps the guest's clock back and forward by 10 s (root; only in the guest, where nothing
+// else minds), and puts it back.
+TEST(SocketCanVcan, AStepOfTheWallClockMovesNoStamp) {
+  ASSERT_EQ(getuid(), 0u) << "clock_settime needs root";
+  SocketCanBus bus(on_vcan0({{CAN_EFF_FLAG | 0x0905, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}}));
+  const auto step_wall_clock = [](std::int64_t by_ns) {
+    timespec now{};
+    clock_gettime(CLOCK_REALTIME, &now);
+    const std::int64_t t = now.tv_sec * 1000000000LL + now.tv_nsec + by_ns;
+    const timespec to{t / 1000000000LL, t % 1000000000LL};
+    return clock_settime(CLOCK_REALTIME, &to) == 0;
+  };
+  std::array<RxFrame, 8> rx{};
+  (void)bus.receive(rx);  // the bus's previous receive, the lower bound of the next stamps
+  for (const std::int64_t step : {-10'000'000'000LL, 10'000'000'000LL}) {
+    const std::int64_t before = clock_ns(CLOCK_MONOTONIC);
+    ASSERT_EQ(std::system("cansend vcan0 00000905#FFFFFC18007BFF06"), 0);  // stamped now
+    ASSERT_TRUE(step_wall_clock(step));
+    const std::size_t n = receive_for(bus, rx, std::chrono::milliseconds(500));
+    const std::int64_t after = clock_ns(CLOCK_MONOTONIC);
+    ASSERT_TRUE(step_wall_clock(-step)) << "the clock put back";
+    ASSERT_EQ(n, 1u);
+    EXPECT_GE(rx[0].rx_time_ns, before - 1'000'000'000LL) << "step " << step;
+    EXPECT_LE(rx[0].rx_time_ns, after) << "step " << step << ": never later than now";
+    const std::int64_t age = bus.now_ns() - rx[0].rx_time_ns;
+    EXPECT_GE(age, 0);
+    EXPECT_LT(age, 5'000'000'000LL) << "not the step's 10 s";
+  }
 }
 
 TEST(SocketCanVcan, SentFramesAreSeenByCandump) {

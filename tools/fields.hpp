@@ -59,6 +59,18 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("bus_load", d.bus_load);
   f("state_samples_dropped", d.state_samples_dropped);
   f("log_records_dropped", d.log_records_dropped);
+  f("unknown_frames", d.unknown_frames);
+  f("send_failures", d.send_failures);
+  f("can_rx_errors", d.can_rx_errors);
+  f("can_rx_short", d.can_rx_short);
+  f("can_tx_eagain", d.can_tx_eagain);
+  f("can_tx_errors", d.can_tx_errors);
+  f("encoder_transfer_failures", d.encoder_transfer_failures);
+  f("encoder_error_flags", d.encoder_error_flags);
+  f("encoder_stuck_replies", d.encoder_stuck_replies);
+  f("non_finite_cycles", d.non_finite_cycles);
+  f("commands_rejected", d.commands_rejected);
+  f("dds_write_failures", d.dds_write_failures);
 }
 
 template <typename F>

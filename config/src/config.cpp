@@ -140,6 +140,10 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   d.vesc_status5_hz = m.number("status5_rate_hz", 0.1, 1000.0);
   if (problems.none() && d.motor_status_timeout_s < 2.0 / d.vesc_status1_hz)
     m.fail_key("status_timeout_s", "must be at least two status periods (2 / status1_rate_hz)");
+  d.battery_min_V = m.number("battery_min_V", 1.0, 100.0);
+  d.battery_max_V = m.number("battery_max_V", 1.0, 100.0);
+  if (problems.none() && !(d.battery_min_V < d.battery_max_V))
+    m.fail_key("battery_min_V", "must be below battery_max_V");
   m.finish();
   Section i = s.section("imu");
   d.imu_source_address = static_cast<std::uint8_t>(i.integer("source_address", 0, 253));

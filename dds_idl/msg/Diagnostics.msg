@@ -31,3 +31,15 @@ uint8 can_error_level
 float64 bus_load
 uint64 state_samples_dropped
 uint64 log_records_dropped
+uint64 unknown_frames
+uint64 send_failures
+uint64 can_rx_errors
+uint64 can_rx_short
+uint64 can_tx_eagain
+uint64 can_tx_errors
+uint64 encoder_transfer_failures
+uint64 encoder_error_flags
+uint64 encoder_stuck_replies
+uint64 non_finite_cycles
+uint64 commands_rejected
+uint64 dds_write_failures

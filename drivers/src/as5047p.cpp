@@ -9,22 +9,34 @@ As5047pEncoder::Reading As5047pEncoder::read() noexcept {
   if (clear_error_) {
     // ERRFL read, then NOP-as-angle: the second reply is ERRFL's content (cleared by the read).
     const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kErrfl),
-                                 as5047p::read_command(as5047p::kAngleCom)};
+                                 as5047p::read_command(as5047p::kDiaagc)};
     std::uint16_t rx[2] = {};
     if (spi_.transfer(tx, rx)) {
       const as5047p::Reply r = as5047p::decode(rx[1]);
       if (r.parity_ok) last_errfl_ = r.data;
       clear_error_ = false;
+      diaagc_pending_ = true;
     } else {
       ++counters_.transfer_failures;
+      diaagc_pending_ = false;
     }
     return {};
   }
   const std::uint16_t tx[2] = {as5047p::read_command(as5047p::kAngleCom),
-                               as5047p::read_command(as5047p::kAngleCom)};
+                               as5047p::read_command(as5047p::kDiaagc)};
   std::uint16_t rx[2] = {};
   if (!spi_.transfer(tx, rx)) {
     ++counters_.transfer_failures;
+    diaagc_pending_ = false;  // what the chip holds for the next frame is unknown
+    return {};
+  }
+  // A DIAAGC reply that is a clean word (parity, no EF) without LF: no chip drives the line.
+  const as5047p::Reply diag = as5047p::decode(rx[0]);
+  const bool lf_missing = diaagc_pending_ && diag.parity_ok && !diag.error_flag &&
+                          (diag.data & as5047p::kDiaagcLf) == 0;
+  diaagc_pending_ = true;
+  if (lf_missing || rx[0] == 0xFFFF || rx[1] == 0xFFFF) {
+    ++counters_.stuck_replies;
     return {};
   }
   const as5047p::Reply r = as5047p::decode(rx[1]);

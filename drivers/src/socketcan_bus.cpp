@@ -6,10 +6,13 @@
 #include <sys/ioctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
+
+#include "balancer/drivers/nanoseconds.hpp"
 
 namespace balancer {
 namespace {
@@ -73,6 +76,15 @@ SocketCanBus::~SocketCanBus() {
 std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
   const std::size_t want = out.size() < kMaxBatch ? out.size() : kMaxBatch;
   std::size_t delivered = 0;
+  // The kernel stamps on CLOCK_REALTIME; ages are taken on CLOCK_MONOTONIC (see the header).
+  const std::int64_t realtime_ns = clock_ns(CLOCK_REALTIME);
+  const std::int64_t mono_ns = clock_ns(CLOCK_MONOTONIC);
+  const std::int64_t earliest_ns = last_receive_ns_;
+  last_receive_ns_ = mono_ns;
+  const auto on_monotonic = [&](std::int64_t kernel_ns) {
+    if (kernel_ns == 0) return mono_ns;
+    return std::clamp(kernel_ns - realtime_ns + mono_ns, earliest_ns, mono_ns);
+  };
   while (delivered < want) {
     const std::size_t batch = want - delivered;
     for (std::size_t i = 0; i < batch; ++i) {
@@ -116,7 +128,7 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
       }
       ++counters_.rx_frames;
       load_.add(f);
-      out[delivered++] = {f, stamp_ns};
+      out[delivered++] = {f, on_monotonic(stamp_ns)};
     }
     if (static_cast<std::size_t>(n) < batch) break;  // the queue is empty
   }
@@ -142,9 +154,7 @@ std::uint64_t SocketCanBus::discard_queued() noexcept {
 }
 
 std::int64_t SocketCanBus::now_ns() const noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
+  return clock_ns(CLOCK_MONOTONIC);
 }
 
 bool SocketCanBus::send(const can_frame& f) noexcept {

@@ -14,13 +14,14 @@ bool VescMotor::on_frame(const can_frame& f, std::int64_t rx_time_ns) noexcept {
     status_.speed_erpm = s1->erpm;
     status_.current_A = s1->current_A;
     status_.duty = s1->duty;
+    status_.last_status_ns = rx_time_ns;
   } else if (const auto s5 = vesc::decode_status5(f)) {
     status_.tachometer = s5->tachometer;
     status_.input_V = s5->input_V;
+    status_.last_input_V_ns = rx_time_ns;
   } else {
     return false;  // another packet of this id (our own command echoed, another status)
   }
-  status_.last_status_ns = rx_time_ns;
   ++status_.status_frames;
   return true;
 }

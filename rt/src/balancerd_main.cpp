@@ -306,7 +306,8 @@ int run(const Options& o, spdlog::logger& log) {
   j["encoder"] = {{"reads", ec.reads},
                   {"transfer_failures", ec.transfer_failures},
                   {"parity_errors", ec.parity_errors},
-                  {"error_flags", ec.error_flags}};
+                  {"error_flags", ec.error_flags},
+                  {"stuck_replies", ec.stuck_replies}};
   j["imu"] = {{"rate_frames", imu.counters().rate_frames},
               {"accel_frames", imu.counters().accel_frames},
               {"rejected", imu.counters().rejected}};

@@ -52,7 +52,7 @@ void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
 
 void ControlLoop::send_stop() noexcept {
   out_ = ControlOutput{};
-  duty_ = 0.0;
+  duty_ = {0.0, 0.0};
   if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
   if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
 }
@@ -77,7 +77,8 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   const LoopState state = sm_.state();
   const std::int64_t imu_age = rx_now_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
   std::uint32_t stale = 0;
-  if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 ||
+  // A negative age is a clock that went back, never a fresh device.
+  if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 || imu_age < 0 ||
       imu_age > seconds_to_ns(dc.imu_timeout_s)) {
     if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
@@ -88,15 +89,25 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
       log(mono_ns, LoopEvent::kEncoderStale, encoder_failures_);
     stale |= kFaultEncoderStale;
   }
+  // Bus-off: the controller sends nothing, stops included, until it restarts.
+  if (d_.bus.errors().level == CanErrorState::Level::kBusOff) stale |= kFaultCanBusOff;
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
+  const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
+  const std::int64_t battery_timeout_ns = seconds_to_ns(3.0 / dc.vesc_status5_hz);
   for (int i = 0; i < 2; ++i) {
-    const std::int64_t t = motors[i]->status().last_status_ns;
-    const std::int64_t age = rx_now_ns - t;
-    if (t == 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
+    const MotorStatus& m = motors[i]->status();
+    const std::int64_t age = rx_now_ns - m.last_status_ns;
+    if (m.last_status_ns == 0 || age < 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
       if (!stale_logged_ && state != LoopState::kWaiting)
         log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
       stale |= motor_bits[i];
+    }
+    // Each driver's own battery reading: present, recent and plausible, or no duty from it.
+    const std::int64_t v_age = rx_now_ns - m.last_input_V_ns;
+    if (m.last_input_V_ns == 0 || v_age < 0 || v_age > battery_timeout_ns ||
+        !(m.input_V >= dc.battery_min_V && m.input_V <= dc.battery_max_V)) {
+      stale |= battery_bits[i];
     }
   }
   return stale;
@@ -108,15 +119,14 @@ void ControlLoop::disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept {
 }
 
 double ControlLoop::battery_V() const noexcept {
-  return 0.5 * (d_.left.status().input_V + d_.right.status().input_V);  // the VESCs' STATUS_5
+  return std::min(d_.left.status().input_V, d_.right.status().input_V);  // for the state topic
 }
 
 void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
   if (stats_.cycles == 0) first_cycle_ns_ = last_diagnostics_ns_ = mono_ns;
-  const std::int64_t rx_now = d_.bus.now_ns();
   apply_commands(mono_ns);
-  control(mono_ns, rx_now);
-  if (telemetry_ != nullptr) publish(mono_ns, rx_now);
+  control(mono_ns);
+  if (telemetry_ != nullptr) publish(mono_ns, rx_now_ns_);
 }
 
 void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {
@@ -150,7 +160,7 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
   }
 }
 
-void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
+void ControlLoop::control(std::int64_t mono_ns) noexcept {
   ++stats_.cycles;
   // 1. Everything received since the last cycle.
   std::array<RxFrame, CanBus::kMaxBatch> rx;
@@ -163,6 +173,7 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
     }
     if (n < rx.size()) break;
   }
+  rx_now_ns_ = d_.bus.now_ns();  // after the receive: no stamp is later than it
   if (d_.bus.errors().level != can_level_) {
     can_level_ = d_.bus.errors().level;
     log(mono_ns, LoopEvent::kCanErrorLevel, static_cast<std::int64_t>(can_level_));
@@ -183,7 +194,7 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   }
   // 3. No command from stale data: stop.
   const LoopStateMachine::AfterDevices devices =
-      sm_.devices(stale_devices(mono_ns, rx_now_ns), mono_ns);
+      sm_.devices(stale_devices(mono_ns, rx_now_ns_), mono_ns);
   note(devices.transition, mono_ns);
   if (!devices.estimate) {
     stale_logged_ = sm_.state() != LoopState::kWaiting;
@@ -219,16 +230,17 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
     send_stop();
     return;
   }
-  // 5. Control and command: duty = u / V_battery (the VESCs measure their input voltage).
+  // 5. Control and command: duty = u / V_battery, each VESC's own reading of its input voltage
+  // (checked present, recent and plausible above).
   if (hold_here_) {
     wheel_origin_rad_ = estimate_.wheel_rad;
     hold_here_ = false;
   }
   const ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
       control_input(estimate_, wheel_origin_rad_));
-  const double battery = battery_V();
-  const double duty = battery > 1.0 ? out.voltage_V / battery : 0.0;
-  if (!std::isfinite(duty)) {
+  const std::array<double, 2> duty = {out.voltage_V / d_.left.status().input_V,
+                                      out.voltage_V / d_.right.status().input_V};
+  if (!std::isfinite(duty[0]) || !std::isfinite(duty[1])) {
     ++stats_.non_finite;
     note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
     send_stop();
@@ -236,8 +248,8 @@ void ControlLoop::control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   }
   out_ = out;
   duty_ = duty;
-  const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty));
-  const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty));
+  const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty[0]));
+  const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty[1]));
   stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
   stats_.sensor_to_command.record_ns(d_.bus.now_ns() - d_.imu.rate_time_ns());
   ++stats_.balancing_cycles;
@@ -261,8 +273,8 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
     s.sequence = state_sequence_++;
     s.controller = static_cast<std::uint8_t>(active_);
     s.loop_state = static_cast<std::uint8_t>(sm_.state());
-    s.duty_left = dc.left_sign * duty_;
-    s.duty_right = dc.right_sign * duty_;
+    s.duty_left = dc.left_sign * duty_[0];
+    s.duty_right = dc.right_sign * duty_[1];
     s.current_left_A = d_.left.status().current_A;
     s.current_right_A = d_.right.status().current_A;
     s.battery_V = battery_V();
@@ -307,6 +319,17 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   last_bus_bits_ = bits;
   last_diagnostics_ns_ = mono_ns;
   g.log_records_dropped = stats_.log_dropped;
+  g.unknown_frames = stats_.unknown_frames;
+  g.send_failures = stats_.send_failures;
+  g.can_rx_errors = cc.rx_errors;
+  g.can_rx_short = cc.rx_short;
+  g.can_tx_eagain = cc.tx_eagain;
+  g.can_tx_errors = cc.tx_errors;
+  const As5047pEncoder::Counters& ec = d_.encoder.counters();
+  g.encoder_transfer_failures = ec.transfer_failures;
+  g.encoder_error_flags = ec.error_flags;
+  g.encoder_stuck_replies = ec.stuck_replies;
+  g.non_finite_cycles = stats_.non_finite;
   t.diagnostics.push(g);
 }
 

@@ -20,6 +20,9 @@ std::string fault_causes(std::int64_t bits) {
   add(kFaultLeftMotorStale, "left motor driver stale");
   add(kFaultRightMotorStale, "right motor driver stale");
   add(kFaultNonFinite, "a non-finite estimate or command");
+  add(kFaultLeftBattery, "left driver's battery reading missing or implausible");
+  add(kFaultRightBattery, "right driver's battery reading missing or implausible");
+  add(kFaultCanBusOff, "CAN bus-off");
   return s.empty() ? "unknown" : s;
 }
 

@@ -45,7 +45,8 @@ balancer_msg_dds__State_ to_dds(const StateSample& s) {
   return d;
 }
 
-balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t state_dropped) {
+balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t state_dropped,
+                                      const PublisherCounters& pc) {
   balancer_msg_dds__Diagnostics_ d{};
   d.stamp_ns = g.stamp_ns;
   d.sequence_number = g.sequence;
@@ -73,6 +74,18 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.bus_load = g.bus_load;
   d.state_samples_dropped = state_dropped;
   d.log_records_dropped = g.log_records_dropped;
+  d.unknown_frames = g.unknown_frames;
+  d.send_failures = g.send_failures;
+  d.can_rx_errors = g.can_rx_errors;
+  d.can_rx_short = g.can_rx_short;
+  d.can_tx_eagain = g.can_tx_eagain;
+  d.can_tx_errors = g.can_tx_errors;
+  d.encoder_transfer_failures = g.encoder_transfer_failures;
+  d.encoder_error_flags = g.encoder_error_flags;
+  d.encoder_stuck_replies = g.encoder_stuck_replies;
+  d.non_finite_cycles = g.non_finite_cycles;
+  d.commands_rejected = pc.commands_rejected;
+  d.dds_write_failures = pc.write_failures;
   return d;
 }
 
@@ -200,8 +213,8 @@ bool TelemetryPublisher::drain() noexcept {
   if (n.state_written > 0) state_.flush();
   DiagnosticsSample g;
   while (t_.diagnostics.pop(g)) {
-    ++(diagnostics_.write(to_dds(g, t_.state.dropped())) ? n.diagnostics_written
-                                                         : n.write_failures);
+    ++(diagnostics_.write(to_dds(g, t_.state.dropped(), counters())) ? n.diagnostics_written
+                                                                     : n.write_failures);
   }
   if (n.diagnostics_written > 0) diagnostics_.flush();
   const std::lock_guard lock(counters_mutex_);

@@ -28,7 +28,7 @@ std::uint16_t As5047pModel::exchange(std::uint16_t command, std::uint16_t angle_
   } else if (address == as5047p::kAngleCom || address == 0x3FFE) {
     pending_ = as5047p::data_reply(angle_counts, error_);
   } else if (address == as5047p::kDiaagc) {
-    pending_ = as5047p::data_reply(0x0100 | 0x40, error_);  // LF ready, mid AGC
+    pending_ = as5047p::data_reply(as5047p::kDiaagcLf | 0x40, error_);  // LF ready, mid AGC
   } else {
     pending_ = as5047p::data_reply(0, error_);
   }

@@ -12,6 +12,7 @@ namespace balancer::as5047p {
 inline constexpr std::uint16_t kNop = 0x0000;
 inline constexpr std::uint16_t kErrfl = 0x0001;
 inline constexpr std::uint16_t kDiaagc = 0x3FFC;
+inline constexpr std::uint16_t kDiaagcLf = 0x0100;  ///< DIAAGC bit 8: offset loop finished
 inline constexpr std::uint16_t kAngleCom = 0x3FFF;
 inline constexpr int kCountsPerTurn = 16384;
 
@@ -47,9 +48,13 @@ struct Reply {
 namespace balancer {
 
 /// Motor-shaft angle from an AS5047P, unwrapped over turns.
-/// Each read is one SPI message of two ANGLECOM frames: the reply to the second is the angle
-/// latched at the end of the first, microseconds old. Replies with bad parity or EF are not used
-/// (counted); after EF the error register is read, which clears it.
+/// Each read is one SPI message of two frames, ANGLECOM then DIAAGC: the reply to the second
+/// frame is the angle latched at the end of the first, microseconds old; the reply to the first
+/// is the DIAAGC of the previous read, whose LF bit (offset loop ready) a working chip always
+/// sets. Replies with bad parity or EF are not used (counted); after EF the error register is
+/// read, which clears it. A line stuck low reads 0x0000 everywhere, which would pass parity with
+/// EF clear as angle 0: it fails the LF check instead. A line stuck high (0xFFFF) is rejected
+/// too. Both are counted as stuck replies.
 class As5047pEncoder {
  public:
   explicit As5047pEncoder(SpiDevice& spi) noexcept : spi_(spi) {}
@@ -67,6 +72,7 @@ class As5047pEncoder {
     std::uint64_t transfer_failures = 0;
     std::uint64_t parity_errors = 0;
     std::uint64_t error_flags = 0;
+    std::uint64_t stuck_replies = 0;  ///< no LF in DIAAGC, or 0xFFFF: MISO stuck, not an angle
   };
   [[nodiscard]] const Counters& counters() const noexcept { return counters_; }
   [[nodiscard]] std::uint16_t last_error_register() const noexcept { return last_errfl_; }
@@ -76,6 +82,7 @@ class As5047pEncoder {
   Counters counters_;
   bool have_angle_ = false;
   bool clear_error_ = false;
+  bool diaagc_pending_ = false;  ///< the previous message ended with a DIAAGC read
   std::int64_t turns_ = 0;
   std::uint16_t last_counts_ = 0;
   std::uint16_t last_errfl_ = 0;

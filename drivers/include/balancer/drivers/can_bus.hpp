@@ -74,7 +74,9 @@ class CanBus {
   virtual std::size_t receive(std::span<RxFrame> out) noexcept = 0;
   /// Realtime: never blocks; a full queue is counted, not fatal. Returns whether it was sent.
   virtual bool send(const can_frame& f) noexcept = 0;
-  /// Realtime: now, on the clock of the receive timestamps (SocketCAN: CLOCK_REALTIME).
+  /// Realtime: now, on the clock of the receive timestamps (SocketCAN: CLOCK_MONOTONIC; a
+  /// lockstep run: the simulated time). A receive stamp is never later than the now that follows
+  /// it, so an age that comes out negative is a broken clock, not a fresh device.
   [[nodiscard]] virtual std::int64_t now_ns() const noexcept = 0;
   [[nodiscard]] virtual const CanCounters& counters() const noexcept = 0;
   [[nodiscard]] virtual const CanErrorState& errors() const noexcept = 0;

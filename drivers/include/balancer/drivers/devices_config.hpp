@@ -18,6 +18,8 @@ struct DevicesConfig {
   double motor_status_timeout_s = 0.1;
   double vesc_status1_hz = 100.0;  ///< the rates the VESCs are set to send (VESC Tool)
   double vesc_status5_hz = 10.0;
+  double battery_min_V = 9.0;  ///< a driver's battery reading outside these is a fault
+  double battery_max_V = 13.0;
   // IMU: SAE J1939 ARI + ACCS.
   std::uint8_t imu_source_address = 0x80;
   std::uint8_t imu_rate_priority = 3;

@@ -13,9 +13,12 @@ struct MotorStatus {
   double speed_erpm = 0.0;
   double current_A = 0.0;
   double duty = 0.0;
-  double input_V = 0.0;
+  double input_V = 0.0;  ///< the driver's own battery reading
   std::int64_t tachometer = 0;
-  std::int64_t last_status_ns = 0;  ///< kernel RX time of the newest status frame, 0 = none yet
+  /// Receive time of the newest speed/current/duty status (the driver's fast stream, VESC
+  /// STATUS), 0 = none yet: the motor's freshness. Another status frame does not refresh it.
+  std::int64_t last_status_ns = 0;
+  std::int64_t last_input_V_ns = 0;  ///< receive time of the newest input_V (VESC STATUS_5)
   std::uint64_t status_frames = 0;
 };
 

@@ -31,7 +31,11 @@ class SocketCanBus final : public CanBus {
   SocketCanBus(const SocketCanBus&) = delete;
   SocketCanBus& operator=(const SocketCanBus&) = delete;
 
-  /// Kernel software receive timestamps (SO_TIMESTAMPNS, CLOCK_REALTIME).
+  /// Stamps on CLOCK_MONOTONIC: the kernel's software receive stamp (SO_TIMESTAMPNS, on
+  /// CLOCK_REALTIME, the only clock SocketCAN stamps on) mapped through the two clocks' offset
+  /// read at this call, and bounded by this call's start and the previous call's, between which
+  /// the frame was queued. A step of CLOCK_REALTIME (NTP, an operator's `date -s`) so moves a
+  /// stamp by at most the time between two receives, never by the step.
   std::size_t receive(std::span<RxFrame> out) noexcept override;
   /// Set-up, just before a loop begins: reads and drops everything queued since the socket was
   /// opened (stale for a controller, and too much for the queue if start-up was long), and
@@ -39,7 +43,7 @@ class SocketCanBus final : public CanBus {
   /// other counters and the load describe the loop's own time. Returns the frames dropped.
   std::uint64_t discard_queued() noexcept;
   bool send(const can_frame& f) noexcept override;
-  [[nodiscard]] std::int64_t now_ns() const noexcept override;  ///< CLOCK_REALTIME
+  [[nodiscard]] std::int64_t now_ns() const noexcept override;  ///< CLOCK_MONOTONIC
 
   [[nodiscard]] const CanCounters& counters() const noexcept override { return counters_; }
   [[nodiscard]] const CanErrorState& errors() const noexcept override { return errors_; }
@@ -55,6 +59,7 @@ class SocketCanBus final : public CanBus {
   BusLoadMeter load_;
   std::uint32_t last_drop_count_ = 0;
   bool drops_before_start_pending_ = false;
+  std::int64_t last_receive_ns_ = 0;  ///< CLOCK_MONOTONIC at the previous receive()
   // Buffers of the batched receive, set up once (as candump does).
   std::array<can_frame, kMaxBatch> frames_{};
   std::array<iovec, kMaxBatch> iov_{};

@@ -78,7 +78,7 @@ class ControlLoop {
   [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
 
  private:
-  void control(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
+  void control(std::int64_t mono_ns) noexcept;
   void apply_commands(std::int64_t mono_ns) noexcept;
   void apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept;
   void publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
@@ -100,6 +100,7 @@ class ControlLoop {
   EstimatedState estimate_;
   LoopStateMachine sm_;
   LoopStats stats_;
+  std::int64_t rx_now_ns_ = 0;  ///< the bus's now, read after this cycle's receive
   std::int64_t balancing_start_ns_ = 0;
   // Where the active controller holds the robot: the wheel angle when it took over (balancing
   // began, or a command selected it), so that a switch is bumpless and does not drive the robot
@@ -115,7 +116,7 @@ class ControlLoop {
   std::int64_t last_overrun_log_ns_ = 0;
   // What the motors were last told, for the state sample.
   ControlOutput out_;
-  double duty_ = 0.0;
+  std::array<double, 2> duty_{};  ///< left, right, before the mounting signs
   // Telemetry bookkeeping.
   std::uint64_t state_sequence_ = 0;
   std::uint64_t diagnostics_sequence_ = 0;

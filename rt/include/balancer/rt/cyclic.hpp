@@ -9,15 +9,10 @@
 #include <cerrno>
 #include <cstdint>
 
+#include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/rt/latency_histogram.hpp"
 
 namespace balancer {
-
-inline std::int64_t clock_ns(clockid_t clock) noexcept {
-  timespec ts;
-  clock_gettime(clock, &ts);
-  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
 
 struct CyclicStats {
   LatencyHistogram wake;     ///< wake-up time - deadline

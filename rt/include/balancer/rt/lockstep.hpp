@@ -47,12 +47,12 @@ bool run_lockstep(SimTimeBus& bus, int fd, std::int64_t duration_ns, const std::
       ++waits;
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    const std::int64_t woke = clock_ns(CLOCK_REALTIME);
+    const std::int64_t woke = clock_ns(CLOCK_MONOTONIC);
     s.wake.record_ns(woke - bus.sync_rx_time_ns());
     cycle(t);
     ++s.cycles;
     s.overruns = bus.sync_counters().periods_skipped;
-    s.compute.record_ns(clock_ns(CLOCK_REALTIME) - woke);
+    s.compute.record_ns(clock_ns(CLOCK_MONOTONIC) - woke);
     last_ns = t;
     if (duration_ns > 0 && last_ns - first_ns + period_ns >= duration_ns) break;
   }

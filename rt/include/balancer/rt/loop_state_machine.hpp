@@ -28,7 +28,10 @@ enum FaultCause : std::uint32_t {
   kFaultEncoderStale = 1u << 1,
   kFaultLeftMotorStale = 1u << 2,
   kFaultRightMotorStale = 1u << 3,
-  kFaultNonFinite = 1u << 4,  ///< a NaN or infinity in the estimate or the command
+  kFaultNonFinite = 1u << 4,     ///< a NaN or infinity in the estimate or the command
+  kFaultLeftBattery = 1u << 5,   ///< the left driver's battery reading missing, old or implausible
+  kFaultRightBattery = 1u << 6,  ///< the same, right
+  kFaultCanBusOff = 1u << 7,     ///< the CAN controller went bus-off: nothing reaches the motors
 };
 
 struct LoopRules {

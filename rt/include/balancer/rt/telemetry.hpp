@@ -73,6 +73,11 @@ struct DiagnosticsSample {
   std::uint8_t can_error_level = 0;
   double bus_load = 0.0;
   std::uint64_t log_records_dropped = 0;
+  // Everything dropped or refused, as counted (the publisher fills the last two).
+  std::uint64_t unknown_frames = 0, send_failures = 0;
+  std::uint64_t can_rx_errors = 0, can_rx_short = 0, can_tx_eagain = 0, can_tx_errors = 0;
+  std::uint64_t encoder_transfer_failures = 0, encoder_error_flags = 0, encoder_stuck_replies = 0;
+  std::uint64_t non_finite_cycles = 0;
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).
