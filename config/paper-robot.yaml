@@ -83,7 +83,7 @@ devices:
     right_controller_id: 2
     left_sign: 1                 # +duty drives the robot forward
     right_sign: -1               # mirrored on the other side
-    status_timeout_s: 0.1        # no STATUS for 100 ms: the motor's data is stale
+    status_timeout_s: 0.03       # no STATUS for 3 of its periods (30 ms): stale, stop both motors
     status1_rate_hz: 100         # VESC Tool: CAN status rate 1, STATUS (9)
     status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer;
                                  # a reading older than 3 of its periods is stale
@@ -93,8 +93,8 @@ devices:
     source_address: 128          # 0x80, the Aceinna default
     rate_priority: 3             # ARI
     accel_priority: 2            # ACCS
-    rate_hz: 1000                # both PGNs; an Aceinna at its 100 Hz default also works (held)
-    timeout_s: 0.01              # no ARI for 10 ms: stale, stop the motors
+    rate_hz: 1000                # both PGNs (an Aceinna at its 100 Hz default needs timeout_s >= 0.01)
+    timeout_s: 0.004             # no ARI for 4 ms: stale, stop the motors (stops on the bus within 5 ms)
     forward_sign: 1              # longitudinal (Y) points forward
     up_sign: 1                   # vertical (Z) points up the body
     pitch_rate_sign: 1

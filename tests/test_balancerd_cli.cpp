@@ -67,7 +67,7 @@ TEST(BalancerdCli, EachMistakeIsOneLineNamingItsKeyAndNoDeviceIsOpened) {
   EXPECT_EQ(ok.status, 0) << ok.err;
 
   t = replaced(t, "fall_tilt_rad: 0.8", "fall_tilt_rad: 1e300");
-  t = replaced(t, "timeout_s: 0.01", "timeout_s: .nan");
+  t = replaced(t, "timeout_s: 0.004", "timeout_s: .nan");
   t = replaced(t, "gear_ratio: 18", "gear_ration: 18");
   const std::string bad = write_beside_shipped("check-bad.yaml", t);
   const Output o = run("--check-config " + bad);

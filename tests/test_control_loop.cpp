@@ -161,7 +161,7 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  // IMU silent for 30 ms: stale after the 10 ms timeout, fresh again well within 100 ms.
+  // IMU silent for 30 ms: stale after the 4 ms timeout, fresh again well within 100 ms.
   for (int i = 0; i < 30; ++i) {
     r.feed(false);
     r.cycle();
