@@ -119,7 +119,11 @@ rt:
   fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again
                                  # and upright; any longer fault needs an arm command (or a restart)
   start_tilt_rad: 0.15           # after the warm-up, balancing starts only this close to upright
-  resume_tilt_rad: 0.2           # a short fault resumes only this close to upright
+  resume_tilt_rad: 0.2           # a short fault resumes only this close to upright,
+  resume_settle_s: 0.01          # after every device has been fresh again this long (the
+                                 # estimator catches up, stops meanwhile; the controller restarts)
+  resume_min_balancing_s: 1.0    # and only if balancing had lasted this long: a device that
+                                 # flaps faults for good
   latch_file: /run/balancer/abnormal-exit  # left by a run that did not end cleanly: the next
                                  # start is disarmed until armed (or balancerd --clear-latch)
   clock: wall                    # wall on a robot; simulation only for a lockstep run against

@@ -129,6 +129,11 @@ TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   EXPECT_EQ(r.sent().nonzero, 0);  // only stops while waiting
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  for (int i = 0; i < 1000; ++i) {  // rt.resume_min_balancing_s: the fault below may resume
+    r.feed(true);
+    r.cycle();
+  }
+  (void)r.sent();
   r.counts = 3000;  // a tilt-free robot whose wheel moved: the controller answers
   r.feed(true);
   r.cycle();
@@ -161,16 +166,31 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  for (int i = 0; i < 1000; ++i) {  // rt.resume_min_balancing_s
+    r.feed(true);
+    r.cycle();
+  }
   // IMU silent for 30 ms: stale after the 4 ms timeout, fresh again well within 100 ms.
   for (int i = 0; i < 30; ++i) {
     r.feed(false);
     r.cycle();
   }
   ASSERT_EQ(r.loop->state(), LoopState::kFault);
+  (void)r.sent();
+  for (int i = 0; i < 10; ++i) {  // rt.resume_settle_s of fresh data, stops meanwhile
+    r.feed(true);
+    r.cycle();
+    EXPECT_EQ(r.loop->state(), LoopState::kFault);
+    EXPECT_EQ(r.sent().nonzero, 0);
+  }
   r.feed(true);
   r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
   EXPECT_EQ(r.loop->stats().resumes, 1u);
+  for (int i = 0; i < 1000; ++i) {  // a second of balancing again
+    r.feed(true);
+    r.cycle();
+  }
   // Silent for 300 ms: beyond rt.fault_resume_s. Fresh and upright again for 5 s, the loop
   // still sends only stops: a robot that was picked up does not drive off by itself.
   for (int i = 0; i < 300; ++i) {

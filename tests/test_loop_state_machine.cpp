@@ -19,7 +19,31 @@ LoopRules rules() {
   r.fall_tilt_rad = 0.8;
   r.start_tilt_rad = 0.15;
   r.resume_tilt_rad = 0.2;
+  r.resume_settle_ns = 10 * kMs;
+  r.resume_min_balancing_ns = 1000 * kMs;
   return r;
+}
+
+// Balancing, fresh and upright, from t until t + d; returns t + d.
+std::int64_t balance_for(LoopStateMachine& m, std::int64_t t, std::int64_t d) {
+  for (const std::int64_t end = t + d; t < end; t += kMs) {
+    (void)m.devices(kFresh, t);
+    EXPECT_TRUE(m.estimate(0.0, t).drive);
+  }
+  return t;
+}
+
+// Fresh from t on at `tilt` until the state machine decides; returns what it said last.
+LoopStateMachine::AfterEstimate fresh_until_decided(LoopStateMachine& m, std::int64_t& t,
+                                                    double tilt) {
+  for (int i = 0; i < 1000; ++i, t += kMs) {
+    const auto d = m.devices(kFresh, t);
+    if (!d.estimate) return {false, false, false, d.transition};
+    const auto e = m.estimate(tilt, t);
+    if (e.transition.happened) return e;
+    EXPECT_FALSE(e.drive) << "stops while settling";
+  }
+  return {};
 }
 
 // Fresh devices and an upright robot every cycle from t0 until balancing; returns the time
@@ -101,7 +125,7 @@ TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAfterWhichNothingIsWatched) {
   EXPECT_FALSE(m.armed());
 }
 
-TEST(LoopStateMachine, AShortFaultWhileBalancingResumesOnlyUprightAndInTime) {
+TEST(LoopStateMachine, AShortFaultWhileBalancingResumesOnlyUprightInTimeAndSettled) {
   struct Case {
     std::int64_t gap;
     double tilt;
@@ -111,37 +135,71 @@ TEST(LoopStateMachine, AShortFaultWhileBalancingResumesOnlyUprightAndInTime) {
                        Case{100 * kMs + 1, 0.0, false}, Case{10 * kMs, 0.21, false}}) {
     SCOPED_TRACE(testing::Message() << "gap " << c.gap << " ns, tilt " << c.tilt);
     LoopStateMachine m(rules());
-    const std::int64_t t = to_balancing(m, 0) + kMs;
-    const auto stale = m.devices(kFaultLeftMotorStale, t);
+    const std::int64_t t0 = balance_for(m, to_balancing(m, 0) + kMs, 1000 * kMs);
+    const auto stale = m.devices(kFaultLeftMotorStale, t0);
     EXPECT_FALSE(stale.estimate);
     EXPECT_EQ(stale.transition.event, LoopEvent::kFault);
     EXPECT_EQ(stale.transition.a, kFaultLeftMotorStale) << "the cause";
     EXPECT_EQ(stale.transition.x, 1.0) << "it may resume";
     EXPECT_EQ(m.state(), LoopState::kFault);
     EXPECT_TRUE(m.armed());
-    EXPECT_FALSE(m.devices(kFaultLeftMotorStale, t + c.gap / 2).transition.happened);
-    const auto back = m.devices(kFresh, t + c.gap);
-    const auto e =
-        back.estimate ? m.estimate(c.tilt, t + c.gap) : LoopStateMachine::AfterEstimate{};
-    EXPECT_FALSE(back.reset_estimator);
+    EXPECT_FALSE(m.devices(kFaultLeftMotorStale, t0 + c.gap / 2).transition.happened);
+    std::int64_t t = t0 + c.gap;
+    const auto e = fresh_until_decided(m, t, c.tilt);
     if (c.resumes) {
       EXPECT_EQ(m.state(), LoopState::kBalancing);
+      EXPECT_EQ(t - (t0 + c.gap), 10 * kMs) << "after 10 ms of fresh data, not before";
       EXPECT_TRUE(e.drive) << "drives in the cycle it resumes";
+      EXPECT_TRUE(e.resumed) << "the controller starts over";
+      EXPECT_FALSE(e.take_over) << "the wheel's origin is kept";
       EXPECT_EQ(e.transition.event, LoopEvent::kResumed);
-      EXPECT_EQ(e.transition.a, c.gap / 1000) << "the fault's length in us";
+      EXPECT_EQ(e.transition.a, (t - t0) / 1000) << "the fault's length in us";
     } else {
       EXPECT_EQ(m.state(), LoopState::kFault);
       EXPECT_FALSE(e.drive);
       EXPECT_FALSE(m.armed()) << "only an arm brings it back";
-      const LoopTransition latched = back.estimate ? e.transition : back.transition;
-      EXPECT_EQ(latched.event, LoopEvent::kFaultLatched);
+      EXPECT_EQ(e.transition.event, LoopEvent::kFaultLatched);
     }
   }
 }
 
+// A device that flaps (fresh, stale, fresh, ...) cannot resume balancing again and again: a
+// resume needs a second of balancing before the fault, and stale data while settling starts the
+// settling over.
+TEST(LoopStateMachine, AFlappingDeviceFaultsForGood) {
+  LoopStateMachine m(rules());
+  std::int64_t t = balance_for(m, to_balancing(m, 0) + kMs, 1000 * kMs);
+  (void)m.devices(kFaultImuStale, t);
+  t += 20 * kMs;
+  auto e = fresh_until_decided(m, t, 0.0);
+  ASSERT_EQ(e.transition.event, LoopEvent::kResumed);
+  t = balance_for(m, t + kMs, 50 * kMs);  // 50 ms of balancing, then stale again
+  const auto again = m.devices(kFaultImuStale, t);
+  EXPECT_EQ(again.transition.x, 0.0) << "too soon after the last resume: it may not resume";
+  EXPECT_FALSE(m.armed());
+
+  LoopStateMachine n(rules());
+  t = balance_for(n, to_balancing(n, 0) + kMs, 1000 * kMs);
+  const std::int64_t fault = t;
+  (void)n.devices(kFaultImuStale, t);
+  for (int i = 0; i < 20; ++i) {  // fresh for 5 ms, stale for 1 ms, ...: never settles
+    for (int k = 0; k < 5; ++k, t += kMs) {
+      ASSERT_TRUE(n.devices(kFresh, t).estimate || !n.armed());
+      if (!n.armed()) break;
+      ASSERT_FALSE(n.estimate(0.0, t).drive);
+    }
+    if (!n.armed()) break;
+    (void)n.devices(kFaultImuStale, t);
+    t += kMs;
+  }
+  EXPECT_EQ(n.state(), LoopState::kFault);
+  EXPECT_FALSE(n.armed()) << "latched once the resume window closed";
+  EXPECT_LE(t - fault, 110 * kMs);
+}
+
 TEST(LoopStateMachine, ALongFaultNeverResumesByItselfEvenWhenFreshAndUpright) {
   LoopStateMachine m(rules());
-  std::int64_t t = to_balancing(m, 0) + kMs;
+  std::int64_t t = balance_for(m, to_balancing(m, 0) + kMs, 1000 * kMs);
   (void)m.devices(kFaultImuStale, t);
   const auto latched = m.devices(kFaultImuStale, t + 101 * kMs);
   EXPECT_EQ(latched.transition.event, LoopEvent::kFaultLatched) << "as the window closes";

@@ -186,6 +186,8 @@ RtConfig read_rt(Section s, const Problems& problems) {
   r.fault_resume_s = s.number("fault_resume_s", 0.0, 1.0);
   r.start_tilt_rad = s.number("start_tilt_rad", 0.01, 0.5);
   r.resume_tilt_rad = s.number("resume_tilt_rad", 0.01, 0.5);
+  r.resume_settle_s = s.number("resume_settle_s", 0.0, 0.1);
+  r.resume_min_balancing_s = s.number("resume_min_balancing_s", 0.0, 60.0);
   if (problems.none() && r.start_tilt_rad >= r.fall_tilt_rad)
     s.fail_key("start_tilt_rad", "must be below fall_tilt_rad");
   if (problems.none() && r.resume_tilt_rad >= r.fall_tilt_rad)

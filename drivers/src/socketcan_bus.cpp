@@ -79,8 +79,7 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
   // The kernel stamps on CLOCK_REALTIME; ages are taken on CLOCK_MONOTONIC (see the header).
   const std::int64_t realtime_ns = clock_ns(CLOCK_REALTIME);
   const std::int64_t mono_ns = clock_ns(CLOCK_MONOTONIC);
-  const std::int64_t earliest_ns = last_receive_ns_;
-  last_receive_ns_ = mono_ns;
+  const std::int64_t earliest_ns = drained_ns_;
   const auto on_monotonic = [&](std::int64_t kernel_ns) {
     if (kernel_ns == 0) return mono_ns;
     return std::clamp(kernel_ns - realtime_ns + mono_ns, earliest_ns, mono_ns);
@@ -96,6 +95,7 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         ::recvmmsg(fd_, msgs_.data(), static_cast<unsigned>(batch), MSG_DONTWAIT, nullptr);
     if (n < 0) {
       if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) ++counters_.rx_errors;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) drained_ns_ = mono_ns;
       break;
     }
     for (int i = 0; i < n; ++i) {
@@ -130,7 +130,10 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
       load_.add(f);
       out[delivered++] = {f, on_monotonic(stamp_ns)};
     }
-    if (static_cast<std::size_t>(n) < batch) break;  // the queue is empty
+    if (static_cast<std::size_t>(n) < batch) {  // the queue is empty
+      drained_ns_ = mono_ns;
+      break;
+    }
   }
   return delivered;
 }

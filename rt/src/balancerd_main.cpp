@@ -242,7 +242,6 @@ int run(const Options& o, spdlog::logger& log) {
         [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
     loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
   }
-  latch.release();  // a clean end: the stop commands are on the bus
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
   log_thread.reset();  // the last records, also to the event topic
@@ -317,6 +316,7 @@ int run(const Options& o, spdlog::logger& log) {
     if (!out) throw std::runtime_error(o.stats_json + ": cannot write the stats file");
     out << j.dump(2) << '\n';
   }
+  latch.release();  // a clean end, the last thing before exit 0: stops sent, summary written
   return 0;
 }
 

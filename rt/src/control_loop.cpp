@@ -33,6 +33,7 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       estimator_(c.estimation),
       sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
                     c.rt.fall_tilt_rad, c.rt.start_tilt_rad, c.rt.resume_tilt_rad,
+                    seconds_to_ns(c.rt.resume_settle_s), seconds_to_ns(c.rt.resume_min_balancing_s),
                     c.telemetry.start_armed}) {
   for (const ControllerKind k : kAllControllers) {
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
@@ -221,6 +222,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
 
   const LoopStateMachine::AfterEstimate step = sm_.estimate(estimate_.tilt_rad, mono_ns);
   note(step.transition, mono_ns);
+  if (step.resumed) controllers_[static_cast<std::size_t>(active_)]->reset();
   if (step.take_over) {
     balancing_start_ns_ = mono_ns;
     controllers_[static_cast<std::size_t>(active_)]->reset();

@@ -13,7 +13,9 @@ namespace balancer {
 
 ExitLatch::ExitLatch(std::string path) : path_(std::move(path)) {
   std::error_code ec;
-  was_left_ = std::filesystem::exists(path_, ec);
+  // An error (no permission to look, say) counts as a latch left: fail safe, start disarmed.
+  was_left_ = std::filesystem::exists(path_, ec) || ec;
+  ec.clear();
   const std::filesystem::path dir = std::filesystem::path(path_).parent_path();
   std::filesystem::create_directories(dir, ec);
   if (ec) {

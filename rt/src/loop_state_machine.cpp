@@ -76,11 +76,13 @@ LoopStateMachine::AfterDevices LoopStateMachine::devices(std::uint32_t stale,
   const bool window_open = now_ns - fault_start_ns_ <= r_.fault_resume_ns;
   if (stale != 0) {  // no command from stale data
     if (state_ == LoopState::kBalancing) {
-      out.transition = enter_fault(stale, true, now_ns);
+      const bool may_resume = now_ns - balancing_since_ns_ >= r_.resume_min_balancing_ns;
+      out.transition = enter_fault(stale, may_resume, now_ns);
     } else if (state_ == LoopState::kWarmup) {
       out.transition = enter_fault(stale, false, now_ns);
-    } else if (state_ == LoopState::kFault && !window_open) {
-      out.transition = latch(0.0, now_ns);  // stale for longer than a resume allows
+    } else if (state_ == LoopState::kFault) {
+      resume_pending_ = false;  // stale again while settling: the settling starts over
+      if (!window_open) out.transition = latch(0.0, now_ns);  // longer than a resume allows
     }
     return out;
   }
@@ -90,12 +92,13 @@ LoopStateMachine::AfterDevices LoopStateMachine::devices(std::uint32_t stale,
     upright_wait_noted_ = false;
     out.reset_estimator = true;
     out.transition = {true, LoopEvent::kSensorsFresh, 0, 0.0};
-  } else if (state_ == LoopState::kFault) {
+  } else if (state_ == LoopState::kFault && !resume_pending_) {
     if (!window_open) {
       out.transition = latch(0.0, now_ns);
       return out;
     }
-    resume_pending_ = true;  // estimate() decides on the tilt
+    resume_pending_ = true;  // fresh in time: settle, then estimate() decides on the tilt
+    fresh_since_ns_ = now_ns;
   }
   out.estimate = true;
   return out;
@@ -114,6 +117,7 @@ LoopStateMachine::AfterEstimate LoopStateMachine::estimate(double tilt_rad,
     if (now_ns - warmup_start_ns_ < r_.warmup_ns) return out;
     if (tilt <= r_.start_tilt_rad) {
       state_ = LoopState::kBalancing;
+      balancing_since_ns_ = now_ns;
       out.take_over = true;
       out.transition = {true, LoopEvent::kBalancing, 0, tilt_rad};
     } else if (!upright_wait_noted_) {
@@ -127,9 +131,12 @@ LoopStateMachine::AfterEstimate LoopStateMachine::estimate(double tilt_rad,
       out.transition = latch(tilt_rad, now_ns);
       return out;
     }
+    if (now_ns - fresh_since_ns_ < r_.resume_settle_ns) return out;  // stops meanwhile
     resume_pending_ = false;
     state_ = LoopState::kBalancing;
+    balancing_since_ns_ = now_ns;
     out.drive = true;
+    out.resumed = true;
     out.transition = {true, LoopEvent::kResumed, (now_ns - fault_start_ns_) / 1000, tilt_rad};
     return out;
   }

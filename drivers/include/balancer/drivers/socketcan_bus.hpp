@@ -33,9 +33,10 @@ class SocketCanBus final : public CanBus {
 
   /// Stamps on CLOCK_MONOTONIC: the kernel's software receive stamp (SO_TIMESTAMPNS, on
   /// CLOCK_REALTIME, the only clock SocketCAN stamps on) mapped through the two clocks' offset
-  /// read at this call, and bounded by this call's start and the previous call's, between which
-  /// the frame was queued. A step of CLOCK_REALTIME (NTP, an operator's `date -s`) so moves a
-  /// stamp by at most the time between two receives, never by the step.
+  /// read at this call, and bounded by this call's start and the start of the last call that
+  /// emptied the queue, between which the frame was queued. A step of CLOCK_REALTIME (NTP, an
+  /// operator's `date -s`) so moves a stamp by at most the time between two receives, never by the
+  /// step.
   std::size_t receive(std::span<RxFrame> out) noexcept override;
   /// Set-up, just before a loop begins: reads and drops everything queued since the socket was
   /// opened (stale for a controller, and too much for the queue if start-up was long), and
@@ -59,7 +60,8 @@ class SocketCanBus final : public CanBus {
   BusLoadMeter load_;
   std::uint32_t last_drop_count_ = 0;
   bool drops_before_start_pending_ = false;
-  std::int64_t last_receive_ns_ = 0;  ///< CLOCK_MONOTONIC at the previous receive()
+  std::int64_t drained_ns_ = 0;  ///< CLOCK_MONOTONIC at the start of the last receive() that
+                                 ///< emptied the queue: every frame after it was queued later
   // Buffers of the batched receive, set up once (as candump does).
   std::array<can_frame, kMaxBatch> frames_{};
   std::array<iovec, kMaxBatch> iov_{};

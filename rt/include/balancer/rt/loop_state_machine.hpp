@@ -35,11 +35,13 @@ enum FaultCause : std::uint32_t {
 };
 
 struct LoopRules {
-  std::int64_t warmup_ns = 1000000000;       ///< rt.estimator_warmup_s
-  std::int64_t fault_resume_ns = 100000000;  ///< rt.fault_resume_s
-  double fall_tilt_rad = 0.8;                ///< rt.fall_tilt_rad
-  double start_tilt_rad = 0.15;              ///< rt.start_tilt_rad
-  double resume_tilt_rad = 0.2;              ///< rt.resume_tilt_rad
+  std::int64_t warmup_ns = 1000000000;                ///< rt.estimator_warmup_s
+  std::int64_t fault_resume_ns = 100000000;           ///< rt.fault_resume_s
+  double fall_tilt_rad = 0.8;                         ///< rt.fall_tilt_rad
+  double start_tilt_rad = 0.15;                       ///< rt.start_tilt_rad
+  double resume_tilt_rad = 0.2;                       ///< rt.resume_tilt_rad
+  std::int64_t resume_settle_ns = 10000000;           ///< rt.resume_settle_s: fresh this long first
+  std::int64_t resume_min_balancing_ns = 1000000000;  ///< rt.resume_min_balancing_s
   bool start_armed = true;  ///< telemetry.commands.start_armed, and no abnormal last exit
 };
 
@@ -54,8 +56,11 @@ struct LoopTransition {
 /// The rules (every state but balancing sends stop commands; the loop sends what it is told):
 /// - Balancing starts only from an arm (or the start), after every device has been fresh for the
 ///   warm-up, and only while the robot is upright within start_tilt_rad.
-/// - A stale device while balancing is a fault that resumes by itself only if every device is
-///   fresh again within fault_resume_s and the tilt is then within resume_tilt_rad. Any other
+/// - A stale device while balancing is a fault that resumes by itself only if balancing had
+///   lasted resume_min_balancing_ns (a flapping device cannot resume again and again), every
+///   device is fresh again within fault_resume_s and stays fresh for resume_settle_ns (the
+///   estimator runs meanwhile, the motors get stops), and the tilt is then within
+///   resume_tilt_rad; the controller starts over, the wheel's origin is kept. Any other
 ///   fault (stale during the warm-up, too long, too tilted, non-finite numbers) and a fall stay
 ///   until an arm command; a restart of balancerd is the other way back.
 class LoopStateMachine {
@@ -81,6 +86,7 @@ class LoopStateMachine {
   struct AfterEstimate {
     bool drive = false;      ///< the controller's command goes to the motors (else stop)
     bool take_over = false;  ///< balancing begins: reset the controller, hold the robot here
+    bool resumed = false;    ///< balancing resumes: reset the controller, keep the wheel origin
     LoopTransition transition;
   };
   AfterEstimate estimate(double tilt_rad, std::int64_t now_ns) noexcept;
@@ -102,9 +108,11 @@ class LoopStateMachine {
   LoopState state_;
   std::int64_t warmup_start_ns_ = 0;
   bool upright_wait_noted_ = false;
+  std::int64_t balancing_since_ns_ = 0;
   std::int64_t fault_start_ns_ = 0;
   bool fault_may_resume_ = false;
-  bool resume_pending_ = false;
+  bool resume_pending_ = false;  ///< fresh again within the window, settling
+  std::int64_t fresh_since_ns_ = 0;
 };
 
 }  // namespace balancer

@@ -19,6 +19,8 @@ struct RtConfig {
   double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up
   double start_tilt_rad = 0.15;     ///< balancing starts only this close to upright
   double resume_tilt_rad = 0.2;     ///< a short fault resumes only this close to upright
+  double resume_settle_s = 0.01;    ///< ... and after every device has been fresh this long
+  double resume_min_balancing_s = 1.0;  ///< ... and only after balancing had lasted this long
   /// Left by a run that did not end cleanly (crash, signal, watchdog): the next start is disarmed.
   std::string latch_file = "/run/balancer/abnormal-exit";
   /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
