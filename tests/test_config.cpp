@@ -33,31 +33,26 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 }
 
 // The problems of a load, one per line ("no error" if it loaded).
-std::string robot_error(const std::string& text) {
+template <typename Load>
+std::string error_of(Load&& load) {
   try {
-    (void)parse_config(text, kRobotFile);
+    load();
   } catch (const ConfigError& e) {
     return e.what();
   }
   return "no error";
+}
+
+std::string robot_error(const std::string& text) {
+  return error_of([&] { (void)parse_config(text, kRobotFile); });
 }
 
 std::string simulation_error(const std::string& text) {
-  try {
-    (void)parse_simulation(load_config(kRobotFile), text, kSimulationFile);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "no error";
+  return error_of([&] { (void)parse_simulation(load_config(kRobotFile), text, kSimulationFile); });
 }
 
 std::string ball_screw_error(const std::string& text) {
-  try {
-    (void)parse_ball_screw(text, kBallScrewFile);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "no error";
+  return error_of([&] { (void)parse_ball_screw(text, kBallScrewFile); });
 }
 
 TEST(Config, PaperRobotLoadsWithTheDocumentedReinterpretations) {

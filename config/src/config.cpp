@@ -135,7 +135,7 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
     m.fail_key("right_controller_id", "must differ from left_controller_id");
   d.left_sign = m.sign("left_sign");
   d.right_sign = m.sign("right_sign");
-  d.motor_status_timeout_s = m.number("status_timeout_s", 1e-3, 1.0);
+  d.motor_status_timeout_s = m.number("status_timeout_s", 1e-3, 0.5);
   d.vesc_status1_hz = m.number("status1_rate_hz", 1.0, 1000.0);
   d.vesc_status5_hz = m.number("status5_rate_hz", 0.1, 1000.0);
   if (problems.none() && d.motor_status_timeout_s < 2.0 / d.vesc_status1_hz)
@@ -149,8 +149,8 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   d.imu_source_address = static_cast<std::uint8_t>(i.integer("source_address", 0, 253));
   d.imu_rate_priority = static_cast<std::uint8_t>(i.integer("rate_priority", 0, 7));
   d.imu_accel_priority = static_cast<std::uint8_t>(i.integer("accel_priority", 0, 7));
-  d.imu_rate_hz = i.number("rate_hz", 1.0, 1000.0);
-  d.imu_timeout_s = i.number("timeout_s", 1e-3, 1.0);
+  d.imu_rate_hz = i.number("rate_hz", 1.0, 2000.0);
+  d.imu_timeout_s = i.number("timeout_s", 1e-3, 0.1);
   if (problems.none() && d.imu_timeout_s < 1.0 / d.imu_rate_hz)
     i.fail_key("timeout_s", "must be at least one IMU period (1 / rate_hz)");
   d.imu_forward_sign = i.sign("forward_sign");
@@ -166,7 +166,7 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
     e.fail_key("spi_bits_per_word", "must be 8 or 16");
   d.spi_socket_path = absolute_path(e, "socket_path", 107);
   d.encoder_sign = e.sign("sign");
-  d.encoder_max_failures = static_cast<int>(e.integer("max_consecutive_failures", 1, 1000));
+  d.encoder_max_failures = static_cast<int>(e.integer("max_consecutive_failures", 1, 100));
   e.finish();
   s.finish();
   return d;
@@ -183,9 +183,9 @@ RtConfig read_rt(Section s, const Problems& problems) {
   r.controller = s.choice("controller", {"lqr", "pid", "switching", "weighted"});
   r.fall_tilt_rad = s.number("fall_tilt_rad", 0.05, 1.5);
   r.estimator_warmup_s = s.number("estimator_warmup_s", 0.0, 60.0);
-  r.fault_resume_s = s.number("fault_resume_s", 0.0, 1.0);
-  r.start_tilt_rad = s.number("start_tilt_rad", 0.01, 0.5);
-  r.resume_tilt_rad = s.number("resume_tilt_rad", 0.01, 0.5);
+  r.fault_resume_s = s.number("fault_resume_s", 0.0, 0.5);
+  r.start_tilt_rad = s.number("start_tilt_rad", 0.01, 0.35);  // 20 deg
+  r.resume_tilt_rad = s.number("resume_tilt_rad", 0.01, 0.35);
   r.resume_settle_s = s.number("resume_settle_s", 0.0, 0.1);
   r.resume_min_balancing_s = s.number("resume_min_balancing_s", 0.0, 60.0);
   if (problems.none() && r.start_tilt_rad >= r.fall_tilt_rad)
