@@ -99,6 +99,13 @@ struct Rig {
     bus.set_now(now);
     loop->cycle(now);
   }
+  /// n cycles, every device fresh, the robot still.
+  void run(int n) {
+    for (int i = 0; i < n; ++i) {
+      feed(true);
+      cycle();
+    }
+  }
   void warm_up() {
     for (int i = 0; i < 150 && loop->state() != LoopState::kBalancing; ++i) {
       feed(true);
@@ -129,10 +136,7 @@ TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
   EXPECT_EQ(r.sent().nonzero, 0);  // only stops while waiting
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  for (int i = 0; i < 1000; ++i) {  // rt.resume_min_balancing_s: the fault below may resume
-    r.feed(true);
-    r.cycle();
-  }
+  r.run(1000);  // rt.resume_min_balancing_s: the fault below may resume
   (void)r.sent();
   r.counts = 3000;  // a tilt-free robot whose wheel moved: the controller answers
   r.feed(true);
@@ -166,10 +170,7 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
   Rig r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
-  for (int i = 0; i < 1000; ++i) {  // rt.resume_min_balancing_s
-    r.feed(true);
-    r.cycle();
-  }
+  r.run(1000);  // rt.resume_min_balancing_s
   // IMU silent for 30 ms: stale after the 4 ms timeout, fresh again well within 100 ms.
   for (int i = 0; i < 30; ++i) {
     r.feed(false);
@@ -187,10 +188,7 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
   r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
   EXPECT_EQ(r.loop->stats().resumes, 1u);
-  for (int i = 0; i < 1000; ++i) {  // a second of balancing again
-    r.feed(true);
-    r.cycle();
-  }
+  r.run(1000);  // a second of balancing again
   // Silent for 300 ms: beyond rt.fault_resume_s. Fresh and upright again for 5 s, the loop
   // still sends only stops: a robot that was picked up does not drive off by itself.
   for (int i = 0; i < 300; ++i) {
@@ -319,10 +317,7 @@ TEST(ControlLoop, BusOffIsAFaultThatNeedsAnArm) {
   LogRecord e;
   while (r.log.pop(e)) named = named || (e.event == LoopEvent::kFault && e.a == kFaultCanBusOff);
   EXPECT_TRUE(named);
-  for (int i = 0; i < 200; ++i) {  // still bus-off: beyond rt.fault_resume_s
-    r.feed(true);
-    r.cycle();
-  }
+  r.run(200);  // still bus-off: beyond rt.fault_resume_s
   ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
   for (int i = 0; i < 500; ++i) {
     r.feed(true);

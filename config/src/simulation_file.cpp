@@ -84,11 +84,12 @@ SimulationSetup read(const Config& robot, const YAML::Node& root, const std::str
   return c;
 }
 
-}  // namespace
-
+// `simulation.yaml` in the folder of the robot's file.
 std::string default_simulation_file(const std::string& robot_file) {
   return (std::filesystem::path(robot_file).parent_path() / "simulation.yaml").string();
 }
+
+}  // namespace
 
 SimulationSetup parse_simulation(const Config& robot, const std::string& yaml_text,
                                  const std::string& source) {
@@ -98,11 +99,13 @@ SimulationSetup parse_simulation(const Config& robot, const std::string& yaml_te
 SimulationSetup load_simulation(const std::vector<std::string>& robot_files,
                                 const std::string& simulation_file) {
   const Config robot = load_config(robot_files);
-  return read(robot, yaml_section::load_yaml(simulation_file, "simulation"), simulation_file);
+  const std::string path =
+      simulation_file.empty() ? default_simulation_file(robot_files.front()) : simulation_file;
+  return read(robot, yaml_section::load_yaml(path, "simulation"), path);
 }
 
 SimulationSetup load_simulation(const std::string& robot_file) {
-  return load_simulation({robot_file}, default_simulation_file(robot_file));
+  return load_simulation({robot_file}, "");
 }
 
 namespace {

@@ -145,9 +145,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*lqr) return cmd_lqr(balancer::load_config(config_path), lqr_json);
-    const SimulationSetup c = balancer::load_simulation(
-        {config_path},
-        sim_config_path.empty() ? balancer::default_simulation_file(config_path) : sim_config_path);
+    const SimulationSetup c = balancer::load_simulation({config_path}, sim_config_path);
     if (*results) {
       std::cout << balancer::results_markdown(c);
       return 0;

@@ -39,6 +39,9 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
   }
+  imu_timeout_ns_ = seconds_to_ns(c.devices.imu_timeout_s);
+  status_timeout_ns_ = seconds_to_ns(c.devices.motor_status_timeout_s);
+  battery_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status5_hz);
 }
 
 void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
@@ -56,6 +59,12 @@ void ControlLoop::send_stop() noexcept {
   duty_ = {0.0, 0.0};
   if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
   if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
+}
+
+void ControlLoop::stop_non_finite(std::int64_t mono_ns) noexcept {
+  ++stats_.non_finite;
+  note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
+  send_stop();
 }
 
 void ControlLoop::stop(std::int64_t mono_ns) noexcept {
@@ -80,7 +89,7 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   std::uint32_t stale = 0;
   // A negative age is a clock that went back, never a fresh device.
   if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 || imu_age < 0 ||
-      imu_age > seconds_to_ns(dc.imu_timeout_s)) {
+      imu_age > imu_timeout_ns_) {
     if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
     stale |= kFaultImuStale;
@@ -95,18 +104,17 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
-  const std::int64_t battery_timeout_ns = seconds_to_ns(3.0 / dc.vesc_status5_hz);
   for (int i = 0; i < 2; ++i) {
     const MotorStatus& m = motors[i]->status();
     const std::int64_t age = rx_now_ns - m.last_status_ns;
-    if (m.last_status_ns == 0 || age < 0 || age > seconds_to_ns(dc.motor_status_timeout_s)) {
+    if (m.last_status_ns == 0 || age < 0 || age > status_timeout_ns_) {
       if (!stale_logged_ && state != LoopState::kWaiting)
         log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
       stale |= motor_bits[i];
     }
     // Each driver's own battery reading: present, recent and plausible, or no duty from it.
     const std::int64_t v_age = rx_now_ns - m.last_input_V_ns;
-    if (m.last_input_V_ns == 0 || v_age < 0 || v_age > battery_timeout_ns ||
+    if (m.last_input_V_ns == 0 || v_age < 0 || v_age > battery_timeout_ns_ ||
         !(m.input_V >= dc.battery_min_V && m.input_V <= dc.battery_max_V)) {
       stale |= battery_bits[i];
     }
@@ -214,9 +222,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   m.motor_angle_rad = motor_angle_rad_;
   estimate_ = estimator_.update(m);
   if (!finite(estimate_)) {  // a NaN or infinity never reaches a frame, nor the controller
-    ++stats_.non_finite;
-    note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
-    send_stop();
+    stop_non_finite(mono_ns);
     return;
   }
 
@@ -243,9 +249,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   const std::array<double, 2> duty = {out.voltage_V / d_.left.status().input_V,
                                       out.voltage_V / d_.right.status().input_V};
   if (!std::isfinite(duty[0]) || !std::isfinite(duty[1])) {
-    ++stats_.non_finite;
-    note(sm_.fault(kFaultNonFinite, mono_ns), mono_ns);
-    send_stop();
+    stop_non_finite(mono_ns);
     return;
   }
   out_ = out;

@@ -313,9 +313,7 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
 }
 
 int run(const Options& o, spdlog::logger& log) {
-  const balancer::SimulationSetup c = balancer::load_simulation(
-      {o.config},
-      o.sim_config.empty() ? balancer::default_simulation_file(o.config) : o.sim_config);
+  const balancer::SimulationSetup c = balancer::load_simulation({o.config}, o.sim_config);
   const balancer::DevicesConfig& dc = c.devices;
   const std::string iface = o.can.empty() ? dc.can_interface : o.can;
   const std::string socket_path = o.spi_socket.empty() ? dc.spi_socket_path : o.spi_socket;

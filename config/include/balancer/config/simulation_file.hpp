@@ -22,14 +22,12 @@ struct SimulationSetup : Config {
   SimulationConfig simulation;
 };
 
-/// `simulation.yaml` in the folder of the robot's file.
-[[nodiscard]] std::string default_simulation_file(const std::string& robot_file);
-
-/// Set-up. The robot's file(s) as load_config reads them, then the simulation file; throws
-/// ConfigError naming the file and every key that is wrong.
+/// Set-up. The robot's file(s) as load_config reads them, then the simulation file ("":
+/// `simulation.yaml` in the folder of the first robot file); throws ConfigError naming the file
+/// and every key that is wrong.
 [[nodiscard]] SimulationSetup load_simulation(const std::vector<std::string>& robot_files,
                                               const std::string& simulation_file);
-/// With the default simulation file of the first robot file.
+/// One robot file and its default simulation file.
 [[nodiscard]] SimulationSetup load_simulation(const std::string& robot_file);
 /// The simulation file's text over an already read robot file (tests).
 [[nodiscard]] SimulationSetup parse_simulation(const Config& robot, const std::string& yaml_text,

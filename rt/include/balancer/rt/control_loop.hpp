@@ -88,6 +88,8 @@ class ControlLoop {
   /// FaultCause bits of the devices that are stale now.
   std::uint32_t stale_devices(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
   void send_stop() noexcept;
+  /// A NaN or infinity in the estimate or the command: a fault only an arm clears, and stops.
+  void stop_non_finite(std::int64_t mono_ns) noexcept;
 
   const Config& c_;
   LoopDevices d_;
@@ -101,6 +103,10 @@ class ControlLoop {
   LoopStateMachine sm_;
   LoopStats stats_;
   std::int64_t rx_now_ns_ = 0;  ///< the bus's now, read after this cycle's receive
+  // Freshness limits from the devices section, in the loop's nanoseconds (set-up).
+  std::int64_t imu_timeout_ns_ = 0;
+  std::int64_t status_timeout_ns_ = 0;
+  std::int64_t battery_timeout_ns_ = 0;  ///< 3 STATUS_5 periods
   std::int64_t balancing_start_ns_ = 0;
   // Where the active controller holds the robot: the wheel angle when it took over (balancing
   // began, or a command selected it), so that a switch is bumpless and does not drive the robot
