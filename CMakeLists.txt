@@ -17,6 +17,17 @@ if(BALANCER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+option(BALANCER_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
+if(BALANCER_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "BALANCER_FUZZ needs clang: CC=clang CXX=clang++ (scripts/fuzz does it)")
+  endif()
+  # Whole-program, as with BALANCER_SANITIZE: coverage feedback and the checks must reach the
+  # product code. Only the fuzz targets themselves link libFuzzer's main (fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow
+                      -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow)
+endif()
 
 # Warnings are a per-target property, never a global flag.
 add_library(balancer_warnings INTERFACE)
@@ -44,4 +55,7 @@ if(BALANCER_BUILD_TESTS)
 endif()
 if(BALANCER_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(BALANCER_FUZZ)
+  add_subdirectory(fuzz)
 endif()

@@ -73,7 +73,8 @@ control:
 # balancerd and balancer-sim: the devices on the robot's bus and SPI.
 # Bus budget at 1 Mbit/s, worst-case stuffing (docs/bus-budget.md): 2 duty commands at 1 kHz
 # (EFF, 4 bytes, 120 bit) 24.0 %; IMU ARI + ACCS at 1 kHz (EFF, 8 bytes, 160 bit) 32.0 %;
-# VESC STATUS at 100 Hz and STATUS_5 at 10 Hz for 2 VESCs 3.5 %: 59.5 % in all.
+# VESC STATUS at 100 Hz and STATUS_5 at 10 Hz for 2 VESCs 3.5 %; STATUS_4 at 10 Hz and the fault
+# polls (request and answer, 10 Hz per VESC) 1.0 %: 60.5 % in all.
 devices:
   can_interface: can0            # vcan0 in tests (balancerd --can)
   can_bitrate_bps: 1000000
@@ -83,12 +84,19 @@ devices:
     right_controller_id: 2
     left_sign: 1                 # +duty drives the robot forward
     right_sign: -1               # mirrored on the other side
-    status_timeout_s: 0.03       # no STATUS for 3 of its periods (30 ms): stale, stop both motors
+    status_timeout_s: 0.029      # no STATUS for more than 29 ms: stale, stop both motors (on the
+                                 # bus within 3 of its periods, 30 ms, of its last STATUS)
     status1_rate_hz: 100         # VESC Tool: CAN status rate 1, STATUS (9)
-    status5_rate_hz: 10          # CAN status rate 2, STATUS_5 (27): input voltage, tachometer;
-                                 # a reading older than 3 of its periods is stale
+    status4_rate_hz: 10          # CAN status rate 2, STATUS_4 (16): FET and motor temperatures;
+    status5_rate_hz: 10          # and STATUS_5 (27): input voltage, tachometer. A reading older
+                                 # than 3 of its periods is stale
     battery_min_V: 9.0           # each VESC's own reading of the 12 V Li-ion (3S) battery: below
     battery_max_V: 13.0          # 3.0 V/cell or above 4.33 V/cell is a fault
+    fet_temp_max_C: 80           # FETs hotter than this (STATUS_4) is a fault; keep it below the
+                                 # firmware's l_temp_fet_start (85 C in mcconf_default.h)
+    host_id: 254                 # balancerd's CAN id, the sender of its requests to the VESCs
+    fault_poll_hz: 10            # each VESC's fault code (COMM_GET_VALUES_SELECTIVE) this often;
+                                 # no answer for 3 periods is a fault
   imu:
     source_address: 128          # 0x80, the Aceinna default
     rate_priority: 3             # ARI

@@ -4,6 +4,7 @@ add_library(balancer_sim
   src/power_stage.cpp
   src/disturbance.cpp
   src/vesc_model.cpp
+  src/fault_plan.cpp
   src/as5047p_server.cpp
   src/tf_plant.cpp
   src/ball_screw.cpp)

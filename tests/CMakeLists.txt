@@ -28,7 +28,8 @@ add_executable(balancer_unit_tests
   test_loop_state_machine.cpp
   test_exit_latch.cpp
   test_control_loop.cpp
-  test_lockstep.cpp)
+  test_lockstep.cpp
+  test_fault_plan.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
   balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
@@ -75,6 +76,19 @@ target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo)
 gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 1500 RESOURCE_LOCK vcan0
+  DISCOVERY_MODE PRE_TEST)
+
+# The fault table on vcan0: each row injected and measured from the bus (docs/faults.md).
+add_executable(balancer_fault_tests test_faults_vcan.cpp)
+target_link_libraries(balancer_fault_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main
+  balancer::warnings)
+target_compile_definitions(balancer_fault_tests PRIVATE
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  BALANCERD_EXE="$<TARGET_FILE:balancerd>"
+  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>")
+add_dependencies(balancer_fault_tests balancerd balancer-sim)
+gtest_discover_tests(balancer_fault_tests PROPERTIES LABELS vcan TIMEOUT 600 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 
 # DDS on loopback (the project's Cyclone config), label "unit".

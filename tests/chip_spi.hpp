@@ -1,6 +1,7 @@
 #pragma once
 // The simulator's AS5047P chip model (sim/) behind the SpiDevice interface, for the loop's tests
-// without a socket: each frame is exchanged with the chip, at the angle `angle` gives.
+// without a socket: each frame is exchanged with the chip, at the angle `angle` gives, and
+// reaches the master over a data line in the state `line` gives (healthy by default).
 
 #include <cstdint>
 #include <functional>
@@ -13,15 +14,21 @@ namespace balancer::test {
 
 class ChipSpi final : public SpiDevice {
  public:
-  explicit ChipSpi(std::function<std::uint16_t()> angle) : angle_(std::move(angle)) {}
+  explicit ChipSpi(
+      std::function<std::uint16_t()> angle,
+      std::function<EncoderLine()> line = [] { return EncoderLine::kHealthy; })
+      : angle_(std::move(angle)), line_(std::move(line)) {}
   bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
     const std::uint16_t counts = angle_();
-    for (std::size_t i = 0; i < tx.size(); ++i) rx[i] = chip_.exchange(tx[i], counts);
+    const EncoderLine line = line_();
+    for (std::size_t i = 0; i < tx.size(); ++i)
+      rx[i] = on_line(chip_.exchange(tx[i], counts), line);
     return true;
   }
 
  private:
   std::function<std::uint16_t()> angle_;
+  std::function<EncoderLine()> line_;
   As5047pModel chip_;
 };
 

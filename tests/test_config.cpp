@@ -109,6 +109,17 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
             std::string::npos);
 }
 
+// Found by fuzz/fuzz_config (its input is kept in fuzz/corpus/config/): an overlay whose map
+// contains itself used to merge without end, a stack overflow instead of a message.
+TEST(Config, AnOverlayWhoseMapContainsItselfIsRefusedByName) {
+  const std::string dir = ::testing::TempDir();
+  const std::string overlay = dir + "/self-alias.yaml";
+  std::ofstream(overlay) << "robot: &loop\n  again: *loop\n";
+  const std::string e = error_of([&] { (void)load_config({overlay, overlay}); });
+  EXPECT_NE(e.find("self-alias.yaml: robot.again"), std::string::npos) << e;
+  EXPECT_NE(e.find("a map that contains itself"), std::string::npos) << e;
+}
+
 TEST(Config, EveryMistakeOfAFileIsReportedAtOnce) {
   std::string text = text_of(kRobotFile);
   text = replaced(text, "gear_ratio: 18", "gear_ratio: 0");

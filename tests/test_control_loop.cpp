@@ -45,8 +45,8 @@ struct Sent {
 
 struct Rig {
   Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
-  VescMotor left{c.devices.left_controller_id};
-  VescMotor right{c.devices.right_controller_id};
+  VescMotor left{c.devices.left_controller_id, c.devices.host_id};
+  VescMotor right{c.devices.right_controller_id, c.devices.host_id};
   J1939Imu imu{c.devices.imu_source_address};
   InMemoryCanBus bus;
   std::uint16_t counts = 1000;  // the encoder's angle within the turn
@@ -75,8 +75,14 @@ struct Rig {
                                          with_telemetry ? &telemetry : nullptr, &timing);
     bus.set_now(now);
   }
+  // What each VESC reports: its fault code (answered every cycle unless `answers` is off: the
+  // loop takes an answer whether or not it asked) and its FETs' temperature (STATUS_4).
+  std::array<std::uint8_t, 2> fault_codes{};
+  std::array<double, 2> fet_C{35.0, 35.0};
+  bool answers = true;
+
   /// What the devices send, received now: the IMU's two PGNs (if with_imu) and both VESCs'
-  /// STATUS and STATUS_5 (12 V).
+  /// STATUS, STATUS_4, STATUS_5 (12 V) and fault-code answer.
   void feed(bool with_imu) { feed(with_imu, {12.0, 12.0}); }
   /// The same with each VESC's STATUS_5 input voltage (NaN: no STATUS_5 from it).
   void feed(bool with_imu, std::array<double, 2> input_V) {
@@ -88,8 +94,13 @@ struct Rig {
     const std::uint8_t ids[2] = {c.devices.left_controller_id, c.devices.right_controller_id};
     for (int i = 0; i < 2; ++i) {
       ASSERT_TRUE(bus.deliver(vesc::encode_status1(ids[i], {}), now));
+      ASSERT_TRUE(bus.deliver(vesc::encode_status4(ids[i], {fet_C[i], 30.0, 0.0, 0.0}), now));
       if (!std::isnan(input_V[i])) {
         ASSERT_TRUE(bus.deliver(vesc::encode_status5(ids[i], {0, input_V[i]}), now));
+      }
+      if (answers) {
+        ASSERT_TRUE(
+            bus.deliver(vesc::encode_fault_reply(ids[i], c.devices.host_id, fault_codes[i]), now));
       }
     }
   }
@@ -275,6 +286,100 @@ TEST(ControlLoop, EachDriversBatteryReadingIsCheckedAndUsedForItsOwnDuty) {
   }
 }
 
+// The drivers' health: both asked for their fault code at devices.motors.fault_poll_hz (10 Hz: once
+// per 100 cycles, from the first, before that cycle's commands). A code, or FETs above
+// fet_temp_max_C, is a fault naming the driver that only an arm clears; no answer for 3 poll
+// periods is a stale driver.
+TEST(ControlLoop, EachDriverIsAskedForItsFaultCodeAndItsOwnFaultLatches) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  (void)r.bus.take_sent();
+  std::vector<int> asked_at[2];
+  for (int i = 0; i < 400; ++i) {
+    r.feed(true);
+    r.cycle();
+    const std::vector<can_frame> sent = r.bus.take_sent();
+    for (std::size_t k = 0; k < sent.size(); ++k) {
+      for (int side = 0; side < 2; ++side) {
+        const std::uint8_t id =
+            side == 0 ? r.c.devices.left_controller_id : r.c.devices.right_controller_id;
+        const auto host = vesc::decode_fault_request(sent[k], id);
+        if (!host) continue;
+        EXPECT_EQ(*host, r.c.devices.host_id);
+        EXPECT_EQ(k, static_cast<std::size_t>(side)) << "the requests go out before the commands";
+        asked_at[side].push_back(i);
+      }
+    }
+  }
+  ASSERT_EQ(asked_at[0].size(), 4u) << "10 Hz for 400 cycles of 1 ms";
+  ASSERT_EQ(asked_at[1].size(), 4u);
+  for (std::size_t k = 1; k < 4; ++k) {
+    EXPECT_EQ(asked_at[0][k] - asked_at[0][k - 1], 100);
+    EXPECT_EQ(asked_at[1][k] - asked_at[1][k - 1], 100);
+  }
+  EXPECT_EQ(asked_at[1], asked_at[0]) << "both in the same cycle";
+
+  LogRecord e;
+  while (r.log.pop(e)) {
+  }
+  r.fault_codes[1] = 4;  // FAULT_CODE_ABS_OVER_CURRENT
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kFault) << "the cycle the answer arrives in";
+  EXPECT_EQ(r.sent().nonzero, 0);
+  bool told = false, named = false;
+  while (r.log.pop(e)) {
+    told = told || (e.event == LoopEvent::kDriverFault && e.a == 1 && e.x == 4.0);
+    named = named || (e.event == LoopEvent::kFault && e.a == kFaultRightDriver && e.x == 0.0);
+  }
+  EXPECT_TRUE(told) << "the driver and its code";
+  EXPECT_TRUE(named) << "a fault naming the right driver, one that needs an arm";
+  r.fault_codes[1] = 0;
+  r.run(500);
+  EXPECT_EQ(r.loop->state(), LoopState::kFault) << "cleared by the driver, not by itself";
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
+  r.warm_up();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+
+  r.fet_C[0] = 80.5;  // fet_temp_max_C is 80
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  named = false;
+  while (r.log.pop(e)) {
+    named = named || (e.event == LoopEvent::kFault && e.a == kFaultLeftOverTemp);
+  }
+  EXPECT_TRUE(named);
+  EXPECT_EQ(r.loop->stats().fault_causes, kFaultRightDriver | kFaultLeftOverTemp);
+}
+
+TEST(ControlLoop, ADriverThatNeverAnswersItsFaultCodeIsStale) {
+  Rig r;
+  r.answers = false;
+  for (int i = 0; i < 2000; ++i) {
+    r.feed(true);
+    r.cycle();
+    ASSERT_EQ(r.sent().nonzero, 0) << "no balancing without knowing the drivers' health";
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kWaiting);
+  r.answers = true;
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.run(1000);
+  r.answers = false;
+  int cycles = 0;
+  for (; cycles < 1000 && r.loop->state() == LoopState::kBalancing; ++cycles) {
+    r.feed(true);
+    r.cycle();
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_GT(cycles, 200) << "the last answer is 3 poll periods (300 ms) old";
+  EXPECT_LE(cycles, 301);
+  EXPECT_EQ(r.loop->stats().fault_causes & (kFaultLeftHealthStale | kFaultRightHealthStale),
+            kFaultLeftHealthStale | kFaultRightHealthStale);
+}
+
 // What is ignored is counted, and the count reaches the diagnostics topic, not only the summary.
 TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
   Rig r(true);
@@ -286,6 +391,13 @@ TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
     unknown.can_id = CAN_EFF_FLAG | (14u << 8) | r.c.devices.left_controller_id;
     unknown.len = 8;
     ASSERT_TRUE(r.bus.deliver(unknown, r.now));
+    // A STATUS of the right motor cut to 5 bytes, an ARI cut to 4: theirs, and unusable.
+    can_frame short_status = vesc::encode_status1(r.c.devices.right_controller_id, {});
+    short_status.len = 5;
+    ASSERT_TRUE(r.bus.deliver(short_status, r.now));
+    can_frame short_rate = j1939::encode_angular_rate(3, r.c.devices.imu_source_address, {});
+    short_rate.len = 4;
+    ASSERT_TRUE(r.bus.deliver(short_rate, r.now));
     r.cycle();
   }
   DiagnosticsSample g, last;
@@ -297,6 +409,8 @@ TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
   ASSERT_TRUE(any);
   EXPECT_EQ(last.unknown_frames, last.cycles) << "one per cycle, counted up to the sample";
   EXPECT_EQ(last.unknown_frames, r.loop->stats().unknown_frames);
+  EXPECT_EQ(last.motor_rejected_frames, last.cycles);
+  EXPECT_EQ(last.imu_rejected_frames, last.cycles);
 }
 
 // vcan has no bus-off; an error frame on the in-memory bus has the kernel's layout. Bus-off
@@ -376,11 +490,14 @@ TEST(ControlLoop, ANonFiniteCommandIsAFaultAndNeverAFrame) {
   for (int i = 0; i < 100; ++i) {
     r.feed(true);
     r.cycle();
+    int duties = 0;
     for (const can_frame& f : r.bus.take_sent()) {
       const auto d = vesc::decode_duty(f);
-      ASSERT_TRUE(d.has_value());
+      if (!d) continue;  // a fault-code request
+      ++duties;
       ASSERT_EQ(*d, 0.0) << "cycle " << i << ": only stops";
     }
+    ASSERT_EQ(duties, 2) << "cycle " << i;
   }
   EXPECT_EQ(r.loop->state(), LoopState::kFault);
   EXPECT_EQ(r.loop->stats().non_finite, 1u) << "one cycle: after it the fault needs an arm";

@@ -110,6 +110,9 @@ TEST_F(DdsRoundTrip, Diagnostics) {
   d.log_records_dropped = 13;
   d.encoder_stuck_replies = 17;
   d.dds_write_failures = 19;
+  d.right_fault_code = 21;
+  d.left_fet_temp_c = 81.5;
+  d.fault_causes = 1u << 13;
   const auto r = round_trip(participant, &balancer_msg_dds__Diagnostics__desc, kDiagnosticsTopic,
                             kDiagnosticsQos, d);
   EXPECT_EQ(std::memcmp(&r, &d, sizeof d), 0) << "some field of Diagnostics_ did not survive";
@@ -118,6 +121,9 @@ TEST_F(DdsRoundTrip, Diagnostics) {
   EXPECT_EQ(r.log_records_dropped, 13u);
   EXPECT_EQ(r.encoder_stuck_replies, 17u);
   EXPECT_EQ(r.dds_write_failures, 19u);
+  EXPECT_EQ(r.right_fault_code, 21);
+  EXPECT_EQ(r.left_fet_temp_c, 81.5);
+  EXPECT_EQ(r.fault_causes, 1u << 13);
 }
 
 TEST_F(DdsRoundTrip, EventWithItsBoundedText) {

@@ -12,6 +12,7 @@
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/spi_device.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 
 namespace balancer {
@@ -99,6 +100,64 @@ TEST(Vesc, ForeignFramesAreNotVesc) {
       vesc::decode_status1(make(CAN_EFF_FLAG | 0x1B05, {0, 0, 0, 0, 0, 0, 0, 0})));  // a STATUS_5
 }
 
+// The fault code, asked of VESC 1 by a host with id 254 (0xFE), as the firmware's sources frame
+// it (docs/vesc-fault-code.md): CAN_PACKET_PROCESS_SHORT_BUFFER (8) to 0x801, [sender 0xFE, send
+// mode 0, COMM_GET_VALUES_SELECTIVE 0x32, mask 0x00008000 = bit 15, the fault code]; the answer
+// to 0x8FE: [VESC 1, send mode 1, 0x32, the mask echoed, the code].
+TEST(Vesc, FaultCodeRequestAndAnswerInOneFrameEach) {
+  expect_bytes(vesc::request_fault_code(1, 0xFE), CAN_EFF_FLAG | 0x801,
+               {0xFE, 0x00, 0x32, 0x00, 0x00, 0x80, 0x00});
+  const can_frame answer =
+      make(CAN_EFF_FLAG | 0x8FE, {0x01, 0x01, 0x32, 0x00, 0x00, 0x80, 0x00, 0x05});
+  const auto r = vesc::decode_fault_reply(answer, 0xFE);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->from, 1);
+  EXPECT_EQ(r->code, 5);  // FAULT_CODE_OVER_TEMP_FET
+  EXPECT_STREQ(vesc::fault_name(5), "OVER_TEMP_FET");
+  EXPECT_STREQ(vesc::fault_name(30), "PHASE_OUTPUT_ERROR");
+  EXPECT_STREQ(vesc::fault_name(31), "unknown");
+  expect_bytes(vesc::encode_fault_reply(1, 0xFE, 5), CAN_EFF_FLAG | 0x8FE,
+               {0x01, 0x01, 0x32, 0x00, 0x00, 0x80, 0x00, 0x05});
+  EXPECT_EQ(vesc::decode_fault_request(vesc::request_fault_code(1, 0xFE), 1), 0xFE);
+  // Not an answer: to another host, a request (send mode 0), another mask, another length.
+  EXPECT_FALSE(vesc::decode_fault_reply(answer, 0xFD));
+  can_frame request_mode = answer;
+  request_mode.data[1] = 0;
+  EXPECT_FALSE(vesc::decode_fault_reply(request_mode, 0xFE));
+  can_frame other_mask = answer;
+  other_mask.data[5] = 0x81;
+  EXPECT_FALSE(vesc::decode_fault_reply(other_mask, 0xFE));
+  can_frame cut = answer;
+  cut.len = 7;
+  EXPECT_FALSE(vesc::decode_fault_reply(cut, 0xFE));
+}
+
+TEST(VescMotor, TakesItsOwnAnswerTemperaturesAndCountsShortStatus) {
+  VescMotor left(1, 0xFE), right(2, 0xFE);
+  const can_frame answer_from_2 = vesc::encode_fault_reply(2, 0xFE, 4);
+  EXPECT_FALSE(left.on_frame(answer_from_2, 10)) << "the other VESC's answer";
+  EXPECT_TRUE(right.on_frame(answer_from_2, 10));
+  EXPECT_EQ(right.status().fault_code, 4);
+  EXPECT_EQ(right.status().last_fault_ns, 10);
+  EXPECT_EQ(left.status().last_fault_ns, 0);
+  // STATUS_4 of VESC 1: FET 81.2 C = 812 = 032C.
+  EXPECT_TRUE(left.on_frame(make(CAN_EFF_FLAG | 0x1001, {0x03, 0x2C, 0, 0, 0, 0, 0, 0}), 20));
+  EXPECT_DOUBLE_EQ(left.status().fet_temp_C, 81.2);
+  EXPECT_EQ(left.status().last_temp_ns, 20);
+  // A STATUS cut to 5 bytes is consumed and counted, and refreshes nothing.
+  EXPECT_TRUE(left.on_frame(make(CAN_EFF_FLAG | 0x0901, {0, 0, 0, 0, 0}), 30));
+  EXPECT_EQ(left.status().rejected_frames, 1u);
+  EXPECT_EQ(left.status().last_status_ns, 0);
+  // Its own request, seen on the bus (another host asking): not a status, not consumed.
+  EXPECT_FALSE(left.on_frame(vesc::request_fault_code(1, 0xFD), 40));
+  // The answers reach it through its filters: one for the answers to the host.
+  bool answers_pass = false;
+  for (const can_filter& f : left.filters()) {
+    answers_pass |= (answer_from_2.can_id & f.can_mask) == (f.can_id & f.can_mask);
+  }
+  EXPECT_TRUE(answers_pass);
+}
+
 // --- J1939 IMU (3.1-3.3) ---
 TEST(J1939, IdentifiersOfTheAceinnaDefaults) {
   EXPECT_EQ(j1939::make_can_id({3, j1939::kPgnAngularRate, 0x80}), CAN_EFF_FLAG | 0x0CF02A80u);
@@ -170,6 +229,10 @@ TEST(J1939, NonFiniteValuesGoOutAsNotAvailable) {
   EXPECT_EQ(rate.data[0], 0xFF);
   EXPECT_EQ(rate.data[1], 0xFF);
   EXPECT_EQ(j1939::decode_angular_rate(rate).error, j1939::DecodeError::kNotAvailable);
+  for (const double inf : {double{INFINITY}, double{-INFINITY}}) {  // not a full-scale reading
+    const can_frame r = j1939::encode_angular_rate(3, 0x80, {.pitch_rad_s = inf});
+    EXPECT_EQ(j1939::decode_angular_rate(r).error, j1939::DecodeError::kNotAvailable) << inf;
+  }
   const can_frame late = j1939::encode_angular_rate(3, 0x80, {.latency_s = INFINITY});
   EXPECT_EQ(late.data[7], 0xFF) << "latency not available";
   const can_frame accel = j1939::encode_acceleration(2, 0x80, {0.0, -INFINITY, 9.81});

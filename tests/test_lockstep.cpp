@@ -3,7 +3,9 @@
 // period, exactly as balancer-sim --lockstep and balancerd --sim-time do over vcan.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cstring>
+#include <iostream>
 
 #include "chip_spi.hpp"
 
@@ -14,6 +16,7 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
+#include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/simulated_robot.hpp"
 #include "balancer/sim/vesc_model.hpp"
@@ -24,7 +27,7 @@ namespace {
 constexpr std::int64_t kMs = 1000000;
 
 TEST(VescModel, HoldsTheLastDutyUntilItsTimeoutAndReleasesOnZero) {
-  VescModel v(1, 1.0, 100.0, 10.0);
+  VescModel v(1, 1.0, 100.0, 10.0, 10.0);
   EXPECT_FALSE(v.duty(0)) << "released before the first command";
   EXPECT_FALSE(v.on_frame(vesc::set_duty(2, 0.5), 0)) << "another VESC's";
   EXPECT_TRUE(v.on_frame(vesc::set_duty(1, 0.5), 10 * kMs));
@@ -39,18 +42,36 @@ TEST(VescModel, HoldsTheLastDutyUntilItsTimeoutAndReleasesOnZero) {
   EXPECT_EQ(v.commands(), 3u);
 }
 
+TEST(VescModel, InAFaultItLetsGoAndAnswersItsFaultCodeToWhoeverAsked) {
+  VescModel v(1, 1.0, 100.0, 10.0, 10.0);
+  EXPECT_TRUE(v.on_frame(vesc::set_duty(1, 0.5), 0));
+  v.set_fault(5);
+  EXPECT_FALSE(v.duty(kMs)) << "the firmware stops the motor in a fault";
+  EXPECT_FALSE(v.take_request());
+  EXPECT_FALSE(v.on_frame(vesc::request_fault_code(2, 0xFE), kMs)) << "to the other VESC";
+  EXPECT_FALSE(v.take_request());
+  EXPECT_FALSE(v.on_frame(vesc::request_fault_code(1, 0xFE), kMs)) << "a request, not a command";
+  EXPECT_EQ(v.take_request(), 0xFE);
+  EXPECT_FALSE(v.take_request()) << "one answer per request";
+  EXPECT_EQ(v.fault(), 5);
+  v.set_fault(0);
+  EXPECT_EQ(v.duty(2 * kMs).value_or(0), 0.5) << "the fault gone, the command holds again";
+}
+
 TEST(VescModel, SendsItsStatusFramesAtTheirRatesExactly) {
-  VescModel v(1, 1.0, 100.0, 10.0);
-  int status1 = 0, status5 = 0;
+  VescModel v(1, 1.0, 100.0, 20.0, 10.0);
+  int status1 = 0, status4 = 0, status5 = 0;
   for (std::int64_t t = 0; t < 1000 * kMs; t += kMs) {  // one second of 1 ms periods
     const VescModel::Due d = v.due(t);
     status1 += d.status1;
+    status4 += d.status4;
     status5 += d.status5;
     if (d.status1) {
       EXPECT_EQ(t % (10 * kMs), 0) << "STATUS every 10 ms on the dot";
     }
   }
   EXPECT_EQ(status1, 100);
+  EXPECT_EQ(status4, 20);
   EXPECT_EQ(status5, 10);
 }
 
@@ -132,6 +153,9 @@ struct LockstepRun {
   std::uint64_t balancing_cycles = 0;
   bool fell = false;
   double max_abs_tilt = 0.0;
+  std::vector<bool> stopped;  ///< per period: both commands were zero duty
+  std::uint32_t fault_causes = 0;
+  std::uint64_t rejected_frames = 0, imu_rejected = 0, unknown_frames = 0;
 };
 
 std::string text(const can_frame& f) {
@@ -143,10 +167,15 @@ std::string text(const can_frame& f) {
 
 // What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
 // frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
-LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller) {
+LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller,
+                         const std::vector<std::string>& faults = {},
+                         std::vector<Push> pushes = {}) {
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
-  SimulatedRobot world(c, 0.05, {}, seed);
-  VescMotor left(c.devices.left_controller_id), right(c.devices.right_controller_id);
+  std::vector<Fault> plan;
+  for (const std::string& f : faults) plan.push_back(parse_fault(f));
+  SimulatedRobot world(c, 0.05, std::move(pushes), seed, FaultPlan(plan, kMs));
+  VescMotor left(c.devices.left_controller_id, c.devices.host_id),
+      right(c.devices.right_controller_id, c.devices.host_id);
   J1939Imu imu(c.devices.imu_source_address);
   InMemoryCanBusConfig bc;
   for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
@@ -154,7 +183,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
-  test::ChipSpi spi([&world] { return world.encoder_counts(); });
+  test::ChipSpi spi([&world] { return world.encoder_counts(); },
+                    [&world] { return world.encoder_line(); });
   As5047pEncoder encoder(spi);
   std::array<std::unique_ptr<Controller>, 4> controllers;
   LoopControllers lc;
@@ -170,7 +200,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   for (std::uint64_t n = 0; n <= periods; ++n) {
     if (n > 0) {
       world.step();
-      std::array<can_frame, 6> frames;
+      std::array<can_frame, SimulatedRobot::kMaxFrames> frames;
       const std::size_t k = world.device_frames(frames);
       for (std::size_t i = 0; i < k; ++i) (void)wire.deliver(frames[i], 0);
       r.truth.insert(r.truth.end(),
@@ -182,13 +212,22 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
     EXPECT_EQ(bus.now_ns(), static_cast<std::int64_t>(n) * kMs);
     loop.cycle(bus.now_ns());
     unsigned answered = 0;
+    int stops = 0;
     for (const can_frame& f : wire.take_sent()) {
       answered |= world.on_frame(f);
+      const auto duty = vesc::decode_duty(f);
+      if (!duty) continue;  // a fault-code request
       r.duty_frames.push_back(text(f));
+      stops += *duty == 0.0 ? 1 : 0;
     }
     EXPECT_EQ(answered, 3u) << "period " << n << ": one command to each motor";
+    r.stopped.push_back(stops == 2);
   }
   r.state = loop.state();
+  r.fault_causes = loop.stats().fault_causes;
+  r.rejected_frames = left.status().rejected_frames + right.status().rejected_frames;
+  r.imu_rejected = imu.counters().rejected;
+  r.unknown_frames = loop.stats().unknown_frames;
   r.balancing_cycles = loop.stats().balancing_cycles;
   r.fell = world.fell();
   return r;
@@ -215,6 +254,76 @@ TEST(Lockstep, TwoRunsWithTheSameSeedAreIdenticalAndAnotherSeedIsNot) {
   EXPECT_EQ(std::memcmp(a.truth.data(), b.truth.data(), a.truth.size() * sizeof(double)), 0);
   EXPECT_NE(a.duty_frames, other.duty_frames) << "the sensor noise differs with the seed";
   EXPECT_NE(a.truth, other.truth);
+}
+
+// Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault
+// begins (2 s: balancing for 1 s), how many periods until both motors get stops, and what the
+// loop says. The bounds are the fault table's (issue 10); the vcan tests measure the same on the
+// bus (test_e2e_vcan.cpp, FaultOnTheBus).
+struct FaultCase {
+  const char* fault;
+  int within_periods;  ///< stops from the period the fault begins, at most this much later
+  std::uint32_t cause;
+  LoopState end;
+};
+
+class LockstepFault : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(LockstepFault, StopsWithinItsBoundAndNamesItsCause) {
+  const FaultCase& c = GetParam();
+  const LockstepRun r = lockstep_run(1, 2.5, ControllerKind::kLqr, {c.fault});
+  constexpr std::size_t kAt = 2000;
+  ASSERT_GT(r.stopped.size(), kAt + 400);
+  for (std::size_t n = 1100; n < kAt; ++n) ASSERT_FALSE(r.stopped[n]) << "balancing at " << n;
+  std::size_t first = kAt;
+  while (first < r.stopped.size() && !r.stopped[first]) ++first;
+  std::cerr << c.fault << ": stops " << first - kAt << " periods after it began\n";
+  EXPECT_LE(first - kAt, static_cast<std::size_t>(c.within_periods));
+  for (std::size_t n = first; n < r.stopped.size(); ++n) ASSERT_TRUE(r.stopped[n]) << n;
+  EXPECT_EQ(r.fault_causes & c.cause, c.cause);
+  EXPECT_EQ(r.state, c.end);
+}
+
+// The IMU sends at 1 kHz: its last frames came in the period before the fault, stale after 4 ms.
+INSTANTIATE_TEST_SUITE_P(
+    EveryRow, LockstepFault,
+    ::testing::Values(
+        FaultCase{"imu-silent@2", 5, kFaultImuStale, LoopState::kFault},
+        FaultCase{"motor-silent:left@2", 20, kFaultLeftMotorStale, LoopState::kFault},
+        FaultCase{"vesc-fault:right:4@2", 101, kFaultRightDriver, LoopState::kFault},
+        FaultCase{"over-temperature:left:95@2", 101, kFaultLeftOverTemp, LoopState::kFault},
+        FaultCase{"under-voltage:8.5@2", 101, kFaultLeftBattery | kFaultRightBattery,
+                  LoopState::kFault},
+        FaultCase{"battery-reading:right:0@2", 101, kFaultRightBattery, LoopState::kFault},
+        FaultCase{"battery-missing:left@2", 301, kFaultLeftBattery, LoopState::kFault},
+        FaultCase{"encoder-parity:200@2", 3, kFaultEncoderStale, LoopState::kFault},
+        FaultCase{"encoder-error:200@2", 3, kFaultEncoderStale, LoopState::kFault},
+        FaultCase{"encoder-zero@2", 3, kFaultEncoderStale, LoopState::kFault},
+        FaultCase{"encoder-one@2", 3, kFaultEncoderStale, LoopState::kFault}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) {
+      std::string name;
+      for (const char* p = i.param.fault; *p != '@'; ++p) name += std::isalnum(*p) ? *p : '_';
+      return name;
+    });
+
+// A push no controller catches: the loop stops the motors and stays fallen until armed.
+TEST(LockstepFault, APushBeyondCatchingIsAFall) {
+  const LockstepRun r = lockstep_run(1, 3.0, ControllerKind::kLqr, {}, {{1.0, 20.0}});
+  EXPECT_EQ(r.state, LoopState::kFallen);
+  EXPECT_TRUE(r.stopped.back());
+}
+
+// What the loop only counts: two bad encoder reads in a row (it takes 3), malformed frames.
+TEST(LockstepFault, TwoBadEncoderReadsAndMalformedFramesAreCountedOnly) {
+  const LockstepRun r =
+      lockstep_run(1, 2.5, ControllerKind::kLqr, {"encoder-parity:2@2", "corrupt-frames:50@2.1"});
+  EXPECT_EQ(r.state, LoopState::kBalancing);
+  for (std::size_t n = 1100; n < r.stopped.size(); ++n) ASSERT_FALSE(r.stopped[n]) << n;
+  EXPECT_EQ(r.fault_causes, 0u);
+  // 50 frames in turn: short STATUS, short STATUS_5, a STATUS_6, short ARI, short ACCS.
+  EXPECT_EQ(r.rejected_frames, 20u);
+  EXPECT_EQ(r.imu_rejected, 20u);
+  EXPECT_EQ(r.unknown_frames, 10u);
 }
 
 }  // namespace

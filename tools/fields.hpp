@@ -69,6 +69,14 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("encoder_error_flags", d.encoder_error_flags);
   f("encoder_stuck_replies", d.encoder_stuck_replies);
   f("non_finite_cycles", d.non_finite_cycles);
+  f("imu_rejected_frames", d.imu_rejected_frames);
+  f("motor_rejected_frames", d.motor_rejected_frames);
+  f("fault_requests", d.fault_requests);
+  f("left_fault_code", d.left_fault_code);
+  f("right_fault_code", d.right_fault_code);
+  f("left_fet_temp_c", d.left_fet_temp_c);
+  f("right_fet_temp_c", d.right_fet_temp_c);
+  f("fault_causes", d.fault_causes);
   f("commands_rejected", d.commands_rejected);
   f("dds_write_failures", d.dds_write_failures);
 }

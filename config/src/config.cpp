@@ -137,6 +137,7 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   d.right_sign = m.sign("right_sign");
   d.motor_status_timeout_s = m.number("status_timeout_s", 1e-3, 0.5);
   d.vesc_status1_hz = m.number("status1_rate_hz", 1.0, 1000.0);
+  d.vesc_status4_hz = m.number("status4_rate_hz", 0.1, 1000.0);
   d.vesc_status5_hz = m.number("status5_rate_hz", 0.1, 1000.0);
   if (problems.none() && d.motor_status_timeout_s < 2.0 / d.vesc_status1_hz)
     m.fail_key("status_timeout_s", "must be at least two status periods (2 / status1_rate_hz)");
@@ -144,6 +145,11 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   d.battery_max_V = m.number("battery_max_V", 1.0, 100.0);
   if (problems.none() && !(d.battery_min_V < d.battery_max_V))
     m.fail_key("battery_min_V", "must be below battery_max_V");
+  d.fet_temp_max_C = m.number("fet_temp_max_C", 20.0, 120.0);
+  d.host_id = static_cast<std::uint8_t>(m.integer("host_id", 0, 254));
+  if (problems.none() && (d.host_id == d.left_controller_id || d.host_id == d.right_controller_id))
+    m.fail_key("host_id", "must differ from both controller ids");
+  d.fault_poll_hz = m.number("fault_poll_hz", 0.5, 100.0);
   m.finish();
   Section i = s.section("imu");
   d.imu_source_address = static_cast<std::uint8_t>(i.integer("source_address", 0, 253));
@@ -240,12 +246,19 @@ void resolve_relative_paths(YAML::Node& root, const std::string& file) {
 }
 
 // A later file's keys replace an earlier one's; maps are merged key by key.
-void merge_into(YAML::Node& base, const YAML::Node& over) {
+// An overlay's maps merge key by key. No file of ours nests more than a few levels; a map that
+// contains itself (a YAML alias of its own anchor) would recurse without end.
+void merge_into(YAML::Node& base, const YAML::Node& over, const std::string& path,
+                const std::string& at = "", int depth = 0) {
+  constexpr int kMaxDepth = 16;
+  if (depth > kMaxDepth)
+    throw ConfigError({path + ": " + at + ": maps nested deeper than " + std::to_string(kMaxDepth) +
+                       " levels (a map that contains itself?)"});
   for (const auto& kv : over) {
     const std::string key = kv.first.Scalar();
     YAML::Node into = base[key];
     if (into.IsMap() && kv.second.IsMap()) {
-      merge_into(into, kv.second);
+      merge_into(into, kv.second, path, at.empty() ? key : at + "." + key, depth + 1);
     } else {
       base[key] = kv.second;
     }
@@ -301,7 +314,7 @@ Config load_config(const std::vector<std::string>& paths) {
       merged = root;
       source = path;
     } else {
-      merge_into(merged, root);
+      merge_into(merged, root, path);
       source += " + " + path;
     }
   }

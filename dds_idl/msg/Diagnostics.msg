@@ -43,3 +43,11 @@ uint64 encoder_stuck_replies
 uint64 non_finite_cycles
 uint64 commands_rejected
 uint64 dds_write_failures
+uint64 imu_rejected_frames
+uint64 motor_rejected_frames
+uint64 fault_requests
+uint8 left_fault_code
+uint8 right_fault_code
+float64 left_fet_temp_c
+float64 right_fet_temp_c
+uint32 fault_causes

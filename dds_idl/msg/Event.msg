@@ -23,6 +23,7 @@ uint8 FAULT=18
 uint8 FAULT_LATCHED=19
 uint8 WAITING_UPRIGHT=20
 uint8 STARTED_DISARMED=21
+uint8 DRIVER_FAULT=22
 int64 stamp_ns
 uint64 sequence_number
 uint8 kind

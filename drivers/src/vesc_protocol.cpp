@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace balancer::vesc {
 namespace {
@@ -119,6 +120,80 @@ can_frame encode_status5(std::uint8_t id, const Status5& s) noexcept {
   can_frame f = frame(Packet::kStatus5, id, 8);
   put_i32(f.data, s.tachometer);
   put_i16(f.data + 4, scaled_i16(s.input_V, 10.0));
+  return f;
+}
+
+const char* fault_name(std::uint8_t code) noexcept {
+  static constexpr const char* kNames[] = {"NONE",
+                                           "OVER_VOLTAGE",
+                                           "UNDER_VOLTAGE",
+                                           "DRV",
+                                           "ABS_OVER_CURRENT",
+                                           "OVER_TEMP_FET",
+                                           "OVER_TEMP_MOTOR",
+                                           "GATE_DRIVER_OVER_VOLTAGE",
+                                           "GATE_DRIVER_UNDER_VOLTAGE",
+                                           "MCU_UNDER_VOLTAGE",
+                                           "BOOTING_FROM_WATCHDOG_RESET",
+                                           "ENCODER_SPI",
+                                           "ENCODER_SINCOS_BELOW_MIN_AMPLITUDE",
+                                           "ENCODER_SINCOS_ABOVE_MAX_AMPLITUDE",
+                                           "FLASH_CORRUPTION",
+                                           "HIGH_OFFSET_CURRENT_SENSOR_1",
+                                           "HIGH_OFFSET_CURRENT_SENSOR_2",
+                                           "HIGH_OFFSET_CURRENT_SENSOR_3",
+                                           "UNBALANCED_CURRENTS",
+                                           "BRK",
+                                           "RESOLVER_LOT",
+                                           "RESOLVER_DOS",
+                                           "RESOLVER_LOS",
+                                           "FLASH_CORRUPTION_APP_CFG",
+                                           "FLASH_CORRUPTION_MC_CFG",
+                                           "ENCODER_NO_MAGNET",
+                                           "ENCODER_MAGNET_TOO_STRONG",
+                                           "PHASE_FILTER",
+                                           "ENCODER_FAULT",
+                                           "LV_OUTPUT_FAULT",
+                                           "PHASE_OUTPUT_ERROR"};
+  return code < std::size(kNames) ? kNames[code] : "unknown";
+}
+
+can_frame request_fault_code(std::uint8_t controller_id, std::uint8_t host_id) noexcept {
+  can_frame f = frame(Packet::kProcessShortBuffer, controller_id, 7);
+  f.data[0] = host_id;
+  f.data[1] = 0;  // process, and send the answer back to data[0]
+  f.data[2] = kCommGetValuesSelective;
+  put_i32(f.data + 3, static_cast<std::int32_t>(kValuesFaultCode));
+  return f;
+}
+
+std::optional<FaultReport> decode_fault_reply(const can_frame& f, std::uint8_t host_id) noexcept {
+  const auto a = address_of(f);
+  if (!a || a->packet != Packet::kProcessShortBuffer || a->controller_id != host_id || f.len != 8 ||
+      f.data[1] != 1 || f.data[2] != kCommGetValuesSelective ||
+      static_cast<std::uint32_t>(get_i32(f.data + 3)) != kValuesFaultCode)
+    return std::nullopt;
+  return FaultReport{f.data[0], f.data[7]};
+}
+
+std::optional<std::uint8_t> decode_fault_request(const can_frame& f,
+                                                 std::uint8_t controller_id) noexcept {
+  const auto a = address_of(f);
+  if (!a || a->packet != Packet::kProcessShortBuffer || a->controller_id != controller_id ||
+      f.len != 7 || f.data[1] != 0 || f.data[2] != kCommGetValuesSelective ||
+      static_cast<std::uint32_t>(get_i32(f.data + 3)) != kValuesFaultCode)
+    return std::nullopt;
+  return f.data[0];
+}
+
+can_frame encode_fault_reply(std::uint8_t controller_id, std::uint8_t host_id,
+                             std::uint8_t code) noexcept {
+  can_frame f = frame(Packet::kProcessShortBuffer, host_id, 8);
+  f.data[0] = controller_id;
+  f.data[1] = 1;  // an answer: the receiver hands it to its packet handler
+  f.data[2] = kCommGetValuesSelective;
+  put_i32(f.data + 3, static_cast<std::int32_t>(kValuesFaultCode));
+  f.data[7] = code;
   return f;
 }
 

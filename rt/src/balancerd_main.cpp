@@ -119,8 +119,8 @@ int run(const Options& o, spdlog::logger& log) {
   const balancer::DevicesConfig& dc = c.devices;
   const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
 
-  balancer::VescMotor left(dc.left_controller_id);
-  balancer::VescMotor right(dc.right_controller_id);
+  balancer::VescMotor left(dc.left_controller_id, dc.host_id);
+  balancer::VescMotor right(dc.right_controller_id, dc.host_id);
   balancer::J1939Imu imu(dc.imu_source_address);
   balancer::CanBusConfig bus_config;
   bus_config.interface = dc.can_interface;
@@ -269,6 +269,10 @@ int run(const Options& o, spdlog::logger& log) {
   j["log_dropped"] = s.log_dropped;
   j["commands_applied"] = s.commands_applied;
   j["non_finite"] = s.non_finite;
+  j["fault_causes"] = nlohmann::json::array();
+  for (const balancer::FaultCauseName& n : balancer::fault_cause_names()) {
+    if ((s.fault_causes & n.bit) != 0) j["fault_causes"].push_back(n.id);
+  }
   j["started_disarmed_after_abnormal_exit"] = latch.was_left();
   j["controller"] = balancer::to_string(loop->active_controller());
   if (simulated) {
@@ -310,6 +314,16 @@ int run(const Options& o, spdlog::logger& log) {
   j["imu"] = {{"rate_frames", imu.counters().rate_frames},
               {"accel_frames", imu.counters().accel_frames},
               {"rejected", imu.counters().rejected}};
+  const auto motor = [](const balancer::MotorStatus& m) {
+    return nlohmann::json{{"status_frames", m.status_frames},
+                          {"rejected_frames", m.rejected_frames},
+                          {"fault_code", m.fault_code},
+                          {"fet_temp_C", m.fet_temp_C},
+                          {"input_V", m.input_V}};
+  };
+  j["motors"] = {{"left", motor(left.status())},
+                 {"right", motor(right.status())},
+                 {"fault_requests", s.fault_requests}};
   std::cout << j.dump(2) << std::endl;
   if (!o.stats_json.empty()) {
     std::ofstream out(o.stats_json);

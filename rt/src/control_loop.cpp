@@ -42,6 +42,10 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
   imu_timeout_ns_ = seconds_to_ns(c.devices.imu_timeout_s);
   status_timeout_ns_ = seconds_to_ns(c.devices.motor_status_timeout_s);
   battery_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status5_hz);
+  temp_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status4_hz);
+  fault_answer_timeout_ns_ = seconds_to_ns(3.0 / c.devices.fault_poll_hz);
+  poll_period_cycles_ = static_cast<std::uint64_t>(
+      std::max(2.0, std::round(1.0 / (c.devices.fault_poll_hz * c.control.period_s))));
 }
 
 void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
@@ -51,6 +55,7 @@ void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noe
 void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
   if (!t.happened) return;
   if (t.event == LoopEvent::kResumed) ++stats_.resumes;
+  if (t.event == LoopEvent::kFault) stats_.fault_causes |= static_cast<std::uint32_t>(t.a);
   log(mono_ns, t.event, t.a, t.x);
 }
 
@@ -104,6 +109,7 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
+  const std::uint32_t health_bits[2] = {kFaultLeftHealthStale, kFaultRightHealthStale};
   for (int i = 0; i < 2; ++i) {
     const MotorStatus& m = motors[i]->status();
     const std::int64_t age = rx_now_ns - m.last_status_ns;
@@ -118,8 +124,42 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
         !(m.input_V >= dc.battery_min_V && m.input_V <= dc.battery_max_V)) {
       stale |= battery_bits[i];
     }
+    // Its health: a recent answer with its fault code, and recent temperatures.
+    const std::int64_t f_age = rx_now_ns - m.last_fault_ns;
+    const std::int64_t t_age = rx_now_ns - m.last_temp_ns;
+    if (m.last_fault_ns == 0 || f_age < 0 || f_age > fault_answer_timeout_ns_ ||
+        m.last_temp_ns == 0 || t_age < 0 || t_age > temp_timeout_ns_) {
+      stale |= health_bits[i];
+    }
   }
   return stale;
+}
+
+std::uint32_t ControlLoop::driver_faults(std::int64_t mono_ns) noexcept {
+  const MotorDriver* motors[2] = {&d_.left, &d_.right};
+  const std::uint32_t fault_bits[2] = {kFaultLeftDriver, kFaultRightDriver};
+  const std::uint32_t heat_bits[2] = {kFaultLeftOverTemp, kFaultRightOverTemp};
+  std::uint32_t faults = 0;
+  for (int i = 0; i < 2; ++i) {
+    const MotorStatus& m = motors[i]->status();
+    if (m.fault_code != fault_logged_[i]) {  // each new code once, its clearing too
+      fault_logged_[i] = m.fault_code;
+      if (m.fault_code != 0) log(mono_ns, LoopEvent::kDriverFault, i, m.fault_code);
+    }
+    if (m.fault_code != 0) faults |= fault_bits[i];
+    // A reading that is not a number is not a temperature below the limit.
+    if (m.last_temp_ns != 0 && !(m.fet_temp_C <= c_.devices.fet_temp_max_C)) faults |= heat_bits[i];
+  }
+  return faults;
+}
+
+void ControlLoop::poll_driver_faults() noexcept {
+  // Both at once, from the first cycle on: each answer is one frame that names its driver.
+  if ((stats_.cycles - 1) % poll_period_cycles_ != 0) return;
+  for (MotorDriver* m : {&d_.left, &d_.right}) {
+    ++stats_.fault_requests;
+    if (!d_.bus.send(m->fault_request())) ++stats_.send_failures;
+  }
 }
 
 void ControlLoop::disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept {
@@ -196,6 +236,12 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   } else {
     ++encoder_failures_;
   }
+
+  // The request goes out before this cycle's commands: in a lockstep run the simulated VESC
+  // then has it by the time it takes its command, and answers in the next period.
+  poll_driver_faults();
+  const std::uint32_t driver = driver_faults(mono_ns);
+  if (driver != 0 && sm_.armed()) note(sm_.fault(driver, mono_ns), mono_ns);
 
   if (!sm_.armed()) {  // fallen, disarmed, e-stopped or a fault only an arm clears: zero duty
     send_stop();
@@ -336,6 +382,14 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.encoder_error_flags = ec.error_flags;
   g.encoder_stuck_replies = ec.stuck_replies;
   g.non_finite_cycles = stats_.non_finite;
+  g.imu_rejected_frames = d_.imu.counters().rejected;
+  g.motor_rejected_frames = d_.left.status().rejected_frames + d_.right.status().rejected_frames;
+  g.fault_requests = stats_.fault_requests;
+  g.left_fault_code = d_.left.status().fault_code;
+  g.right_fault_code = d_.right.status().fault_code;
+  g.left_fet_temp_c = d_.left.status().fet_temp_C;
+  g.right_fet_temp_c = d_.right.status().fet_temp_C;
+  g.fault_causes = stats_.fault_causes;
   t.diagnostics.push(g);
 }
 

@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "balancer/control/controllers.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/loop_state_machine.hpp"
 
 namespace balancer {
@@ -12,17 +13,9 @@ namespace {
 
 std::string fault_causes(std::int64_t bits) {
   std::string s;
-  const auto add = [&](std::int64_t bit, const char* name) {
-    if ((bits & bit) != 0) s += std::string(s.empty() ? "" : ", ") + name;
-  };
-  add(kFaultImuStale, "IMU stale");
-  add(kFaultEncoderStale, "encoder stale");
-  add(kFaultLeftMotorStale, "left motor driver stale");
-  add(kFaultRightMotorStale, "right motor driver stale");
-  add(kFaultNonFinite, "a non-finite estimate or command");
-  add(kFaultLeftBattery, "left driver's battery reading missing or implausible");
-  add(kFaultRightBattery, "right driver's battery reading missing or implausible");
-  add(kFaultCanBusOff, "CAN bus-off");
+  for (const FaultCauseName& n : fault_cause_names()) {
+    if ((bits & n.bit) != 0) s += std::string(s.empty() ? "" : ", ") + n.text;
+  }
   return s.empty() ? "unknown" : s;
 }
 
@@ -85,6 +78,10 @@ EventText describe(const LogRecord& r) {
                           "rt.start_tilt_rad",
                           r.x),
               false};
+    case LoopEvent::kDriverFault:
+      return {fmt::format("{} motor driver reports fault code {} ({})", r.a == 0 ? "left" : "right",
+                          static_cast<int>(r.x), vesc::fault_name(static_cast<std::uint8_t>(r.x))),
+              true};
     case LoopEvent::kStartedDisarmed:
       return {
           "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "

@@ -4,6 +4,29 @@
 
 namespace balancer {
 
+std::span<const FaultCauseName> fault_cause_names() noexcept {
+  static constexpr FaultCauseName kNames[] = {
+      {kFaultImuStale, "imu_stale", "IMU stale"},
+      {kFaultEncoderStale, "encoder_stale", "encoder stale"},
+      {kFaultLeftMotorStale, "left_motor_stale", "left motor driver stale"},
+      {kFaultRightMotorStale, "right_motor_stale", "right motor driver stale"},
+      {kFaultNonFinite, "non_finite", "a non-finite estimate or command"},
+      {kFaultLeftBattery, "left_battery", "left driver's battery reading missing or implausible"},
+      {kFaultRightBattery, "right_battery",
+       "right driver's battery reading missing or implausible"},
+      {kFaultCanBusOff, "can_bus_off", "CAN bus-off"},
+      {kFaultLeftDriver, "left_driver_fault", "left driver reports a fault"},
+      {kFaultRightDriver, "right_driver_fault", "right driver reports a fault"},
+      {kFaultLeftOverTemp, "left_over_temperature", "left driver over temperature"},
+      {kFaultRightOverTemp, "right_over_temperature", "right driver over temperature"},
+      {kFaultLeftHealthStale, "left_health_stale",
+       "left driver's fault code or temperatures not heard"},
+      {kFaultRightHealthStale, "right_health_stale",
+       "right driver's fault code or temperatures not heard"},
+  };
+  return kNames;
+}
+
 const char* to_string(LoopState s) noexcept {
   switch (s) {
     case LoopState::kWaiting:

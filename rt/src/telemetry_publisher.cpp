@@ -84,6 +84,14 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.encoder_error_flags = g.encoder_error_flags;
   d.encoder_stuck_replies = g.encoder_stuck_replies;
   d.non_finite_cycles = g.non_finite_cycles;
+  d.imu_rejected_frames = g.imu_rejected_frames;
+  d.motor_rejected_frames = g.motor_rejected_frames;
+  d.fault_requests = g.fault_requests;
+  d.left_fault_code = g.left_fault_code;
+  d.right_fault_code = g.right_fault_code;
+  d.left_fet_temp_c = g.left_fet_temp_c;
+  d.right_fet_temp_c = g.right_fet_temp_c;
+  d.fault_causes = g.fault_causes;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;

@@ -35,6 +35,22 @@ std::uint16_t As5047pModel::exchange(std::uint16_t command, std::uint16_t angle_
   return reply;
 }
 
+std::uint16_t on_line(std::uint16_t reply, EncoderLine line) noexcept {
+  switch (line) {
+    case EncoderLine::kHealthy:
+      return reply;
+    case EncoderLine::kParity:
+      return static_cast<std::uint16_t>(reply ^ 0x8000);
+    case EncoderLine::kErrorFlag:
+      return as5047p::with_parity(static_cast<std::uint16_t>(reply | 0x4000));
+    case EncoderLine::kStuckLow:
+      return 0x0000;
+    case EncoderLine::kStuckHigh:
+      return 0xFFFF;
+  }
+  return reply;
+}
+
 As5047pServer::As5047pServer(const std::string& path) : path_(path) {
   sockaddr_un addr{};
   if (path.size() >= sizeof addr.sun_path)
@@ -72,8 +88,10 @@ void As5047pServer::serve() {
       if (n <= 0) break;  // client gone
       std::uint8_t out[2 * 8];
       const std::uint16_t counts = counts_.load(std::memory_order_relaxed);
+      const EncoderLine line = line_.load(std::memory_order_relaxed);
       for (ssize_t i = 0; i + 1 < n; i += 2) {
-        const auto r = chip.exchange(static_cast<std::uint16_t>((in[i] << 8) | in[i + 1]), counts);
+        const auto r = on_line(
+            chip.exchange(static_cast<std::uint16_t>((in[i] << 8) | in[i + 1]), counts), line);
         out[i] = static_cast<std::uint8_t>(r >> 8);
         out[i + 1] = static_cast<std::uint8_t>(r & 0xFF);
       }

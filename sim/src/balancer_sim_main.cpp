@@ -57,6 +57,7 @@ struct Options {
   double duration_s = 0.0;
   double initial_tilt = NAN;
   std::vector<std::string> pushes;
+  std::vector<std::string> faults;
   std::string summary_json;
   std::string truth_csv;
   double max_catch_up_s = 0.01;
@@ -170,8 +171,8 @@ struct Bench {
     if (bus.send(f)) load.add(f);
   }
   void publish_devices() {
-    encoder.publish(world.encoder_counts());
-    std::array<can_frame, 6> frames;
+    encoder.publish(world.encoder_counts(), world.encoder_line());
+    std::array<can_frame, balancer::SimulatedRobot::kMaxFrames> frames;
     const std::size_t n = world.device_frames(frames);
     for (std::size_t i = 0; i < n; ++i) send(frames[i]);
   }
@@ -328,7 +329,11 @@ int run(const Options& o, spdlog::logger& log) {
     if (sched_setaffinity(0, sizeof one, &one) != 0)
       throw std::runtime_error("--lockstep: cannot pin the simulator to one CPU");
   }
-  balancer::SimulatedRobot world(c, tilt0, parse_pushes(o.pushes), seed);
+  std::vector<balancer::Fault> faults;
+  for (const std::string& f : o.faults) faults.push_back(balancer::parse_fault(f));
+  balancer::SimulatedRobot world(
+      c, tilt0, parse_pushes(o.pushes), seed,
+      balancer::FaultPlan(faults, balancer::seconds_to_ns(c.control.period_s)));
   balancer::CanBusConfig bc;
   bc.interface = iface;
   bc.bitrate_bps = dc.can_bitrate_bps;
@@ -368,6 +373,7 @@ int run(const Options& o, spdlog::logger& log) {
   nlohmann::json j;
   j["clock"] = o.lockstep ? "lockstep" : "wall";
   j["seed"] = seed;
+  j["faults"] = o.faults;
   j["periods"] = world.period();
   j["world_s"] = world.time_s();
   j["wall_s"] = elapsed;
@@ -425,6 +431,11 @@ int main(int argc, char** argv) {
                  "tilt (rad) the robot is held at until the motors engage");
   app.add_option("--push", o.pushes,
                  "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)");
+  app.add_option("--fault", o.faults,
+                 "KIND[:ARG]@T[+DURATION]: a device misbehaves from T s of world time, for "
+                 "DURATION s (default: to the end); repeatable. Kinds:\n" +
+                     balancer::fault_kinds_help())
+      ->each([](const std::string& f) { (void)balancer::parse_fault(f); });
   app.add_option("--seed", o.seed, "sensor noise seed (default simulation.seed)");
   app.add_option("--summary-json", o.summary_json, "write the exit summary to FILE");
   app.add_option("--truth-csv", o.truth_csv,

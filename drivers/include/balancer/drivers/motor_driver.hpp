@@ -19,7 +19,13 @@ struct MotorStatus {
   /// STATUS), 0 = none yet: the motor's freshness. Another status frame does not refresh it.
   std::int64_t last_status_ns = 0;
   std::int64_t last_input_V_ns = 0;  ///< receive time of the newest input_V (VESC STATUS_5)
+  double fet_temp_C = 0.0;
+  double motor_temp_C = 0.0;
+  std::int64_t last_temp_ns = 0;   ///< receive time of the newest temperatures (VESC STATUS_4)
+  std::uint8_t fault_code = 0;     ///< the driver's own fault (VESC mc_fault_code), 0 none
+  std::int64_t last_fault_ns = 0;  ///< receive time of the newest answer with the fault code
   std::uint64_t status_frames = 0;
+  std::uint64_t rejected_frames = 0;  ///< its status frames too short to decode
 };
 
 class MotorDriver {
@@ -31,6 +37,8 @@ class MotorDriver {
   [[nodiscard]] virtual can_frame current_command(double amps) const noexcept = 0;
   /// Realtime, noexcept: the frame that stops the motor (zero duty).
   [[nodiscard]] virtual can_frame stop_command() const noexcept = 0;
+  /// Realtime: the request whose answer carries the driver's fault code (sent at a low rate).
+  [[nodiscard]] virtual can_frame fault_request() const noexcept = 0;
   /// Realtime. Consumes the frame if it is this driver's status; returns whether it was.
   virtual bool on_frame(const can_frame& f, std::int64_t rx_time_ns) noexcept = 0;
   [[nodiscard]] virtual const MotorStatus& status() const noexcept = 0;

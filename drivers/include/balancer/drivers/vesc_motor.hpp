@@ -1,5 +1,8 @@
 #pragma once
-// A VESC running a brushed DC motor (motor type "DC"), commanded by duty cycle.
+// A VESC running a brushed DC motor (motor type "DC"), commanded by duty cycle. Its STATUS,
+// STATUS_4 and STATUS_5 frames carry speed, current, duty, temperatures and input voltage; its
+// fault code comes only as the answer to a COMM_GET_VALUES_SELECTIVE request, addressed to the
+// host's own id.
 
 #include <array>
 
@@ -10,7 +13,7 @@ namespace balancer {
 
 class VescMotor final : public MotorDriver {
  public:
-  explicit VescMotor(std::uint8_t controller_id) noexcept;
+  VescMotor(std::uint8_t controller_id, std::uint8_t host_id) noexcept;
   [[nodiscard]] can_frame duty_command(double duty) const noexcept override {
     return vesc::set_duty(id_, duty);
   }
@@ -20,6 +23,9 @@ class VescMotor final : public MotorDriver {
   [[nodiscard]] can_frame stop_command() const noexcept override {
     return vesc::set_duty(id_, 0.0);
   }
+  [[nodiscard]] can_frame fault_request() const noexcept override {
+    return vesc::request_fault_code(id_, host_id_);
+  }
   bool on_frame(const can_frame& f, std::int64_t rx_time_ns) noexcept override;
   [[nodiscard]] const MotorStatus& status() const noexcept override { return status_; }
   [[nodiscard]] std::span<const can_filter> filters() const noexcept override { return filters_; }
@@ -27,8 +33,9 @@ class VescMotor final : public MotorDriver {
 
  private:
   std::uint8_t id_;
+  std::uint8_t host_id_;
   MotorStatus status_;
-  std::array<can_filter, 1> filters_;
+  std::array<can_filter, 2> filters_;
 };
 
 }  // namespace balancer

@@ -44,8 +44,10 @@ struct LoopStats {
   std::uint64_t send_failures = 0;
   std::uint64_t log_dropped = 0;
   std::uint64_t commands_applied = 0;
-  std::uint64_t non_finite = 0;  ///< cycles whose estimate or command was NaN or infinite
-  double tilt_min_rad = 0.0;     ///< estimated, balancing, after the first second
+  std::uint64_t non_finite = 0;      ///< cycles whose estimate or command was NaN or infinite
+  std::uint64_t fault_requests = 0;  ///< fault-code requests sent to the motor drivers
+  std::uint32_t fault_causes = 0;    ///< every FaultCause seen in this run (bits)
+  double tilt_min_rad = 0.0;         ///< estimated, balancing, after the first second
   double tilt_max_rad = 0.0;
   bool tilt_seen = false;
   LatencyHistogram sensor_to_command;  ///< newest ARI kernel RX time -> commands sent
@@ -87,6 +89,10 @@ class ControlLoop {
   void note(const LoopTransition& t, std::int64_t mono_ns) noexcept;
   /// FaultCause bits of the devices that are stale now.
   std::uint32_t stale_devices(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept;
+  /// FaultCause bits of a driver's own fault or heat (faults only an arm clears).
+  std::uint32_t driver_faults(std::int64_t mono_ns) noexcept;
+  /// Both drivers are asked for their fault code at fault_poll_hz, from the first cycle on.
+  void poll_driver_faults() noexcept;
   void send_stop() noexcept;
   /// A NaN or infinity in the estimate or the command: a fault only an arm clears, and stops.
   void stop_non_finite(std::int64_t mono_ns) noexcept;
@@ -106,7 +112,11 @@ class ControlLoop {
   // Freshness limits from the devices section, in the loop's nanoseconds (set-up).
   std::int64_t imu_timeout_ns_ = 0;
   std::int64_t status_timeout_ns_ = 0;
-  std::int64_t battery_timeout_ns_ = 0;  ///< 3 STATUS_5 periods
+  std::int64_t battery_timeout_ns_ = 0;       ///< 3 STATUS_5 periods
+  std::int64_t temp_timeout_ns_ = 0;          ///< 3 STATUS_4 periods
+  std::int64_t fault_answer_timeout_ns_ = 0;  ///< 3 fault-poll periods
+  std::uint64_t poll_period_cycles_ = 100;
+  std::array<std::uint8_t, 2> fault_logged_{};  ///< the driver fault code last logged
   std::int64_t balancing_start_ns_ = 0;
   // Where the active controller holds the robot: the wheel angle when it took over (balancing
   // began, or a command selected it), so that a switch is bumpless and does not drive the robot

@@ -40,6 +40,7 @@ enum class LoopEvent : std::uint8_t {
   kFaultLatched,        ///< the fault now needs an arm: a = its length so far in us, x = tilt (rad)
   kWaitingUpright,      ///< warm-up done, tilt x (rad) beyond rt.start_tilt_rad: not balancing yet
   kStartedDisarmed,     ///< the last run ended abnormally (rt.latch_file): disarmed until armed
+  kDriverFault,         ///< a motor driver's own fault: a = 0 left / 1 right, x = its fault code
 };
 
 struct LogRecord {

@@ -5,6 +5,7 @@
 // Realtime: noexcept, no allocation, no I/O.
 
 #include <cstdint>
+#include <span>
 
 #include "balancer/rt/events.hpp"
 
@@ -32,7 +33,20 @@ enum FaultCause : std::uint32_t {
   kFaultLeftBattery = 1u << 5,   ///< the left driver's battery reading missing, old or implausible
   kFaultRightBattery = 1u << 6,  ///< the same, right
   kFaultCanBusOff = 1u << 7,     ///< the CAN controller went bus-off: nothing reaches the motors
+  kFaultLeftDriver = 1u << 8,    ///< the left driver reports a fault of its own (VESC fault code)
+  kFaultRightDriver = 1u << 9,
+  kFaultLeftOverTemp = 1u << 10,  ///< the left driver's FETs beyond devices.motors.fet_temp_max_C
+  kFaultRightOverTemp = 1u << 11,
+  kFaultLeftHealthStale = 1u << 12,  ///< no recent fault-code answer or temperatures from it
+  kFaultRightHealthStale = 1u << 13,
 };
+/// Each cause's name: id for files (the exit summary), text for people (the log and events).
+struct FaultCauseName {
+  std::uint32_t bit;
+  const char* id;
+  const char* text;
+};
+[[nodiscard]] std::span<const FaultCauseName> fault_cause_names() noexcept;
 
 struct LoopRules {
   std::int64_t warmup_ns = 1000000000;                ///< rt.estimator_warmup_s
@@ -91,8 +105,8 @@ class LoopStateMachine {
   };
   AfterEstimate estimate(double tilt_rad, std::int64_t now_ns) noexcept;
 
-  /// A fault that only an arm clears (a non-finite command; later a driver's own fault), from any
-  /// armed state. a = the causes.
+  /// A fault that only an arm clears (a non-finite command, a driver's own fault or heat), from
+  /// any armed state. a = the causes.
   LoopTransition fault(std::uint32_t causes, std::int64_t now_ns) noexcept;
 
   [[nodiscard]] LoopState state() const noexcept { return state_; }

@@ -78,6 +78,10 @@ struct DiagnosticsSample {
   std::uint64_t can_rx_errors = 0, can_rx_short = 0, can_tx_eagain = 0, can_tx_errors = 0;
   std::uint64_t encoder_transfer_failures = 0, encoder_error_flags = 0, encoder_stuck_replies = 0;
   std::uint64_t non_finite_cycles = 0;
+  std::uint64_t imu_rejected_frames = 0, motor_rejected_frames = 0, fault_requests = 0;
+  std::uint8_t left_fault_code = 0, right_fault_code = 0;
+  double left_fet_temp_c = 0.0, right_fet_temp_c = 0.0;
+  std::uint32_t fault_causes = 0;
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).

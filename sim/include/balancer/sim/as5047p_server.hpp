@@ -22,6 +22,17 @@ class As5047pModel {
   std::uint64_t parity_errors_ = 0;
 };
 
+/// What the encoder's SPI line does to every reply (balancer-sim --fault encoder-...).
+enum class EncoderLine : std::uint8_t {
+  kHealthy,
+  kParity,     ///< the parity bit flipped
+  kErrorFlag,  ///< EF set (parity kept right)
+  kStuckLow,   ///< MISO stuck low: 0x0000
+  kStuckHigh,  ///< MISO stuck high: 0xFFFF
+};
+/// A reply as it reaches the master over a line in that state.
+[[nodiscard]] std::uint16_t on_line(std::uint16_t reply, EncoderLine line) noexcept;
+
 /// A SOCK_SEQPACKET server at `path` serving one client at a time on its own thread.
 class As5047pServer {
  public:
@@ -29,8 +40,11 @@ class As5047pServer {
   ~As5047pServer();
   As5047pServer(const As5047pServer&) = delete;
   As5047pServer& operator=(const As5047pServer&) = delete;
-  /// Set by the physics loop: the angle within the turn, 0..16383.
-  void publish(std::uint16_t counts) noexcept { counts_.store(counts, std::memory_order_relaxed); }
+  /// Set by the physics loop each period: the angle within the turn, 0..16383, and the line.
+  void publish(std::uint16_t counts, EncoderLine line = EncoderLine::kHealthy) noexcept {
+    counts_.store(counts, std::memory_order_relaxed);
+    line_.store(line, std::memory_order_relaxed);
+  }
   [[nodiscard]] std::uint64_t messages() const noexcept { return messages_.load(); }
 
  private:
@@ -39,6 +53,7 @@ class As5047pServer {
   int listen_fd_ = -1;
   std::atomic<bool> running_{true};
   std::atomic<std::uint16_t> counts_{0};
+  std::atomic<EncoderLine> line_{EncoderLine::kHealthy};
   std::atomic<std::uint64_t> messages_{0};
   std::thread thread_;
 };

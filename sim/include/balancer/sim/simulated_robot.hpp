@@ -4,7 +4,7 @@
 // World time is a whole number of periods (the device schedules do not drift with rounding), so a
 // run is the same for the same inputs whatever clock drives it: the wall clock, or a lockstep
 // with the controller. Until a motor is first driven the robot is held at its initial tilt, as a
-// person holding it would.
+// person holding it would. The devices misbehave as the fault plan says (balancer-sim --fault).
 
 #include <linux/can.h>
 
@@ -14,6 +14,8 @@
 #include <vector>
 
 #include "balancer/config/simulation_file.hpp"
+#include "balancer/sim/as5047p_server.hpp"
+#include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/robot_model.hpp"
 #include "balancer/sim/sensors.hpp"
 #include "balancer/sim/vesc_model.hpp"
@@ -30,7 +32,11 @@ class SimulatedRobot {
  public:
   /// Set-up; throws what the model refuses.
   SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad, std::vector<Push> pushes,
-                 std::uint64_t seed);
+                 std::uint64_t seed, FaultPlan faults = {});
+
+  /// The most frames the devices send in one period: the IMU's two, each VESC's STATUS,
+  /// STATUS_4, STATUS_5 and an answer, and one malformed frame of a fault.
+  static constexpr std::size_t kMaxFrames = 11;
 
   /// A frame from the bus, taken at the current time. Returns a bit per VESC that took it as a
   /// duty command (1 left, 2 right; a broadcast both).
@@ -41,10 +47,12 @@ class SimulatedRobot {
   /// the physics advances, the clock moves one period on.
   void step() noexcept;
   /// The frames the devices send at the current time: the IMU's at its rate, the VESCs' status
-  /// at theirs. Returns how many were written to out.
-  std::size_t device_frames(std::span<can_frame, 6> out) noexcept;
+  /// at theirs and their answers to requests. Returns how many were written to out.
+  std::size_t device_frames(std::span<can_frame, kMaxFrames> out) noexcept;
   /// The encoder's angle within the turn (0..16383), as the AS5047P reads it now.
   [[nodiscard]] std::uint16_t encoder_counts() const noexcept;
+  /// What the encoder's data line does now.
+  [[nodiscard]] EncoderLine encoder_line() const noexcept;
 
   [[nodiscard]] std::uint64_t period() const noexcept { return period_; }
   [[nodiscard]] std::int64_t time_ns() const noexcept;
@@ -60,7 +68,14 @@ class SimulatedRobot {
   }
 
  private:
+  /// The battery now: the power stage's, or what an under-voltage fault sags it to.
+  [[nodiscard]] double battery_V(std::int64_t t_ns) const noexcept;
+  /// A malformed frame, one of five kinds in turn.
+  [[nodiscard]] can_frame corrupt_frame() noexcept;
+
   const SimulationSetup& c_;
+  FaultPlan faults_;
+  std::uint64_t corrupt_sent_ = 0;
   RobotModel model_;
   SensorModel sensors_;
   std::array<VescModel, 2> vescs_;

@@ -1,0 +1,427 @@
+// Every row of the fault table, injected into the running system on vcan0 and measured from the
+// bus (label "vcan", through scripts/with-vcan): balancer-sim --fault makes a device misbehave,
+// the very balancerd binary reacts, and a raw socket of the test records every frame. Closed
+// loops run in lockstep, so a reaction is counted in simulated periods of 1 ms (the SYNC frames
+// on the bus number them), never in the emulator's wall-clock time. scripts/faults runs these
+// with BALANCER_FAULTS_MD set, and the rows they measure become docs/faults.md.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <optional>
+
+#include "e2e_harness.hpp"
+
+namespace balancer::e2e {
+namespace {
+
+constexpr std::int64_t kFaultPeriod = 2000;  ///< faults begin at 2 s: balancing for a second
+
+// The bus, period by period: period n is what follows SYNC(n-1) up to SYNC(n) (the simulator's
+// device frames for n) and the commands after SYNC(n) (balancerd's answer to period n).
+struct Timeline {
+  explicit Timeline(const std::vector<BusRecorder::Frame>& frames) {
+    std::int64_t sync = -1;
+    for (const BusRecorder::Frame& x : frames) {
+      const can_frame& f = x.f;
+      if (const std::int64_t n = BusRecorder::sync_of(f); n >= 0) {
+        sync = n;
+        continue;
+      }
+      if (BusRecorder::is_duty(f)) {
+        if (sync < 0) continue;
+        auto& p = duties[sync];
+        ((f.can_id & CAN_EFF_MASK) == 1 ? p.first : p.second) = BusRecorder::raw_duty(f);
+        last_command = std::max(last_command, sync);
+        continue;
+      }
+      const std::int64_t device_period = sync + 1;
+      const canid_t id = f.can_id & CAN_EFF_MASK;
+      if ((f.can_id & CAN_EFF_FLAG) == 0) continue;
+      if ((id & 0xFF) == 0x80 && ((id >> 8) & 0xFFFF) == 0xF02A) last_imu = device_period;
+      for (int v = 0; v < 2; ++v) {
+        const canid_t vesc = static_cast<canid_t>(v + 1);
+        if (id == ((9u << 8) | vesc)) {
+          last_status[v] = device_period;
+          // STATUS bytes 6..7: the duty the VESC applies (x1000); 0 once it let go.
+          const auto applied = static_cast<std::int16_t>((f.data[6] << 8) | f.data[7]);
+          if (applied != 0) released[v] = -1;
+          if (applied == 0 && released[v] < 0) released[v] = device_period;
+        }
+        if (id == ((27u << 8) | vesc)) last_status5[v] = device_period;
+      }
+    }
+  }
+  /// The first period from `from` on whose two commands are both stops, if every later one is
+  /// too (-1 if there is none, or a drive after it).
+  [[nodiscard]] std::int64_t stopped_for_good_from(std::int64_t from) const {
+    std::int64_t first = -1;
+    for (auto it = duties.lower_bound(from); it != duties.end(); ++it) {
+      const bool stop = it->second.first == 0 && it->second.second == 0;
+      if (stop && first < 0) first = it->first;
+      if (!stop) first = -1;
+    }
+    return first;
+  }
+  [[nodiscard]] bool drove_in(std::int64_t from, std::int64_t to) const {
+    for (auto it = duties.lower_bound(from); it != duties.end() && it->first < to; ++it) {
+      if (it->second.first == 0 || it->second.second == 0) return false;
+    }
+    return true;
+  }
+  std::map<std::int64_t, std::pair<std::int32_t, std::int32_t>> duties;  ///< left, right raw
+  std::int64_t last_imu = -1, last_command = -1;
+  std::array<std::int64_t, 2> last_status{-1, -1}, last_status5{-1, -1}, released{-1, -1};
+};
+
+// What docs/faults.md says of a row, collected when BALANCER_FAULTS_MD names the file to write.
+struct Measured {
+  std::string fault, injected, reaction, required, state;
+};
+std::vector<Measured>& measured() {
+  static std::vector<Measured> rows;
+  return rows;
+}
+
+class FaultsDoc : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    const char* file = std::getenv("BALANCER_FAULTS_MD");
+    if (file == nullptr || measured().empty()) return;
+    std::ofstream out(file);
+    out << "# Faults, injected and measured on the bus\n\n"
+           "Written by `scripts/faults` (tests/test_faults_vcan.cpp): each fault injected into "
+           "balancer-sim (`--fault`) or the process, the reaction read from the frames a raw "
+           "socket of the test recorded on vcan0. In lockstep a reaction is counted in "
+           "simulated periods of 1 ms (the SYNC frames on the bus number them), so it does not "
+           "depend on how fast the machine runs. Each row is also a test that fails beyond its "
+           "bound.\n\n"
+           "| fault | injected | reaction on the bus | required | state at the end |\n"
+           "| --- | --- | --- | --- | --- |\n";
+    for (const Measured& m : measured()) {
+      out << "| " << m.fault << " | `" << m.injected << "` | " << m.reaction << " | " << m.required
+          << " | " << m.state << " |\n";
+    }
+  }
+};
+const auto* const kDoc = ::testing::AddGlobalTestEnvironment(new FaultsDoc);
+
+std::string periods(std::int64_t n) {
+  return std::to_string(n) + (n == 1 ? " period (" : " periods (") + std::to_string(n) + " ms)";
+}
+
+bool has_cause(const nlohmann::json& r, const std::string& cause) {
+  const auto& c = r["fault_causes"];
+  return std::find(c.begin(), c.end(), cause) != c.end();
+}
+
+// A lockstep run that ends by itself: balancer-sim for world_s seconds with sim_args, balancerd
+// balancing with the LQR, both exiting 0; every frame of it on the bus (a complete record).
+std::vector<BusRecorder::Frame> run_to_the_end(LockstepRobot& robot, double world_s,
+                                               const std::vector<std::string>& sim_args) {
+  BusRecorder bus;
+  EXPECT_TRUE(bus.ok());
+  EXPECT_TRUE(robot.start_simulator(world_s, 1, sim_args));
+  robot.start_balancerd({"--controller", "lqr"});
+  EXPECT_EQ(robot.wait_balancerd(), 0) << "balancerd ends cleanly when the simulator does";
+  EXPECT_EQ(robot.wait_simulator(), 0);
+  std::this_thread::sleep_for(200ms);
+  (void)bus.stop();
+  EXPECT_EQ(bus.dropped(), 0u) << "the test's record of the bus is complete";
+  return bus.frames();
+}
+
+// A device fault: balancerd balances, the fault begins at 2 s of world time, the run ends at
+// 2.6 s (the simulator closes its encoder socket and balancerd ends cleanly).
+struct DeviceRow {
+  const char* fault;     ///< for the document
+  const char* injected;  ///< balancer-sim --fault
+  enum From { kFaultStart, kLastImu, kLastLeftStatus, kLastLeftStatus5 } from;
+  int bound;  ///< periods from `from` to the first stops (for good)
+  const char* cause;
+  const char* required;
+};
+
+std::int64_t origin(const DeviceRow& row, const Timeline& t) {
+  switch (row.from) {
+    case DeviceRow::kFaultStart:
+      return kFaultPeriod;
+    case DeviceRow::kLastImu:
+      return t.last_imu;
+    case DeviceRow::kLastLeftStatus:
+      return t.last_status[0];
+    case DeviceRow::kLastLeftStatus5:
+      return t.last_status5[0];
+  }
+  return kFaultPeriod;
+}
+
+const char* origin_text(DeviceRow::From f) {
+  switch (f) {
+    case DeviceRow::kFaultStart:
+      return "after the fault began";
+    case DeviceRow::kLastImu:
+      return "after the last IMU frame";
+    case DeviceRow::kLastLeftStatus:
+      return "after its last STATUS";
+    case DeviceRow::kLastLeftStatus5:
+      return "after its last STATUS_5";
+  }
+  return "";
+}
+
+class DeviceFault : public ::testing::TestWithParam<DeviceRow> {};
+
+TEST_P(DeviceFault, StopsOnTheBusWithinItsBoundAndNamesTheCause) {
+  const DeviceRow& row = GetParam();
+  std::string slug = std::string("fault-") + row.injected;
+  std::replace_if(
+      slug.begin(), slug.end(), [](char c) { return !std::isalnum(c); }, '-');
+  LockstepRobot robot(slug);
+  const Timeline t(run_to_the_end(robot, 2.6, {"--fault", row.injected}));
+  const auto r = read_json(robot.dir() + "/rt.json");
+
+  ASSERT_TRUE(t.drove_in(1100, kFaultPeriod)) << "balancing before the fault";
+  const std::int64_t from = origin(row, t);
+  ASSERT_GT(from, 1000);
+  const std::int64_t stop = t.stopped_for_good_from(kFaultPeriod);
+  ASSERT_GE(stop, kFaultPeriod) << "stop commands from some period on, to the end";
+  const std::int64_t reaction = stop - from;
+  std::cerr << row.injected << ": stops " << reaction << " periods " << origin_text(row.from)
+            << " (period " << from << ")\n";
+  EXPECT_GE(reaction, 0);
+  EXPECT_LE(reaction, row.bound);
+  EXPECT_EQ(r["state"], "fault") << r.dump(2);
+  EXPECT_TRUE(has_cause(r, row.cause)) << r["fault_causes"].dump();
+  measured().push_back({row.fault, std::string("--fault ") + row.injected,
+                        periods(reaction) + " " + origin_text(row.from), row.required,
+                        std::string("FAULT (") + row.cause + ")"});
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryRow, DeviceFault,
+    ::testing::Values(
+        DeviceRow{"IMU silent", "imu-silent@2", DeviceRow::kLastImu, 5, "imu_stale",
+                  "stops within 5 ms of the last IMU frame"},
+        DeviceRow{"one motor driver silent (no status)", "motor-silent:left@2",
+                  DeviceRow::kLastLeftStatus, 30, "left_motor_stale",
+                  "both stopped within 3 status periods (30 ms)"},
+        DeviceRow{"VESC fault (ABS_OVER_CURRENT)", "vesc-fault:right:4@2", DeviceRow::kFaultStart,
+                  101, "right_driver_fault",
+                  "stop; FAULT naming the driver (polled at 10 Hz: within 100 ms)"},
+        DeviceRow{"VESC over-temperature (FETs at 95 C)", "over-temperature:left:95@2",
+                  DeviceRow::kFaultStart, 101, "left_over_temperature",
+                  "stop; FAULT naming the driver (STATUS_4 at 10 Hz)"},
+        DeviceRow{"under-voltage (battery at 8.5 V)", "under-voltage:8.5@2", DeviceRow::kFaultStart,
+                  101, "left_battery", "stop; FAULT naming the driver (STATUS_5 at 10 Hz)"},
+        DeviceRow{"battery reading implausible (0 V)", "battery-reading:right:0@2",
+                  DeviceRow::kFaultStart, 101, "right_battery", "stop; FAULT naming the driver"},
+        DeviceRow{"battery reading missing (no STATUS_5)", "battery-missing:left@2",
+                  DeviceRow::kLastLeftStatus5, 301, "left_battery",
+                  "stop once 3 STATUS_5 periods old (300 ms)"},
+        DeviceRow{"encoder parity errors", "encoder-parity:200@2", DeviceRow::kFaultStart, 3,
+                  "encoder_stale", "FAULT after 3 failed reads in a row"},
+        DeviceRow{"encoder error flag", "encoder-error:200@2", DeviceRow::kFaultStart, 3,
+                  "encoder_stale", "FAULT after 3 failed reads in a row"},
+        DeviceRow{"encoder all-zero replies (MISO low, chip gone)", "encoder-zero@2",
+                  DeviceRow::kFaultStart, 3, "encoder_stale",
+                  "FAULT after 3 failed reads in a row"},
+        DeviceRow{"encoder all-one replies (MISO high)", "encoder-one@2", DeviceRow::kFaultStart, 3,
+                  "encoder_stale", "FAULT after 3 failed reads in a row"}),
+    [](const ::testing::TestParamInfo<DeviceRow>& i) {
+      std::string name;
+      for (const char* p = i.param.injected; *p != '@'; ++p) name += std::isalnum(*p) ? *p : '_';
+      return name;
+    });
+
+// Malformed frames are counted (in the summary and in Diagnostics) and ignored: the robot
+// balances on through 50 of them.
+TEST(Faults, MalformedShortAndUnknownFramesAreCountedAndIgnored) {
+  LockstepRobot robot("fault-corrupt-frames");
+  const Timeline t(run_to_the_end(robot, 2.6, {"--fault", "corrupt-frames:50@2"}));
+  EXPECT_TRUE(t.drove_in(1100, t.last_command)) << "it never stopped";
+  const auto r = read_json(robot.dir() + "/rt.json");
+  EXPECT_EQ(r["state"], "balancing");
+  EXPECT_TRUE(r["fault_causes"].empty()) << r["fault_causes"].dump();
+  // In turn: a short STATUS, a short STATUS_5, a STATUS_6, a short ARI, a short ACCS.
+  EXPECT_EQ(r["imu"]["rejected"], 20) << r["imu"].dump();
+  EXPECT_EQ(r["motors"]["left"]["rejected_frames"].get<int>() +
+                r["motors"]["right"]["rejected_frames"].get<int>(),
+            20)
+      << r["motors"].dump();
+  EXPECT_EQ(r["unknown_frames"], 10);
+  measured().push_back({"malformed, short, unknown frames", "--fault corrupt-frames:50@2",
+                        "none: balancing throughout; counted (20 IMU rejected, 20 driver "
+                        "rejected, 10 unknown)",
+                        "counted (in Diagnostics too), ignored", "balancing"});
+}
+
+// A signal to a balancing balancerd, sent once the bus shows the period it was meant for: the
+// last frames balancerd puts on the bus are stops to both motors, after it had been driving.
+struct SignalRow {
+  int signal;
+  const char* name;
+  int exit_status;
+};
+
+class SignalFault : public ::testing::TestWithParam<SignalRow> {};
+
+TEST_P(SignalFault, TheLastFramesOnTheBusAreStops) {
+  const SignalRow& row = GetParam();
+  LockstepRobot robot(std::string("fault-") + row.name);
+  BusRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(0.0, 1));
+  robot.start_balancerd({"--controller", "lqr"});
+  for (int i = 0; i < 60000 && bus.sync_period() < kFaultPeriod; ++i)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_GE(bus.sync_period(), kFaultPeriod) << "the run never reached 2 s";
+  const std::int64_t sent_at = bus.sync_period();
+  kill(robot.balancerd(), row.signal);
+  EXPECT_EQ(robot.wait_balancerd(), row.exit_status);
+  robot.stop_simulator();
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
+  ASSERT_EQ(bus.dropped(), 0u);
+  const Timeline t(bus.frames());
+  ASSERT_TRUE(t.drove_in(1100, sent_at)) << "balancing when the signal came";
+  ASSERT_GE(duties.size(), 2u);
+  EXPECT_EQ(duties[duties.size() - 2].vesc, 1);
+  EXPECT_EQ(duties[duties.size() - 2].raw, 0) << "the last command to VESC 1";
+  EXPECT_EQ(duties[duties.size() - 1].vesc, 2);
+  EXPECT_EQ(duties[duties.size() - 1].raw, 0) << "the last command to VESC 2";
+  std::size_t drives_after = 0;  // every command after the signal's period was a stop
+  for (auto it = t.duties.upper_bound(sent_at); it != t.duties.end(); ++it) {
+    drives_after += it->second.first != 0 || it->second.second != 0 ? 1 : 0;
+  }
+  measured().push_back({row.name, std::string("kill -") + row.name + " balancerd",
+                        "the last frames on the bus: stops to both motors (" +
+                            std::to_string(drives_after) +
+                            " drive cycles after the period the "
+                            "signal was sent in)",
+                        row.exit_status == 0 ? "stop commands before exit, exit 0"
+                                             : "stop commands on the bus before the process dies",
+                        "exit " + std::to_string(row.exit_status)});
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryRow, SignalFault,
+                         ::testing::Values(SignalRow{SIGTERM, "TERM", 0},
+                                           SignalRow{SIGINT, "INT", 0},
+                                           SignalRow{SIGSEGV, "SEGV", 128 + SIGSEGV},
+                                           SignalRow{SIGABRT, "ABRT", 128 + SIGABRT}),
+                         [](const ::testing::TestParamInfo<SignalRow>& i) {
+                           return std::string(i.param.name);
+                         });
+
+// SIGKILL runs no handler: the last command stays until the VESC's own timeout (the firmware's
+// APPCONF_TIMEOUT_MSEC, 1 s, as balancer-sim plays it), which the VESCs' STATUS frames on the
+// bus show as the duty they apply falling to zero. The simulator goes on in real time once
+// balancerd stops answering.
+TEST(Faults, AfterSigkillTheVescsOwnTimeoutReleasesTheMotors) {
+  LockstepRobot robot("fault-KILL");
+  BusRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(4.0, 1, {"--lockstep-timeout", "1"}));
+  robot.start_balancerd({"--controller", "lqr"});
+  for (int i = 0; i < 60000 && bus.sync_period() < kFaultPeriod; ++i)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_GE(bus.sync_period(), kFaultPeriod);
+  kill(robot.balancerd(), SIGKILL);
+  EXPECT_EQ(robot.wait_balancerd(), 128 + SIGKILL);
+  EXPECT_EQ(robot.wait_simulator(), 0);
+  std::this_thread::sleep_for(200ms);
+  (void)bus.stop();
+  ASSERT_EQ(bus.dropped(), 0u);
+  const Timeline t(bus.frames());
+  const auto last = t.duties.rbegin();
+  ASSERT_NE(last, t.duties.rend());
+  EXPECT_TRUE(last->second.first != 0 && last->second.second != 0) << "killed while driving";
+  ASSERT_GT(t.released[0], t.last_command) << "VESC 1 let go after the last command";
+  ASSERT_GT(t.released[1], t.last_command) << "VESC 2 let go after the last command";
+  const std::int64_t reaction = std::max(t.released[0], t.released[1]) - t.last_command;
+  // The timeout (1000 periods), then the next STATUS (100 Hz).
+  EXPECT_GE(reaction, 1000);
+  EXPECT_LE(reaction, 1011);
+  measured().push_back({"SIGKILL of balancerd", "kill -KILL balancerd",
+                        "the VESCs' STATUS shows zero applied duty " + periods(reaction) +
+                            " after the last command (firmware timeout 1 s)",
+                        "the VESCs' own timeout stops the motors", "motors released"});
+}
+
+// A push beyond what the controller can catch: stops from the cycle the estimate crosses
+// rt.fall_tilt_rad (0.8 rad), compared here with the period the model's own tilt crosses it.
+TEST(Faults, AFallStopsTheMotorsAndEndsFallen) {
+  LockstepRobot robot("fault-fall");
+  const Timeline t(run_to_the_end(robot, 3.0, {"--push", "1.0:20"}));
+  const auto truth = read_csv(robot.dir() + "/truth.csv");
+  const auto& tilt = truth.at("tilt_rad");
+  std::int64_t crossed = -1;
+  for (std::size_t n = 0; n < tilt.size() && crossed < 0; ++n) {
+    if (std::abs(tilt[n]) > 0.8) crossed = static_cast<std::int64_t>(n);
+  }
+  ASSERT_GT(crossed, 2000) << "the push at 2 s toppled it";
+  const std::int64_t stop = t.stopped_for_good_from(2000);
+  ASSERT_GE(stop, 2000);
+  const std::int64_t reaction = stop - crossed;
+  std::cerr << "fall: the model crossed 0.8 rad at period " << crossed << ", stops from " << stop
+            << "\n";
+  // The estimate may cross before the truth does (measured: 15 periods before, at a tilt rate
+  // of several rad/s); it must never be later than one cycle after it.
+  EXPECT_LE(reaction, 1) << "stops no later than the cycle after the true crossing";
+  const auto r = read_json(robot.dir() + "/rt.json");
+  EXPECT_EQ(r["state"], "fallen");
+  measured().push_back({"tilt beyond the fall limit", "balancer-sim --push 1.0:20",
+                        "stops " + std::to_string(reaction) +
+                            " periods from the period the model's tilt crossed 0.8 rad "
+                            "(negative: the estimate crossed first; balancerd stops in the "
+                            "cycle its estimate crosses)",
+                        "motors off within one cycle; FALLEN", "FALLEN"});
+}
+
+// Without the right to SCHED_FIFO (RLIMIT_RTPRIO 0 and no CAP_SYS_NICE, as an unprivileged
+// service would be): a message that says what to grant, exit 1, and no command on the bus.
+// With rt.scheduling: other (a development machine) the same start runs.
+TEST(Faults, WithoutRealTimePermissionItRefusesToStartUnlessTheConfigAllowsIt) {
+  LockstepRobot robot("fault-no-rt");
+  BusRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(1.5, 1));
+  const std::string log = robot.dir() + "/balancerd.log";
+  const auto unprivileged = [&](const std::string& extra) {
+    const std::string cmd =
+        "prlimit --rtprio=0 setpriv --inh-caps=-sys_nice "
+        "--bounding-set=-sys_nice " BALANCERD_EXE " --config " +
+        kConfig + " --config " + kLockstepConfig + " --config " + robot.dir() + "/latch.yaml" +
+        extra + " --sim-time --can vcan0 --spi-socket " + robot.dir() +
+        "/encoder.sock --controller lqr 2> " + log + " > /dev/null";
+    return wait_exit(spawn({"sh", "-c", cmd}, ""));
+  };
+  std::ofstream(robot.dir() + "/latch.yaml") << "rt:\n  latch_file: " << robot.latch_file() << "\n";
+  EXPECT_EQ(unprivileged(""), 1);
+  const std::string refused = read_file(log);
+  // The first real-time thread to start (the DDS publisher's, or the loop's) is refused.
+  EXPECT_NE(refused.find("SCHED_FIFO"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("needs CAP_SYS_NICE or LimitRTPRIO"), std::string::npos)
+      << "what to grant";
+  std::this_thread::sleep_for(200ms);
+  EXPECT_EQ(bus.nonzero(), 0u);
+  std::ofstream(robot.dir() + "/other.yaml")
+      << "rt:\n  scheduling: other\ntelemetry:\n  publisher_priority: 0\n";
+  EXPECT_EQ(unprivileged(" --config " + robot.dir() + "/other.yaml"), 0)
+      << read_file(log) << "\nruns to the simulator's end without real-time scheduling";
+  robot.stop_simulator();  // ended by itself if balancerd ran; told to otherwise
+  (void)bus.stop();
+  EXPECT_GT(bus.nonzero(), 0u) << "and balanced";
+  measured().push_back({"no RT permission at start-up",
+                        "prlimit --rtprio=0 setpriv --bounding-set=-sys_nice balancerd",
+                        "exit 1 before any command, naming SCHED_FIFO and what to grant; with "
+                        "rt.scheduling: other and telemetry.publisher_priority: 0 it runs",
+                        "clear message, exit non-zero, unless the config allows running "
+                        "without RT",
+                        "not started"});
+}
+
+}  // namespace
+}  // namespace balancer::e2e
