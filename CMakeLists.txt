@@ -13,9 +13,11 @@ option(BALANCER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(BALANCER_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(BALANCER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(BALANCER_SANITIZE)
-  # Whole-program by necessity: every object must carry the instrumentation.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+  # Whole-program by necessity: every object must carry the instrumentation. UBSan leaves a
+  # float-to-int conversion out of range (a NaN duty cast to int32) out unless asked.
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 option(BALANCER_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
 if(BALANCER_FUZZ)

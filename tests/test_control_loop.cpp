@@ -447,6 +447,46 @@ TEST(ControlLoop, BusOffIsAFaultThatNeedsAnArm) {
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
 }
 
+// The CAN interface down or gone (SocketCanBus reopens it; here the in-memory bus says so): a
+// fault naming it; back after longer than a resume allows, the robot waits for an arm.
+TEST(ControlLoop, ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.run(1000);
+  LogRecord e;
+  while (r.log.pop(e)) {
+  }
+  (void)r.bus.take_sent();
+  r.bus.set_link_up(false);
+  r.feed(true);
+  r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_TRUE(r.bus.take_sent().empty()) << "nothing leaves a bus that is down";
+  bool down = false, named = false;
+  while (r.log.pop(e)) {
+    down = down || (e.event == LoopEvent::kCanLink && e.a == 0);
+    named = named || (e.event == LoopEvent::kFault && e.a == kFaultCanLinkDown);
+  }
+  EXPECT_TRUE(down);
+  EXPECT_TRUE(named);
+  r.run(300);  // longer than rt.fault_resume_s
+  r.bus.set_link_up(true);
+  r.run(200);
+  EXPECT_EQ(r.loop->state(), LoopState::kFault) << "back, but not balancing by itself";
+  EXPECT_EQ(r.sent().nonzero, 0);
+  bool up = false;
+  while (r.log.pop(e)) up = up || (e.event == LoopEvent::kCanLink && e.a == 1);
+  EXPECT_TRUE(up);
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
+  r.warm_up();
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
+  DiagnosticsSample g, last;
+  while (r.telemetry.diagnostics.pop(g)) last = g;
+  EXPECT_EQ(last.can_link_downs, 1u);
+  EXPECT_EQ(last.can_reopens, 1u);
+}
+
 // A receive stamp later than now (a clock that went back) is no fresh device.
 TEST(ControlLoop, AStampFromTheFutureIsStale) {
   Rig r;

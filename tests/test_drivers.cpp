@@ -233,6 +233,11 @@ TEST(J1939, NonFiniteValuesGoOutAsNotAvailable) {
     const can_frame r = j1939::encode_angular_rate(3, 0x80, {.pitch_rad_s = inf});
     EXPECT_EQ(j1939::decode_angular_rate(r).error, j1939::DecodeError::kNotAvailable) << inf;
   }
+  // A huge finite rate (whose deg/s overflows to infinity) is full scale: 250 deg/s.
+  const auto huge =
+      j1939::decode_angular_rate(j1939::encode_angular_rate(3, 0x80, {.pitch_rad_s = 1e308}));
+  ASSERT_TRUE(huge.value) << "the fuzzer's find: fuzz/corpus/j1939/crash-huge-finite-rate-...";
+  EXPECT_NEAR(huge.value->pitch_rad_s, 250.0 * std::numbers::pi / 180.0, 1e-3);
   const can_frame late = j1939::encode_angular_rate(3, 0x80, {.latency_s = INFINITY});
   EXPECT_EQ(late.data[7], 0xFF) << "latency not available";
   const can_frame accel = j1939::encode_acceleration(2, 0x80, {0.0, -INFINITY, 9.81});

@@ -7,17 +7,30 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <optional>
 
+#include "balancer/drivers/socketcan_bus.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
 #include "e2e_harness.hpp"
 
 namespace balancer::e2e {
 namespace {
 
-constexpr std::int64_t kFaultPeriod = 2000;  ///< faults begin at 2 s: balancing for a second
+constexpr std::int64_t kFaultPeriod = 2000;
+
+std::size_t receive_for(SocketCanBus& bus, std::span<RxFrame> out, std::chrono::milliseconds wait) {
+  std::size_t n = 0;
+  const auto end = std::chrono::steady_clock::now() + wait;
+  while (n < out.size() && std::chrono::steady_clock::now() < end) {
+    n += bus.receive(out.subspan(n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return n;
+}  ///< faults begin at 2 s: balancing for a second
 
 // The bus, period by period: period n is what follows SYNC(n-1) up to SYNC(n) (the simulator's
 // device frames for n) and the commands after SYNC(n) (balancerd's answer to period n).
@@ -33,7 +46,9 @@ struct Timeline {
       if (BusRecorder::is_duty(f)) {
         if (sync < 0) continue;
         auto& p = duties[sync];
-        ((f.can_id & CAN_EFF_MASK) == 1 ? p.first : p.second) = BusRecorder::raw_duty(f);
+        const bool left = (f.can_id & CAN_EFF_MASK) == 1;
+        (left ? p.first : p.second) = BusRecorder::raw_duty(f);
+        last_raw[left ? 0 : 1] = BusRecorder::raw_duty(f);
         last_command = std::max(last_command, sync);
         continue;
       }
@@ -73,6 +88,7 @@ struct Timeline {
   }
   std::map<std::int64_t, std::pair<std::int32_t, std::int32_t>> duties;  ///< left, right raw
   std::int64_t last_imu = -1, last_command = -1;
+  std::array<std::int32_t, 2> last_raw{};  ///< the last command to each VESC
   std::array<std::int64_t, 2> last_status{-1, -1}, last_status5{-1, -1}, released{-1, -1};
 };
 
@@ -335,9 +351,8 @@ TEST(Faults, AfterSigkillTheVescsOwnTimeoutReleasesTheMotors) {
   (void)bus.stop();
   ASSERT_EQ(bus.dropped(), 0u);
   const Timeline t(bus.frames());
-  const auto last = t.duties.rbegin();
-  ASSERT_NE(last, t.duties.rend());
-  EXPECT_TRUE(last->second.first != 0 && last->second.second != 0) << "killed while driving";
+  // The kill may land between a cycle's two commands: each VESC's own last one counts.
+  EXPECT_TRUE(t.last_raw[0] != 0 && t.last_raw[1] != 0) << "killed while driving";
   ASSERT_GT(t.released[0], t.last_command) << "VESC 1 let go after the last command";
   ASSERT_GT(t.released[1], t.last_command) << "VESC 2 let go after the last command";
   const std::int64_t reaction = std::max(t.released[0], t.released[1]) - t.last_command;
@@ -421,6 +436,90 @@ TEST(Faults, WithoutRealTimePermissionItRefusesToStartUnlessTheConfigAllowsIt) {
                         "clear message, exit non-zero, unless the config allows running "
                         "without RT",
                         "not started"});
+}
+
+// The interface down, then up; then removed and created again (a new ifindex: the old socket
+// stays unbound for good). Each time the bus notices from its own send or receive, reports the
+// link down, tries to reopen once per 100 ms (never a busy loop), and once the interface is
+// back its frames reach another socket again (cansend's, and a raw socket of the test). On
+// vcan1, so that no other test's vcan0 goes away. On the wall clock: no closed loop here, and
+// the bounds are counts of attempts per elapsed time, not durations. What the loop makes of a
+// link that is down (a FAULT naming it, an arm after it is back) is tested on the in-memory bus:
+// ControlLoop.ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded.
+TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
+  CanBusConfig c;
+  c.interface = "vcan1";
+  c.filters = {{CAN_EFF_FLAG | 0x0905, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_EFF_MASK}};
+  SocketCanBus bus(c);
+  const int fd = bus.fd();
+  std::array<RxFrame, 8> rx;
+  std::string results;
+  const can_frame probe = vesc::set_duty(7, 0.0);
+  const auto works_again = [&](const char* phase) {
+    // Reopened within a few tries of 100 ms, then both directions work.
+    const auto up = std::chrono::steady_clock::now();
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!bus.link_up() && std::chrono::steady_clock::now() < end) {
+      (void)bus.receive(rx);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    ASSERT_TRUE(bus.link_up()) << phase;
+    const long waited_ms = static_cast<long>(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - up).count());
+    EXPECT_EQ(bus.fd(), fd) << "the same descriptor number, a new socket";
+    ASSERT_EQ(std::system("cansend vcan1 00000905#FFFFFC18007BFF06"), 0);
+    EXPECT_EQ(receive_for(bus, rx, std::chrono::milliseconds(2000)), 1u) << phase;
+    // A plain CAN_RAW socket of the test, bound once the interface is back, sees what it sends.
+    const int raw = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    ASSERT_GE(raw, 0);
+    ifreq ifr{};
+    std::strcpy(ifr.ifr_name, "vcan1");
+    ASSERT_EQ(ioctl(raw, SIOCGIFINDEX, &ifr), 0);
+    sockaddr_can addr{};
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = ifr.ifr_ifindex;
+    ASSERT_EQ(bind(raw, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    EXPECT_TRUE(bus.send(probe)) << phase;
+    pollfd p{raw, POLLIN, 0};
+    can_frame got{};
+    const bool seen = poll(&p, 1, 5000) == 1 && read(raw, &got, sizeof got) == sizeof got;
+    close(raw);
+    EXPECT_TRUE(seen && got.can_id == probe.can_id) << phase << ": the frame sent after it";
+    results += std::string(phase) + ": reopened after " + std::to_string(waited_ms) + " ms; ";
+  };
+  const auto down_for = [&](const char* how, const char* back) {
+    ASSERT_EQ(std::system(how), 0);
+    const std::uint64_t attempts_before = bus.counters().reopen_attempts;
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < 500; ++i) {  // half a second of a 1 kHz loop: each cycle sends and reads
+      (void)bus.send(probe);
+      (void)bus.receive(rx);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    EXPECT_FALSE(bus.link_up()) << how;
+    const double elapsed_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const std::uint64_t attempts = bus.counters().reopen_attempts - attempts_before;
+    std::cerr << how << ": " << attempts << " reopen attempts in " << elapsed_s << " s\n";
+    results += std::string(how) + ": link down, " + std::to_string(attempts) +
+               " reopen attempts in " + std::to_string(static_cast<int>(elapsed_s * 1000)) +
+               " ms; ";
+    EXPECT_LE(attempts, static_cast<std::uint64_t>(elapsed_s / 0.1) + 1) << "one per 100 ms";
+    ASSERT_EQ(std::system(back), 0);
+  };
+  down_for("ip link set vcan1 down", "ip link set vcan1 up");
+  works_again("after down and up");
+  EXPECT_EQ(bus.counters().link_downs, 1u);
+  EXPECT_EQ(bus.counters().reopens, 1u);
+  down_for("ip link del vcan1", "ip link add dev vcan1 type vcan && ip link set vcan1 up");
+  works_again("after it was removed and created again");
+  EXPECT_EQ(bus.counters().link_downs, 2u);
+  EXPECT_EQ(bus.counters().reopens, 2u);
+  measured().push_back({"CAN interface down, then up; removed and re-created",
+                        "ip link set vcan1 down / up; ip link del vcan1, add, up",
+                        results + "frames both ways again (wall clock, the guest's)",
+                        "FAULT, no crash, no busy loop; socket re-opened; re-arm on request",
+                        "link up (the loop's FAULT and arm: in memory)"});
 }
 
 }  // namespace

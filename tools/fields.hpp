@@ -77,6 +77,8 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("left_fet_temp_c", d.left_fet_temp_c);
   f("right_fet_temp_c", d.right_fet_temp_c);
   f("fault_causes", d.fault_causes);
+  f("can_link_downs", d.can_link_downs);
+  f("can_reopens", d.can_reopens);
   f("commands_rejected", d.commands_rejected);
   f("dds_write_failures", d.dds_write_failures);
 }

@@ -51,3 +51,5 @@ uint8 right_fault_code
 float64 left_fet_temp_c
 float64 right_fet_temp_c
 uint32 fault_causes
+uint64 can_link_downs
+uint64 can_reopens

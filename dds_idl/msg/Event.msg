@@ -24,6 +24,7 @@ uint8 FAULT_LATCHED=19
 uint8 WAITING_UPRIGHT=20
 uint8 STARTED_DISARMED=21
 uint8 DRIVER_FAULT=22
+uint8 CAN_LINK=23
 int64 stamp_ns
 uint64 sequence_number
 uint8 kind

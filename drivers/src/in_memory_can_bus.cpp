@@ -49,6 +49,10 @@ std::size_t InMemoryCanBus::receive(std::span<RxFrame> out) noexcept {
 }
 
 bool InMemoryCanBus::send(const can_frame& f) noexcept {
+  if (!link_up_) {
+    ++counters_.tx_errors;
+    return false;
+  }
   if (failing_sends_ > 0 || sent_.size() == sent_.capacity()) {
     if (failing_sends_ > 0) --failing_sends_;
     ++counters_.tx_enobufs;

@@ -85,10 +85,10 @@ can_frame encode_angular_rate(std::uint8_t priority, std::uint8_t sa,
   f.can_id = make_can_id({priority, kPgnAngularRate, sa});
   f.len = 8;
   auto raw = [](double rad_s) {
-    // Clamped only when finite: an infinity goes out as "not available", not as full scale.
-    const double deg_s = rad_s / kRadPerDeg;
-    return to_raw(std::isfinite(deg_s) ? std::clamp(deg_s, -250.0, 250.0) : deg_s, 1.0 / 128.0,
-                  -250.0);
+    // Clamped only when finite (a huge finite rate is full scale, also where the division
+    // overflows): an infinity or NaN goes out as "not available", not as full scale.
+    if (!std::isfinite(rad_s)) return to_raw(rad_s, 1.0 / 128.0, -250.0);
+    return to_raw(std::clamp(rad_s / kRadPerDeg, -250.0, 250.0), 1.0 / 128.0, -250.0);
   };
   put_u16(f.data, raw(r.pitch_rad_s));
   put_u16(f.data + 2, raw(r.roll_rad_s));

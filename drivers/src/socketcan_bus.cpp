@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
@@ -17,56 +19,112 @@
 namespace balancer {
 namespace {
 
-[[noreturn]] void fail(const std::string& iface, const std::string& what) {
-  throw std::runtime_error("CAN " + iface + ": " + what + ": " + std::strerror(errno));
+// A send or receive error that means the interface is down or gone, not a full queue.
+bool link_error(int err) noexcept {
+  return err == ENETDOWN || err == ENODEV || err == ENXIO || err == ENETUNREACH;
 }
 
 }  // namespace
 
-SocketCanBus::SocketCanBus(const CanBusConfig& c) : interface_(c.interface), load_(c.bitrate_bps) {
+int SocketCanBus::open_socket(const char** failed_step) const noexcept {
+  const CanBusConfig& c = config_;
+  const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+  if (fd < 0) {
+    *failed_step = "socket(PF_CAN) (does this kernel have CAN? see scripts/with-vcan)";
+    return -1;
+  }
+  const auto failed = [&](const char* step) {
+    const int err = errno;
+    ::close(fd);
+    errno = err;
+    *failed_step = step;
+    return -1;
+  };
+  ifreq ifr{};
+  std::strncpy(ifr.ifr_name, c.interface.c_str(), IFNAMSIZ - 1);
+  if (::ioctl(fd, SIOCGIFINDEX, &ifr) < 0) return failed("no such interface (ip link show)");
+  const int ifindex = ifr.ifr_ifindex;
+  if (::ioctl(fd, SIOCGIFFLAGS, &ifr) == 0 && !(ifr.ifr_flags & IFF_UP)) {
+    errno = ENETDOWN;
+    return failed("interface is down (ip link set IFACE up)");
+  }
+  const void* filters = c.filters.empty() ? nullptr : c.filters.data();
+  const auto filter_bytes = static_cast<socklen_t>(c.filters.size() * sizeof(can_filter));
+  if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, filters, filter_bytes) < 0)
+    return failed("CAN_RAW_FILTER");
+  if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &c.error_mask, sizeof c.error_mask) < 0)
+    return failed("CAN_RAW_ERR_FILTER");
+  const int one = 1;
+  if (::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &c.receive_buffer_bytes, sizeof(int)) < 0)
+    return failed("SO_RCVBUF");
+  if (::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0)
+    return failed("SO_TIMESTAMPNS");
+  if (::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0) return failed("SO_RXQ_OVFL");
+  sockaddr_can addr{};
+  addr.can_family = AF_CAN;
+  addr.can_ifindex = ifindex;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) return failed("bind");
+  return fd;
+}
+
+SocketCanBus::SocketCanBus(const CanBusConfig& c) : config_(c), load_(c.bitrate_bps) {
   if (c.interface.empty() || c.interface.size() >= IFNAMSIZ) {
     throw std::runtime_error("CAN interface name '" + c.interface + "' is empty or too long");
   }
-  fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
-  if (fd_ < 0)
-    fail(c.interface, "socket(PF_CAN) (does this kernel have CAN? see scripts/with-vcan)");
-  try {
-    ifreq ifr{};
-    std::strncpy(ifr.ifr_name, c.interface.c_str(), IFNAMSIZ - 1);
-    if (::ioctl(fd_, SIOCGIFINDEX, &ifr) < 0) fail(c.interface, "no such interface (ip link show)");
-    const int ifindex = ifr.ifr_ifindex;
-    if (::ioctl(fd_, SIOCGIFFLAGS, &ifr) == 0 && !(ifr.ifr_flags & IFF_UP)) {
-      errno = ENETDOWN;
-      fail(c.interface, "interface is down (ip link set " + c.interface + " up)");
-    }
-    const void* filters = c.filters.empty() ? nullptr : c.filters.data();
-    const auto filter_bytes = static_cast<socklen_t>(c.filters.size() * sizeof(can_filter));
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters, filter_bytes) < 0)
-      fail(c.interface, "CAN_RAW_FILTER");
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &c.error_mask, sizeof c.error_mask) <
-        0) {
-      fail(c.interface, "CAN_RAW_ERR_FILTER");
-    }
-    const int one = 1;
-    if (::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &c.receive_buffer_bytes, sizeof(int)) < 0)
-      fail(c.interface, "SO_RCVBUF");
-    if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) < 0)
-      fail(c.interface, "SO_TIMESTAMPNS");
-    if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one) < 0)
-      fail(c.interface, "SO_RXQ_OVFL");
-    sockaddr_can addr{};
-    addr.can_family = AF_CAN;
-    addr.can_ifindex = ifindex;
-    if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) < 0) fail(c.interface, "bind");
-  } catch (...) {
-    ::close(fd_);
-    throw;
+  std::snprintf(sysfs_flags_.data(), sysfs_flags_.size(), "/sys/class/net/%s/flags",
+                c.interface.c_str());
+  const char* step = "";
+  fd_ = open_socket(&step);
+  sysfs_ = fd_ >= 0 && ::access(sysfs_flags_.data(), R_OK) == 0;
+  if (fd_ < 0) {
+    std::string what = step;
+    if (const auto at = what.find("IFACE"); at != std::string::npos)
+      what.replace(at, 5, c.interface);
+    throw std::runtime_error("CAN " + c.interface + ": " + what + ": " + std::strerror(errno));
   }
   for (std::size_t i = 0; i < kMaxBatch; ++i) {
     iov_[i] = {&frames_[i], sizeof(can_frame)};
     msgs_[i].msg_hdr.msg_iov = &iov_[i];
     msgs_[i].msg_hdr.msg_iovlen = 1;
   }
+}
+
+void SocketCanBus::link_lost(std::int64_t mono_ns) noexcept {
+  if (!link_up_) return;
+  link_up_ = false;
+  ++counters_.link_downs;
+  next_reopen_ns_ = mono_ns + kReopenEveryNs;
+}
+
+bool SocketCanBus::interface_up() const noexcept {
+  if (!sysfs_) return true;  // no sysfs (a container without it): a new socket tells
+  const int f = ::open(sysfs_flags_.data(), O_RDONLY | O_CLOEXEC);
+  if (f < 0) return false;  // not there
+  char text[32] = {};
+  const ssize_t n = ::read(f, text, sizeof text - 1);
+  ::close(f);
+  if (n <= 0) return false;
+  return (std::strtoul(text, nullptr, 16) & IFF_UP) != 0;  // "0x1003": hexadecimal flags
+}
+
+void SocketCanBus::try_reopen(std::int64_t mono_ns) noexcept {
+  if (mono_ns < next_reopen_ns_) return;
+  next_reopen_ns_ = mono_ns + kReopenEveryNs;
+  ++counters_.reopen_attempts;
+  if (!interface_up()) return;
+  const char* step = "";
+  const int fd = open_socket(&step);
+  if (fd < 0) return;  // still down or gone: the next try in 100 ms
+  // In the old socket's place: whoever holds the descriptor now holds the new socket.
+  if (::dup3(fd, fd_, O_CLOEXEC) < 0) {
+    ::close(fd);
+    return;
+  }
+  ::close(fd);
+  ++counters_.reopens;
+  link_up_ = true;
+  last_drop_count_ = 0;  // a new socket counts its drops from zero
+  drained_ns_ = mono_ns;
 }
 
 SocketCanBus::~SocketCanBus() {
@@ -79,6 +137,10 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
   // The kernel stamps on CLOCK_REALTIME; ages are taken on CLOCK_MONOTONIC (see the header).
   const std::int64_t realtime_ns = clock_ns(CLOCK_REALTIME);
   const std::int64_t mono_ns = clock_ns(CLOCK_MONOTONIC);
+  if (!link_up_) {
+    try_reopen(mono_ns);
+    if (!link_up_) return 0;
+  }
   const std::int64_t earliest_ns = drained_ns_;
   const auto on_monotonic = [&](std::int64_t kernel_ns) {
     if (kernel_ns == 0) return mono_ns;
@@ -95,6 +157,7 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         ::recvmmsg(fd_, msgs_.data(), static_cast<unsigned>(batch), MSG_DONTWAIT, nullptr);
     if (n < 0) {
       if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) ++counters_.rx_errors;
+      if (link_error(errno)) link_lost(mono_ns);
       if (errno == EAGAIN || errno == EWOULDBLOCK) drained_ns_ = mono_ns;
       break;
     }
@@ -172,6 +235,7 @@ bool SocketCanBus::send(const can_frame& f) noexcept {
   } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
     ++counters_.tx_eagain;
   } else {
+    if (link_error(errno)) link_lost(clock_ns(CLOCK_MONOTONIC));
     ++counters_.tx_errors;
   }
   return false;

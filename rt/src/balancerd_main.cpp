@@ -303,6 +303,9 @@ int run(const Options& o, spdlog::logger& log) {
               {"tx_enobufs", bc.tx_enobufs},
               {"tx_eagain", bc.tx_eagain},
               {"tx_errors", bc.tx_errors},
+              {"link_downs", bc.link_downs},
+              {"reopen_attempts", bc.reopen_attempts},
+              {"reopens", bc.reopens},
               {"error_frames", bus.errors().error_frames},
               {"level", balancer::to_string(bus.errors().level)}};
   const auto& ec = encoder.counters();

@@ -106,6 +106,7 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   }
   // Bus-off: the controller sends nothing, stops included, until it restarts.
   if (d_.bus.errors().level == CanErrorState::Level::kBusOff) stale |= kFaultCanBusOff;
+  if (!d_.bus.link_up()) stale |= kFaultCanLinkDown;
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
@@ -223,6 +224,10 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
     if (n < rx.size()) break;
   }
   rx_now_ns_ = d_.bus.now_ns();  // after the receive: no stamp is later than it
+  if (d_.bus.link_up() != link_up_) {
+    link_up_ = d_.bus.link_up();
+    log(mono_ns, LoopEvent::kCanLink, link_up_ ? 1 : 0);
+  }
   if (d_.bus.errors().level != can_level_) {
     can_level_ = d_.bus.errors().level;
     log(mono_ns, LoopEvent::kCanErrorLevel, static_cast<std::int64_t>(can_level_));
@@ -390,6 +395,8 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.left_fet_temp_c = d_.left.status().fet_temp_C;
   g.right_fet_temp_c = d_.right.status().fet_temp_C;
   g.fault_causes = stats_.fault_causes;
+  g.can_link_downs = cc.link_downs;
+  g.can_reopens = cc.reopens;
   t.diagnostics.push(g);
 }
 

@@ -82,6 +82,11 @@ EventText describe(const LogRecord& r) {
       return {fmt::format("{} motor driver reports fault code {} ({})", r.a == 0 ? "left" : "right",
                           static_cast<int>(r.x), vesc::fault_name(static_cast<std::uint8_t>(r.x))),
               true};
+    case LoopEvent::kCanLink:
+      return {r.a != 0 ? "CAN interface back: socket reopened"
+                       : "CAN interface down or gone: nothing reaches the motors; reopening its "
+                         "socket every 100 ms",
+              r.a == 0};
     case LoopEvent::kStartedDisarmed:
       return {
           "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "

@@ -23,6 +23,7 @@ std::span<const FaultCauseName> fault_cause_names() noexcept {
        "left driver's fault code or temperatures not heard"},
       {kFaultRightHealthStale, "right_health_stale",
        "right driver's fault code or temperatures not heard"},
+      {kFaultCanLinkDown, "can_link_down", "the CAN interface is down or gone"},
   };
   return kNames;
 }

@@ -92,6 +92,8 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.left_fet_temp_c = g.left_fet_temp_c;
   d.right_fet_temp_c = g.right_fet_temp_c;
   d.fault_causes = g.fault_causes;
+  d.can_link_downs = g.can_link_downs;
+  d.can_reopens = g.can_reopens;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;

@@ -59,7 +59,10 @@ struct CanCounters {
   std::uint64_t tx_frames = 0;
   std::uint64_t tx_enobufs = 0;  ///< interface queue full
   std::uint64_t tx_eagain = 0;
-  std::uint64_t tx_errors = 0;  ///< any other send error (ENETDOWN, ...)
+  std::uint64_t tx_errors = 0;        ///< any other send error (ENETDOWN, ...)
+  std::uint64_t link_downs = 0;       ///< the interface went down or away (ENETDOWN, ENODEV...)
+  std::uint64_t reopen_attempts = 0;  ///< while down: one try to reopen the socket per 100 ms
+  std::uint64_t reopens = 0;          ///< tries that succeeded: the link is back
   // Before the loop began (discard_queued): not part of the counts above.
   std::uint64_t discarded_at_start = 0;     ///< frames queued during start-up, read and dropped
   std::uint64_t kernel_drops_at_start = 0;  ///< the socket queue overflowed during start-up
@@ -81,6 +84,9 @@ class CanBus {
   [[nodiscard]] virtual const CanCounters& counters() const noexcept = 0;
   [[nodiscard]] virtual const CanErrorState& errors() const noexcept = 0;
   [[nodiscard]] virtual const BusLoadMeter& load() const noexcept = 0;
+  /// False while the interface is down or gone: nothing is sent or received until it is back
+  /// (SocketCanBus reopens its socket by itself; see there).
+  [[nodiscard]] virtual bool link_up() const noexcept = 0;
 };
 
 }  // namespace balancer

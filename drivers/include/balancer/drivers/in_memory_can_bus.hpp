@@ -37,6 +37,12 @@ class InMemoryCanBus final : public CanBus {
   [[nodiscard]] std::vector<can_frame> take_sent();
   /// The next n sends fail as on a full interface queue (ENOBUFS, counted as tx_enobufs).
   void fail_next_sends(std::size_t n) noexcept { failing_sends_ = n; }
+  /// The interface goes down or comes back: while down, sends fail (counted as tx_errors).
+  void set_link_up(bool up) noexcept {
+    if (link_up_ && !up) ++counters_.link_downs;
+    if (!link_up_ && up) ++counters_.reopens;
+    link_up_ = up;
+  }
 
   std::size_t receive(std::span<RxFrame> out) noexcept override;
   bool send(const can_frame& f) noexcept override;
@@ -44,9 +50,11 @@ class InMemoryCanBus final : public CanBus {
   [[nodiscard]] const CanCounters& counters() const noexcept override { return counters_; }
   [[nodiscard]] const CanErrorState& errors() const noexcept override { return errors_; }
   [[nodiscard]] const BusLoadMeter& load() const noexcept override { return load_; }
+  [[nodiscard]] bool link_up() const noexcept override { return link_up_; }
 
  private:
   InMemoryCanBusConfig c_;
+  bool link_up_ = true;
   std::vector<RxFrame> queue_;  // a ring of c_.queue_frames slots
   std::size_t head_ = 0;
   std::size_t queued_ = 0;

@@ -1,6 +1,11 @@
 #pragma once
 // A CAN_RAW socket set up like can-utils' candump: per-device filters, error frames, kernel
 // receive timestamps, SO_RXQ_OVFL drop counts, batched non-blocking receive; send never blocks.
+// When the interface goes down (ENETDOWN) or away (ENODEV, ENXIO: removed; a socket bound to it
+// stays unbound even once an interface of that name is back), the link is down. Every 100 ms
+// receive() then looks whether the interface is back up and, once it is, opens a new socket the
+// same way and puts it in the old one's place (dup3: the descriptor number, which the crash stop
+// and the lockstep wait hold, stays the same).
 
 #include <sys/socket.h>
 
@@ -49,12 +54,29 @@ class SocketCanBus final : public CanBus {
   [[nodiscard]] const CanCounters& counters() const noexcept override { return counters_; }
   [[nodiscard]] const CanErrorState& errors() const noexcept override { return errors_; }
   [[nodiscard]] const BusLoadMeter& load() const noexcept override { return load_; }
-  [[nodiscard]] const std::string& interface() const noexcept { return interface_; }
+  [[nodiscard]] bool link_up() const noexcept override { return link_up_; }
+  [[nodiscard]] const std::string& interface() const noexcept { return config_.interface; }
   [[nodiscard]] int fd() const noexcept { return fd_; }
 
+  static constexpr std::int64_t kReopenEveryNs = 100000000;
+
  private:
-  std::string interface_;
+  /// A socket set up as config_ says, or -1 with the step that failed (errno holds why).
+  /// Realtime: syscalls only, no allocation.
+  int open_socket(const char** failed_step) const noexcept;
+  /// Whether the interface exists and is up, from sysfs: asking the kernel with SIOCGIFINDEX for
+  /// a name that does not exist makes it try to load a module (modprobe netdev-NAME), which
+  /// blocks the caller for the time a process takes to start.
+  [[nodiscard]] bool interface_up() const noexcept;
+  void link_lost(std::int64_t mono_ns) noexcept;
+  void try_reopen(std::int64_t mono_ns) noexcept;
+
+  CanBusConfig config_;
+  std::array<char, 64> sysfs_flags_{};  ///< /sys/class/net/IFACE/flags
+  bool sysfs_ = false;                  ///< it was there at set-up
   int fd_ = -1;
+  bool link_up_ = true;
+  std::int64_t next_reopen_ns_ = 0;
   CanCounters counters_;
   CanErrorState errors_;
   BusLoadMeter load_;

@@ -127,6 +127,7 @@ class ControlLoop {
   double motor_angle_rad_ = 0.0;
   bool have_angle_ = false;
   CanErrorState::Level can_level_ = CanErrorState::Level::kActive;
+  bool link_up_ = true;
   bool stale_logged_ = false;
   std::int64_t overruns_unlogged_ = 0;
   std::int64_t last_overrun_log_ns_ = 0;

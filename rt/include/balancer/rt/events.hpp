@@ -41,6 +41,7 @@ enum class LoopEvent : std::uint8_t {
   kWaitingUpright,      ///< warm-up done, tilt x (rad) beyond rt.start_tilt_rad: not balancing yet
   kStartedDisarmed,     ///< the last run ended abnormally (rt.latch_file): disarmed until armed
   kDriverFault,         ///< a motor driver's own fault: a = 0 left / 1 right, x = its fault code
+  kCanLink,             ///< a = 0: the CAN interface went down or away; 1: its socket reopened
 };
 
 struct LogRecord {

@@ -4,9 +4,12 @@
 // consumer counts what it missed. For telemetry, where a late sample is worth less than a fresh
 // one and the real-time producer must never block.
 //
-// Each slot is a seqlock: the producer marks it busy, stores the value's words (relaxed atomics,
-// so no data race even while the consumer reads), then stamps it with the value's index. The
-// consumer accepts a copy only if the stamp was the index it wanted before and after copying.
+// Each slot is a seqlock: the producer marks it busy, stores the value's words (atomics, so no
+// data race even while the consumer reads), then stamps it with the value's index. The consumer
+// accepts a copy only if the stamp was the index it wanted before and after copying. The words
+// are stored with release and loaded with acquire instead of relaxed accesses between fences:
+// a consumer that loads a word of a newer value then also sees that value's busy mark, and no
+// fence is needed (which ThreadSanitizer could not follow). On x86-64 both are plain moves.
 
 #include <array>
 #include <atomic>
@@ -30,10 +33,9 @@ class LatestRing {
     const std::uint64_t i = head_.load(std::memory_order_relaxed);
     Slot& s = slots_[i & (N - 1)];
     s.stamp.store(kBusy, std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_release);
     std::array<std::uint64_t, kWords> words{};
     std::memcpy(words.data(), &v, sizeof(T));
-    for (std::size_t w = 0; w < kWords; ++w) s.words[w].store(words[w], std::memory_order_relaxed);
+    for (std::size_t w = 0; w < kWords; ++w) s.words[w].store(words[w], std::memory_order_release);
     s.stamp.store(i + 1, std::memory_order_release);
     head_.store(i + 1, std::memory_order_release);
   }
@@ -52,8 +54,7 @@ class LatestRing {
       const std::uint64_t before = s.stamp.load(std::memory_order_acquire);
       std::array<std::uint64_t, kWords> words;
       for (std::size_t w = 0; w < kWords; ++w)
-        words[w] = s.words[w].load(std::memory_order_relaxed);
-      std::atomic_thread_fence(std::memory_order_acquire);
+        words[w] = s.words[w].load(std::memory_order_acquire);
       const std::uint64_t after = s.stamp.load(std::memory_order_relaxed);
       if (before == next_ + 1 && after == before) {
         std::memcpy(static_cast<void*>(&out), words.data(), sizeof(T));

@@ -45,6 +45,7 @@ class SimTimeBus final : public CanBus {
   [[nodiscard]] const CanCounters& counters() const noexcept override;
   [[nodiscard]] const CanErrorState& errors() const noexcept override { return inner_.errors(); }
   [[nodiscard]] const BusLoadMeter& load() const noexcept override { return inner_.load(); }
+  [[nodiscard]] bool link_up() const noexcept override { return inner_.link_up(); }
 
   static constexpr std::size_t kCapacity = 512;
 

@@ -82,6 +82,7 @@ struct DiagnosticsSample {
   std::uint8_t left_fault_code = 0, right_fault_code = 0;
   double left_fet_temp_c = 0.0, right_fet_temp_c = 0.0;
   std::uint32_t fault_causes = 0;
+  std::uint64_t can_link_downs = 0, can_reopens = 0;
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).
