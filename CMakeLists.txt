@@ -18,6 +18,9 @@ if(BALANCER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+  # GCC warns falsely of maybe-uninitialized std::function members inside std::regex under ASan
+  # at -O1 (test_telemetry_publisher.cpp); the sanitizers check uninitialized use at run time.
+  add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 option(BALANCER_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
 if(BALANCER_FUZZ)

@@ -487,6 +487,29 @@ TEST(ControlLoop, ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded) {
   EXPECT_EQ(last.can_reopens, 1u);
 }
 
+// The tilt filter skips its accelerometer correction while the body accelerates (|f| far from g,
+// estimation.kalman.accel_gate_mps2): counted, and the count reaches the diagnostics, across the
+// estimator's resets too.
+TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  const std::uint64_t before = r.loop->estimator().gated_updates();
+  const std::uint8_t sa = r.c.devices.imu_source_address;
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(r.bus.deliver(j1939::encode_angular_rate(3, sa, {}), r.now));
+    ASSERT_TRUE(r.bus.deliver(j1939::encode_acceleration(2, sa, {0.0, 0.0, 13.0}), r.now));
+    r.feed(false);
+    r.cycle();
+  }
+  EXPECT_EQ(r.loop->estimator().gated_updates() - before, 20u) << "|f| = 13 m/s^2: each cycle";
+  r.run(100);
+  DiagnosticsSample g, last;
+  while (r.telemetry.diagnostics.pop(g)) last = g;
+  EXPECT_EQ(last.kalman_gated_updates, r.loop->estimator().gated_updates());
+  EXPECT_GE(last.kalman_gated_updates, 20u);
+}
+
 // A receive stamp later than now (a clock that went back) is no fresh device.
 TEST(ControlLoop, AStampFromTheFutureIsStale) {
   Rig r;

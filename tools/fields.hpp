@@ -79,6 +79,7 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("fault_causes", d.fault_causes);
   f("can_link_downs", d.can_link_downs);
   f("can_reopens", d.can_reopens);
+  f("kalman_gated_updates", d.kalman_gated_updates);
   f("commands_rejected", d.commands_rejected);
   f("dds_write_failures", d.dds_write_failures);
 }

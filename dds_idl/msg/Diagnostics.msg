@@ -53,3 +53,4 @@ float64 right_fet_temp_c
 uint32 fault_causes
 uint64 can_link_downs
 uint64 can_reopens
+uint64 kalman_gated_updates

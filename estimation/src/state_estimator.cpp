@@ -19,6 +19,7 @@ StateEstimator::StateEstimator(const StateEstimatorParams& p)
 }
 
 void StateEstimator::reset() noexcept {
+  gated_before_reset_ += kalman_.gated_updates();
   kalman_.reset();
   complementary_.reset();
   encoder_.reset();

@@ -269,6 +269,7 @@ int run(const Options& o, spdlog::logger& log) {
   j["log_dropped"] = s.log_dropped;
   j["commands_applied"] = s.commands_applied;
   j["non_finite"] = s.non_finite;
+  j["kalman_gated_updates"] = loop->estimator().gated_updates();
   j["fault_causes"] = nlohmann::json::array();
   for (const balancer::FaultCauseName& n : balancer::fault_cause_names()) {
     if ((s.fault_causes & n.bit) != 0) j["fault_causes"].push_back(n.id);

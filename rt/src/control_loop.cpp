@@ -397,6 +397,7 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.fault_causes = stats_.fault_causes;
   g.can_link_downs = cc.link_downs;
   g.can_reopens = cc.reopens;
+  g.kalman_gated_updates = estimator_.gated_updates();
   t.diagnostics.push(g);
 }
 

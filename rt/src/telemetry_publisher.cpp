@@ -94,6 +94,7 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.fault_causes = g.fault_causes;
   d.can_link_downs = g.can_link_downs;
   d.can_reopens = g.can_reopens;
+  d.kalman_gated_updates = g.kalman_gated_updates;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;

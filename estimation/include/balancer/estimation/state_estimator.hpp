@@ -1,6 +1,8 @@
 #pragma once
 // Measurements -> the state the controllers use: tilt filter + encoder velocity + backlash.
 
+#include <cstdint>
+
 #include "balancer/estimation/backlash_estimator.hpp"
 #include "balancer/estimation/tilt_filters.hpp"
 
@@ -49,6 +51,10 @@ class StateEstimator {
   /// Realtime.
   EstimatedState update(const Measurements& m) noexcept;
   void reset() noexcept;
+  /// Accelerometer corrections the tilt Kalman filter's gate skipped, resets included.
+  [[nodiscard]] std::uint64_t gated_updates() const noexcept {
+    return gated_before_reset_ + kalman_.gated_updates();
+  }
 
  private:
   StateEstimatorParams p_;
@@ -63,6 +69,7 @@ class StateEstimator {
   double wheel_accel_ = 0.0;
   double tilt_accel_ = 0.0;
   double previous_tilt_ = 0.0;
+  std::uint64_t gated_before_reset_ = 0;
 };
 
 }  // namespace balancer

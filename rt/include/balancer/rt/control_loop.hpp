@@ -76,6 +76,7 @@ class ControlLoop {
   [[nodiscard]] LoopState state() const noexcept { return sm_.state(); }
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
   [[nodiscard]] const EstimatedState& estimate() const noexcept { return estimate_; }
+  [[nodiscard]] const StateEstimator& estimator() const noexcept { return estimator_; }
   [[nodiscard]] bool fell() const noexcept { return sm_.state() == LoopState::kFallen; }
   [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
 

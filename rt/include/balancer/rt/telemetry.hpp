@@ -83,6 +83,7 @@ struct DiagnosticsSample {
   double left_fet_temp_c = 0.0, right_fet_temp_c = 0.0;
   std::uint32_t fault_causes = 0;
   std::uint64_t can_link_downs = 0, can_reopens = 0;
+  std::uint64_t kalman_gated_updates = 0;
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).
