@@ -510,6 +510,24 @@ TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
   EXPECT_GE(last.kalman_gated_updates, 20u);
 }
 
+// However short: an interface that bounced for one cycle (a controller reset, a cable) is
+// still a fault that needs an arm, not a stale spell that resumes by itself.
+TEST(ControlLoop, ACanLinkThatBouncesForOneCycleStillNeedsAnArm) {
+  Rig r;
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.run(1000);
+  (void)r.sent();
+  r.bus.set_link_up(false);
+  r.feed(true);
+  r.cycle();
+  r.bus.set_link_up(true);
+  r.run(500);
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_EQ(r.sent().nonzero, 0);
+  EXPECT_EQ(r.loop->stats().resumes, 0u);
+}
+
 // A receive stamp later than now (a clock that went back) is no fresh device.
 TEST(ControlLoop, AStampFromTheFutureIsStale) {
   Rig r;

@@ -16,21 +16,14 @@
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "e2e_harness.hpp"
+#include "receive_for.hpp"
 
 namespace balancer::e2e {
 namespace {
 
-constexpr std::int64_t kFaultPeriod = 2000;
+constexpr std::int64_t kFaultPeriod = 2000;  ///< faults begin at 2 s: balancing for a second
 
-std::size_t receive_for(SocketCanBus& bus, std::span<RxFrame> out, std::chrono::milliseconds wait) {
-  std::size_t n = 0;
-  const auto end = std::chrono::steady_clock::now() + wait;
-  while (n < out.size() && std::chrono::steady_clock::now() < end) {
-    n += bus.receive(out.subspan(n));
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return n;
-}  ///< faults begin at 2 s: balancing for a second
+using balancer::test::receive_for;
 
 // The bus, period by period: period n is what follows SYNC(n-1) up to SYNC(n) (the simulator's
 // device frames for n) and the commands after SYNC(n) (balancerd's answer to period n).
@@ -112,8 +105,11 @@ class FaultsDoc : public ::testing::Environment {
            "balancer-sim (`--fault`) or the process, the reaction read from the frames a raw "
            "socket of the test recorded on vcan0. In lockstep a reaction is counted in "
            "simulated periods of 1 ms (the SYNC frames on the bus number them), so it does not "
-           "depend on how fast the machine runs. Each row is also a test that fails beyond its "
-           "bound.\n\n"
+           "depend on how fast the machine runs. Each row is also a test, with the bound it "
+           "asserts in the source. The faults that balancerd learns of from a poll or a "
+           "status frame (the VESC's fault code, STATUS_4's temperature, STATUS_5's voltage) "
+           "begin at 2.000 s, a period in which both are due: their figures are the best "
+           "case, and the worst is one poll or status period (100 ms) later.\n\n"
            "| fault | injected | reaction on the bus | required | state at the end |\n"
            "| --- | --- | --- | --- | --- |\n";
     for (const Measured& m : measured()) {
@@ -146,6 +142,8 @@ std::vector<BusRecorder::Frame> run_to_the_end(LockstepRobot& robot, double worl
   std::this_thread::sleep_for(200ms);
   (void)bus.stop();
   EXPECT_EQ(bus.dropped(), 0u) << "the test's record of the bus is complete";
+  EXPECT_EQ(read_json(robot.dir() + "/sim.json")["missed_periods"], 0)
+      << "every period in lockstep: no reaction was timed by the wall clock";
   return bus.frames();
 }
 
@@ -353,15 +351,26 @@ TEST(Faults, AfterSigkillTheVescsOwnTimeoutReleasesTheMotors) {
   const Timeline t(bus.frames());
   // The kill may land between a cycle's two commands: each VESC's own last one counts.
   EXPECT_TRUE(t.last_raw[0] != 0 && t.last_raw[1] != 0) << "killed while driving";
-  ASSERT_GT(t.released[0], t.last_command) << "VESC 1 let go after the last command";
-  ASSERT_GT(t.released[1], t.last_command) << "VESC 2 let go after the last command";
-  const std::int64_t reaction = std::max(t.released[0], t.released[1]) - t.last_command;
-  // The timeout (1000 periods), then the next STATUS (100 Hz).
+  // On the bus, both VESCs' STATUS end with zero applied duty. When they began to is the
+  // model's record (truth.csv, the bridge voltage): a tiny last duty already shows as 0 in
+  // STATUS (x1000) while it still drives.
+  EXPECT_GE(t.released[0], 0) << "VESC 1's last STATUS: released";
+  EXPECT_GE(t.released[1], 0) << "VESC 2's last STATUS: released";
+  const auto volts = read_csv(robot.dir() + "/truth.csv").at("voltage_V");
+  std::int64_t released = -1;  // the first period from which the bridges stay at 0 V
+  for (std::size_t n = 0; n < volts.size(); ++n) {
+    if (volts[n] != 0.0) released = -1;
+    if (volts[n] == 0.0 && released < 0) released = static_cast<std::int64_t>(n);
+  }
+  ASSERT_GT(released, t.last_command) << "released after the last command";
+  const std::int64_t reaction = released - t.last_command;
+  // The firmware timeout: 1000 periods without a command, then the next step.
   EXPECT_GE(reaction, 1000);
-  EXPECT_LE(reaction, 1011);
+  EXPECT_LE(reaction, 1002);
   measured().push_back({"SIGKILL of balancerd", "kill -KILL balancerd",
-                        "the VESCs' STATUS shows zero applied duty " + periods(reaction) +
-                            " after the last command (firmware timeout 1 s)",
+                        "the bridges at 0 V " + periods(reaction) +
+                            " after the last command (firmware timeout 1 s); both VESCs' "
+                            "STATUS on the bus end at zero duty",
                         "the VESCs' own timeout stops the motors", "motors released"});
 }
 

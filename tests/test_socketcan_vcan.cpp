@@ -14,6 +14,7 @@
 #include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
+#include "receive_for.hpp"
 
 namespace balancer {
 namespace {
@@ -25,15 +26,7 @@ CanBusConfig on_vcan0(std::vector<can_filter> filters) {
   return c;
 }
 
-std::size_t receive_for(SocketCanBus& bus, std::span<RxFrame> out, std::chrono::milliseconds wait) {
-  std::size_t n = 0;
-  const auto end = std::chrono::steady_clock::now() + wait;
-  while (n < out.size() && std::chrono::steady_clock::now() < end) {
-    n += bus.receive(out.subspan(n));
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return n;
-}
+using test::receive_for;
 
 TEST(SocketCanVcan, FramesFromCansendArriveFilteredAndTimestamped) {
   // Only VESC STATUS frames of controller 5.

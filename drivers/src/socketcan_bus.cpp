@@ -123,6 +123,9 @@ void SocketCanBus::try_reopen(std::int64_t mono_ns) noexcept {
   ::close(fd);
   ++counters_.reopens;
   link_up_ = true;
+  // A controller brought down and up again is error-active: a bus-off before is over (no
+  // RESTARTED error frame says so when the restart is an ip link down/up).
+  errors_.level = CanErrorState::Level::kActive;
   last_drop_count_ = 0;  // a new socket counts its drops from zero
   drained_ns_ = mono_ns;
 }

@@ -43,9 +43,11 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
   status_timeout_ns_ = seconds_to_ns(c.devices.motor_status_timeout_s);
   battery_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status5_hz);
   temp_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status4_hz);
-  fault_answer_timeout_ns_ = seconds_to_ns(3.0 / c.devices.fault_poll_hz);
   poll_period_cycles_ = static_cast<std::uint64_t>(
       std::max(2.0, std::round(1.0 / (c.devices.fault_poll_hz * c.control.period_s))));
+  // 3 of the polls as they go out (whole cycles), not of the configured rate.
+  fault_answer_timeout_ns_ =
+      3 * static_cast<std::int64_t>(poll_period_cycles_) * seconds_to_ns(c.control.period_s);
 }
 
 void ControlLoop::log(std::int64_t t, LoopEvent e, std::int64_t a, double x) noexcept {
@@ -106,7 +108,6 @@ std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_n
   }
   // Bus-off: the controller sends nothing, stops included, until it restarts.
   if (d_.bus.errors().level == CanErrorState::Level::kBusOff) stale |= kFaultCanBusOff;
-  if (!d_.bus.link_up()) stale |= kFaultCanLinkDown;
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
@@ -245,8 +246,11 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   // The request goes out before this cycle's commands: in a lockstep run the simulated VESC
   // then has it by the time it takes its command, and answers in the next period.
   poll_driver_faults();
-  const std::uint32_t driver = driver_faults(mono_ns);
-  if (driver != 0 && sm_.armed()) note(sm_.fault(driver, mono_ns), mono_ns);
+  // A driver's own fault, and a CAN interface that went down or away (however short: a
+  // controller that was unplugged may come back reset), are faults only an arm clears.
+  const std::uint32_t latched =
+      driver_faults(mono_ns) | (d_.bus.link_up() ? 0u : std::uint32_t{kFaultCanLinkDown});
+  if (latched != 0 && sm_.armed()) note(sm_.fault(latched, mono_ns), mono_ns);
 
   if (!sm_.armed()) {  // fallen, disarmed, e-stopped or a fault only an arm clears: zero duty
     send_stop();

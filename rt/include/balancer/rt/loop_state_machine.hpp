@@ -39,7 +39,7 @@ enum FaultCause : std::uint32_t {
   kFaultRightOverTemp = 1u << 11,
   kFaultLeftHealthStale = 1u << 12,  ///< no recent fault-code answer or temperatures from it
   kFaultRightHealthStale = 1u << 13,
-  kFaultCanLinkDown = 1u << 14,  ///< the CAN interface is down or gone (its socket reopening)
+  kFaultCanLinkDown = 1u << 14,  ///< the CAN interface went down or away (needs an arm)
 };
 /// Each cause's name: id for files (the exit summary), text for people (the log and events).
 struct FaultCauseName {
