@@ -19,6 +19,13 @@ bool finite(const EstimatedState& e) noexcept {
          std::isfinite(e.backlash.backlash_rad);
 }
 
+// Nothing received yet (stamp 0), too old, or from the future (a clock that went back: never a
+// fresh device).
+bool stale(std::int64_t stamp_ns, std::int64_t now_ns, std::int64_t timeout_ns) noexcept {
+  const std::int64_t age = now_ns - stamp_ns;
+  return stamp_ns == 0 || age < 0 || age > timeout_ns;
+}
+
 }  // namespace
 
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
@@ -92,49 +99,43 @@ void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexce
 std::uint32_t ControlLoop::stale_devices(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept {
   const DevicesConfig& dc = c_.devices;
   const LoopState state = sm_.state();
-  const std::int64_t imu_age = rx_now_ns - std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
-  std::uint32_t stale = 0;
-  // A negative age is a clock that went back, never a fresh device.
-  if (d_.imu.rate_time_ns() == 0 || d_.imu.accel_time_ns() == 0 || imu_age < 0 ||
-      imu_age > imu_timeout_ns_) {
+  const std::int64_t imu_stamp = std::min(d_.imu.rate_time_ns(), d_.imu.accel_time_ns());
+  std::uint32_t causes = 0;
+  if (stale(imu_stamp, rx_now_ns, imu_timeout_ns_)) {  // both PGNs: the older one counts
     if (!stale_logged_ && state != LoopState::kWaiting)
-      log(mono_ns, LoopEvent::kImuStale, imu_age / 1000);
-    stale |= kFaultImuStale;
+      log(mono_ns, LoopEvent::kImuStale, (rx_now_ns - imu_stamp) / 1000);
+    causes |= kFaultImuStale;
   }
   if (!have_angle_ || encoder_failures_ >= dc.encoder_max_failures) {
     if (!stale_logged_ && state != LoopState::kWaiting)
       log(mono_ns, LoopEvent::kEncoderStale, encoder_failures_);
-    stale |= kFaultEncoderStale;
+    causes |= kFaultEncoderStale;
   }
   // Bus-off: the controller sends nothing, stops included, until it restarts.
-  if (d_.bus.errors().level == CanErrorState::Level::kBusOff) stale |= kFaultCanBusOff;
+  if (d_.bus.errors().level == CanErrorState::Level::kBusOff) causes |= kFaultCanBusOff;
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t motor_bits[2] = {kFaultLeftMotorStale, kFaultRightMotorStale};
   const std::uint32_t battery_bits[2] = {kFaultLeftBattery, kFaultRightBattery};
   const std::uint32_t health_bits[2] = {kFaultLeftHealthStale, kFaultRightHealthStale};
   for (int i = 0; i < 2; ++i) {
     const MotorStatus& m = motors[i]->status();
-    const std::int64_t age = rx_now_ns - m.last_status_ns;
-    if (m.last_status_ns == 0 || age < 0 || age > status_timeout_ns_) {
+    if (stale(m.last_status_ns, rx_now_ns, status_timeout_ns_)) {
       if (!stale_logged_ && state != LoopState::kWaiting)
-        log(mono_ns, LoopEvent::kMotorStale, i, age * 1e-9);
-      stale |= motor_bits[i];
+        log(mono_ns, LoopEvent::kMotorStale, i, (rx_now_ns - m.last_status_ns) * 1e-9);
+      causes |= motor_bits[i];
     }
     // Each driver's own battery reading: present, recent and plausible, or no duty from it.
-    const std::int64_t v_age = rx_now_ns - m.last_input_V_ns;
-    if (m.last_input_V_ns == 0 || v_age < 0 || v_age > battery_timeout_ns_ ||
+    if (stale(m.last_input_V_ns, rx_now_ns, battery_timeout_ns_) ||
         !(m.input_V >= dc.battery_min_V && m.input_V <= dc.battery_max_V)) {
-      stale |= battery_bits[i];
+      causes |= battery_bits[i];
     }
     // Its health: a recent answer with its fault code, and recent temperatures.
-    const std::int64_t f_age = rx_now_ns - m.last_fault_ns;
-    const std::int64_t t_age = rx_now_ns - m.last_temp_ns;
-    if (m.last_fault_ns == 0 || f_age < 0 || f_age > fault_answer_timeout_ns_ ||
-        m.last_temp_ns == 0 || t_age < 0 || t_age > temp_timeout_ns_) {
-      stale |= health_bits[i];
+    if (stale(m.last_fault_ns, rx_now_ns, fault_answer_timeout_ns_) ||
+        stale(m.last_temp_ns, rx_now_ns, temp_timeout_ns_)) {
+      causes |= health_bits[i];
     }
   }
-  return stale;
+  return causes;
 }
 
 std::uint32_t ControlLoop::driver_faults(std::int64_t mono_ns) noexcept {
