@@ -142,6 +142,11 @@ telemetry:                       # DDS (Cyclone): rt/balancer/state, diagnostics
   domain_id: 0
   cyclone_config: ../dds_idl/cyclonedds-loopback.xml  # relative to this file; "" = CYCLONEDDS_URI.
                                  # Loopback only: tests and the demo. On a robot, the fleet's file.
+  security: plain                # dds: DDS Security on every topic (authentication, access control,
+                                 # encryption) with balancerd's identity in `enclave`; plain: none,
+                                 # and balancerd warns when it takes commands (docs/security.md)
+  enclave: ""                    # with security: dds: balancerd's enclave folder (made by
+                                 # scripts/make-keystore; relative to this file)
   state_decimation: 1            # publish every Nth cycle's state (1: 1 kHz)
   diagnostics_rate_hz: 10
   publisher_priority: 10         # SCHED_FIFO 10 (below the loop's 80): other programs cannot starve it

@@ -87,6 +87,9 @@ void check_accepted(const Config& c) {
   std::error_code no_throw;
   FUZZ_CHECK(t.cyclone_config.empty() ||
              std::filesystem::is_regular_file(t.cyclone_config, no_throw));
+  FUZZ_CHECK(t.dds_security
+                 ? std::filesystem::is_directory(t.enclave, no_throw) && t.domain_id <= 230
+                 : t.enclave.empty());
 }
 
 void check_refused(const ConfigError& e, const std::vector<std::string>& sources) {

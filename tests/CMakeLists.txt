@@ -65,7 +65,7 @@ target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 
-add_executable(balancer_e2e_tests test_e2e_vcan.cpp)
+add_executable(balancer_e2e_tests test_e2e_vcan.cpp test_security_vcan.cpp)
 target_link_libraries(balancer_e2e_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json
   GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_e2e_tests PRIVATE
@@ -98,10 +98,10 @@ target_link_libraries(balancer_dds_tests PRIVATE balancer::telemetry spdlog::spd
 target_compile_definitions(balancer_dds_tests PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The DDS tests one at a time: a domain id from the process id may meet another test's.
 gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOURCE_LOCK dds)
-add_executable(balancer_echo_tests test_echo_cli.cpp)
+add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
-  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_echo_tests balancer-echo)
 gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 60 RESOURCE_LOCK dds)

@@ -80,6 +80,27 @@ TEST(BalancerdCli, EachMistakeIsOneLineNamingItsKeyAndNoDeviceIsOpened) {
                        "rt.fall_tilt_rad: must be within 0.05..1.5, got 1e+300\n");
 }
 
+// With DDS Security, the check reads the enclave too: a robot whose identity lacks a file is told
+// so before it is started.
+TEST(BalancerdCli, AnEnclaveThatLacksAFileFailsTheCheck) {
+  const std::string keys = ::testing::TempDir() + "check-keys";
+  std::system(("rm -rf " + keys).c_str());
+  ASSERT_EQ(std::system((BALANCER_SOURCE_DIR "/scripts/make-keystore " + keys +
+                         " balancerd:daemon >/dev/null")
+                            .c_str()),
+            0);
+  const std::string enclave = keys + "/enclaves/balancerd";
+  std::string t = replaced(robot_text(), "security: plain", "security: dds");
+  t = replaced(t, "enclave: \"\"", "enclave: " + enclave);
+  const std::string file = write_beside_shipped("check-secured.yaml", t);
+  const Output ok = run("--check-config " + file);
+  EXPECT_EQ(ok.status, 0) << ok.err;
+  std::remove((enclave + "/key.pem").c_str());
+  const Output o = run("--check-config " + file);
+  EXPECT_EQ(o.status, 1);
+  EXPECT_EQ(o.err, file + ": DDS Security: the enclave " + enclave + " has no key.pem\n");
+}
+
 TEST(BalancerdCli, AFileThatIsNotThereIsNamed) {
   const Output o = run("--check-config /nonexistent/robot.yaml");
   EXPECT_EQ(o.status, 1);

@@ -175,6 +175,41 @@ TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
             std::string::npos);
 }
 
+// DDS Security is one choice with one identity: balancerd's enclave, and only with security: dds.
+TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
+  const std::string ok = text_of(kRobotFile);
+  EXPECT_FALSE(load_config(kRobotFile).telemetry.dds_security) << "the shipped file is plain";
+  const std::string dds = replaced(ok, "security: plain", "security: dds");
+  EXPECT_NE(robot_error(dds).find("telemetry.enclave: security: dds needs the folder"),
+            std::string::npos);
+  const std::string enclave = ::testing::TempDir() + "config-enclave";
+  std::filesystem::create_directories(enclave);
+  const Config c = parse_config(replaced(dds, "enclave: \"\"", "enclave: " + enclave), kRobotFile);
+  EXPECT_TRUE(c.telemetry.dds_security);
+  EXPECT_EQ(c.telemetry.enclave, enclave);
+  EXPECT_EQ(
+      parse_config(replaced(dds, "enclave: \"\"", "enclave: ."), kRobotFile).telemetry.enclave,
+      BALANCER_CONFIG_DIR "/.")
+      << "relative to the file that names it";
+  EXPECT_NE(robot_error(replaced(dds, "enclave: \"\"", "enclave: /no/such/enclave"))
+                .find("telemetry.enclave: no such folder: /no/such/enclave"),
+            std::string::npos);
+  EXPECT_NE(robot_error(replaced(ok, "enclave: \"\"", "enclave: " + enclave))
+                .find("telemetry.enclave: is used only with security: dds"),
+            std::string::npos)
+      << "an identity that would silently not be used";
+  const std::string with_enclave = replaced(dds, "enclave: \"\"", "enclave: " + enclave);
+  EXPECT_NE(robot_error(replaced(with_enclave, "domain_id: 0", "domain_id: 231"))
+                .find("telemetry.domain_id: must be at most 230 with security: dds"),
+            std::string::npos);
+  const std::string cyclone = ::testing::TempDir() + "config-secured-cyclone.xml";
+  std::ofstream(cyclone) << "<CycloneDDS><Domain><Security></Security></Domain></CycloneDDS>\n";
+  EXPECT_NE(robot_error(replaced(with_enclave, "../dds_idl/cyclonedds-loopback.xml", cyclone))
+                .find("telemetry.cyclone_config: has a <Security> section of its own"),
+            std::string::npos)
+      << "one place for the identity";
+}
+
 // Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).
 TEST(Config, AnOverlayReplacesKeysAndMessagesNameEveryFile) {
   const Config wall = load_config(kRobotFile);

@@ -3,6 +3,7 @@
 // rejection is an event. The .msg contract's constants match the C++ enumerations.
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
+#include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <regex>
+#include <sstream>
 #include <thread>
 
 #include "balancer/rt/control_loop.hpp"
@@ -128,6 +130,19 @@ bool take_until(dds::Reader<T>& r, Pred done, std::chrono::milliseconds timeout 
     std::this_thread::sleep_for(2ms);
   }
   return false;
+}
+
+// Commands from anyone on the network are allowed only by telemetry.security: plain, and said so.
+TEST_F(Publisher, UnsecuredCommandsAreWarnedAbout) {
+  for (const bool commands : {true, false}) {
+    config.commands_enabled = commands;
+    std::ostringstream lines;
+    spdlog::logger captured("test", std::make_shared<spdlog::sinks::ostream_sink_st>(lines));
+    { TelemetryPublisher pub(telemetry, config, captured); }
+    const bool warned =
+        lines.str().find("[warning] commands without DDS Security") != std::string::npos;
+    EXPECT_EQ(warned, commands) << lines.str();
+  }
 }
 
 TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {

@@ -46,6 +46,7 @@ struct Options {
   bool quiet = false;
   int domain = 0;
   std::string cyclone_config;
+  std::string enclave;
   std::string send;
   double timeout_s = 10.0;
 };
@@ -194,6 +195,10 @@ int main(int argc, char** argv) {
   app.add_option("--domain", o.domain, "DDS domain id")->check(CLI::Range(0, 232));
   app.add_option("--cyclone-config", o.cyclone_config,
                  "Cyclone DDS configuration file (default: CYCLONEDDS_URI)");
+  app.add_option(
+      "--enclave", o.enclave,
+      "DDS Security: this program's identity, an enclave folder of scripts/make-keystore "
+      "(an operator's to send commands; default: no security)");
   app.add_option("--send", o.send, "send a command: arm, disarm, estop, controller=NAME");
   app.add_option("--timeout", o.timeout_s,
                  "with --send: seconds to wait for balancerd's subscription, then for its "
@@ -205,7 +210,10 @@ int main(int argc, char** argv) {
   std::signal(SIGTERM, on_signal);
   try {
     if (!o.cyclone_config.empty()) balancer::dds::use_config_file(o.cyclone_config);
-    const balancer::dds::Participant p(o.domain);
+    const balancer::dds::Participant p =
+        o.enclave.empty() ? balancer::dds::Participant(o.domain)
+                          : balancer::dds::Participant(
+                                o.domain, balancer::dds::Security::from_enclave(o.enclave));
     if (!o.send.empty()) return send(o, p);
     namespace d = balancer::dds;
     if (o.topic == "state")

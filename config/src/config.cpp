@@ -3,6 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <numbers>
 
 #include "yaml_section.hpp"
@@ -204,6 +206,14 @@ RtConfig read_rt(Section s, const Problems& problems) {
   return r;
 }
 
+// Whether a Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity).
+bool names_dds_security(const std::string& cyclone_file) {
+  std::ifstream in(cyclone_file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return text.find("<Security") != std::string::npos ||
+         text.find("<DDSSecurity") != std::string::npos;
+}
+
 TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
                                const Problems& problems) {
   TelemetryConfig t;
@@ -213,6 +223,22 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
   std::error_code no_throw;
   if (!t.cyclone_config.empty() && !std::filesystem::is_regular_file(t.cyclone_config, no_throw))
     s.fail_key("cyclone_config", "no such file: " + t.cyclone_config);
+  t.dds_security = s.choice("security", {"plain", "dds"}) == "dds";
+  t.enclave = s.text("enclave", 4096);  // made relative to its file on loading
+  if (t.dds_security && !std::filesystem::is_directory(t.enclave, no_throw)) {
+    s.fail_key("enclave", t.enclave.empty()
+                              ? "security: dds needs the folder of balancerd's identity"
+                              : "no such folder: " + t.enclave);
+  }
+  if (t.dds_security && t.domain_id > 230)
+    s.fail_key("domain_id", "must be at most 230 with security: dds (DDS Security's domain limit)");
+  if (!t.dds_security && !t.enclave.empty())
+    s.fail_key("enclave", "is used only with security: dds (set it to \"\" or security to dds)");
+  if (t.dds_security && names_dds_security(t.cyclone_config)) {
+    s.fail_key("cyclone_config",
+               "has a <Security> section of its own: with security: dds the "
+               "identity is the enclave's, so leave DDS Security out of this file");
+  }
   t.state_decimation = static_cast<int>(s.integer("state_decimation", 1, 1000));
   t.diagnostics_rate_hz = s.number("diagnostics_rate_hz", 0.1, 1000.0);
   if (problems.none() && t.diagnostics_rate_hz > 1.0 / period_s)
@@ -239,10 +265,12 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
 void resolve_relative_paths(YAML::Node& root, const std::string& file) {
   if (!root.IsMap() || !root["telemetry"].IsMap()) return;
   YAML::Node t = root["telemetry"];
-  if (!t["cyclone_config"].IsScalar()) return;
-  const std::string p = t["cyclone_config"].Scalar();
-  if (p.empty() || p.front() == '/') return;
-  t["cyclone_config"] = (std::filesystem::path(file).parent_path() / p).string();
+  for (const char* key : {"cyclone_config", "enclave"}) {
+    if (!t[key].IsScalar()) continue;
+    const std::string p = t[key].Scalar();
+    if (p.empty() || p.front() == '/') continue;
+    t[key] = (std::filesystem::path(file).parent_path() / p).string();
+  }
 }
 
 // A later file's keys replace an earlier one's; maps are merged key by key.

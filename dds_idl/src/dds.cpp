@@ -1,5 +1,6 @@
 #include "balancer/dds/dds.hpp"
 
+#include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
@@ -20,10 +21,63 @@ void use_config_file(const std::string& path) {
   ::setenv("CYCLONEDDS_URI", ("file://" + std::filesystem::absolute(path).string()).c_str(), 1);
 }
 
-Participant::Participant(int domain_id) {
-  handle_ = dds_create_participant(static_cast<dds_domainid_t>(domain_id), nullptr, nullptr);
-  if (handle_ < 0)
-    fail("participant on domain " + std::to_string(domain_id) + " (check CYCLONEDDS_URI)", handle_);
+Security Security::from_enclave(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code no_throw;
+  if (!fs::is_directory(dir, no_throw))
+    throw std::runtime_error("DDS Security: no enclave folder at " + dir);
+  const fs::path base = fs::absolute(dir);
+  const auto file = [&](const char* name) {
+    const fs::path f = base / name;
+    if (!fs::is_regular_file(f, no_throw))
+      throw std::runtime_error("DDS Security: the enclave " + dir + " has no " + name);
+    return "file:" + f.string();
+  };
+  Security s;
+  s.enclave = dir;
+  s.identity_ca = file("identity_ca.cert.pem");
+  s.certificate = file("cert.pem");
+  s.private_key = file("key.pem");
+  s.permissions_ca = file("permissions_ca.cert.pem");
+  s.governance = file("governance.p7s");
+  s.permissions = file("permissions.p7s");
+  if (fs::exists(base / "crl.pem", no_throw)) s.revoked = file("crl.pem");
+  return s;
+}
+
+Participant::Participant(int domain_id, const std::optional<Security>& security) {
+  dds_qos_t* qos = nullptr;
+  if (security) {
+    // As participant properties (Cyclone's dds.sec.* names). Given so, Cyclone wants the plugins
+    // named too: their default names, which Debian's libddsc finds in its own folder.
+    qos = dds_create_qos();
+    for (const auto& [plugin, library, what] :
+         {std::array<const char*, 3>{"auth", "dds_security_auth", "authentication"},
+          std::array<const char*, 3>{"access", "dds_security_ac", "access_control"},
+          std::array<const char*, 3>{"crypto", "dds_security_crypto", "crypto"}}) {
+      const std::string key = std::string("dds.sec.") + plugin + ".library.";
+      dds_qset_prop(qos, (key + "path").c_str(), library);
+      dds_qset_prop(qos, (key + "init").c_str(), (std::string("init_") + what).c_str());
+      dds_qset_prop(qos, (key + "finalize").c_str(), (std::string("finalize_") + what).c_str());
+    }
+    dds_qset_prop(qos, "dds.sec.auth.identity_ca", security->identity_ca.c_str());
+    dds_qset_prop(qos, "dds.sec.auth.identity_certificate", security->certificate.c_str());
+    dds_qset_prop(qos, "dds.sec.auth.private_key", security->private_key.c_str());
+    dds_qset_prop(qos, "dds.sec.access.permissions_ca", security->permissions_ca.c_str());
+    dds_qset_prop(qos, "dds.sec.access.governance", security->governance.c_str());
+    dds_qset_prop(qos, "dds.sec.access.permissions", security->permissions.c_str());
+    if (!security->revoked.empty())  // Cyclone's own name: the OMG specification has none
+      dds_qset_prop(qos, "org.eclipse.cyclonedds.sec.auth.crl", security->revoked.c_str());
+  }
+  handle_ = dds_create_participant(static_cast<dds_domainid_t>(domain_id), qos, nullptr);
+  if (qos != nullptr) dds_delete_qos(qos);
+  if (handle_ < 0) {
+    fail("participant on domain " + std::to_string(domain_id) +
+             (security ? " with the identity in " + security->enclave +
+                             " (Cyclone's reason is printed above)"
+                       : std::string(" (check CYCLONEDDS_URI)")),
+         handle_);
+  }
 }
 
 Participant::~Participant() {

@@ -67,6 +67,8 @@ int check_config(const std::vector<std::string>& files) {
     for (const balancer::ControllerKind k : balancer::kAllControllers)
       (void)balancer::make_controller(k, c.robot, c.control);
     (void)balancer::StateEstimator(c.estimation);
+    if (c.telemetry.enabled && c.telemetry.dds_security)
+      (void)balancer::dds::Security::from_enclave(c.telemetry.enclave);
     std::cout << c.source << ": ok\n";
     return 0;
   } catch (const balancer::ConfigError& e) {
@@ -293,7 +295,8 @@ int run(const Options& o, spdlog::logger& log) {
                       {"events_written", pc.events_written},
                       {"write_failures", pc.write_failures},
                       {"commands_received", pc.commands_received},
-                      {"commands_rejected", pc.commands_rejected}};
+                      {"commands_rejected", pc.commands_rejected},
+                      {"dds_security", c.telemetry.dds_security}};
   }
   const auto& bc = bus.counters();
   j["can"] = {{"rx_frames", bc.rx_frames},

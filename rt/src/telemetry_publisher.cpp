@@ -18,6 +18,7 @@ namespace {
 dds::Participant open_participant(const TelemetryConfig& c) {
   if (!c.cyclone_config.empty()) dds::use_config_file(c.cyclone_config);
   dds::use_write_batching();  // the samples of one drain leave in one packet
+  if (c.dds_security) return dds::Participant(c.domain_id, dds::Security::from_enclave(c.enclave));
   return dds::Participant(c.domain_id);
 }
 
@@ -160,10 +161,17 @@ TelemetryPublisher::TelemetryPublisher(Telemetry& t, const TelemetryConfig& c, s
     commands_ = std::make_unique<dds::Reader<balancer_msg_dds__Command_>>(
         participant_, &balancer_msg_dds__Command__desc, dds::kCommandTopic, dds::kCommandQos);
   }
-  log_.info("DDS domain {} ({}): publishing {}, {}, {}; commands {}", c.domain_id,
-            c.cyclone_config.empty() ? "CYCLONEDDS_URI" : c.cyclone_config, dds::kStateTopic,
-            dds::kDiagnosticsTopic, dds::kEventsTopic,
+  log_.info("DDS domain {} ({}, {}): publishing {}, {}, {}; commands {}", c.domain_id,
+            c.cyclone_config.empty() ? "CYCLONEDDS_URI" : c.cyclone_config,
+            c.dds_security ? "DDS Security, identity " + c.enclave : std::string("no security"),
+            dds::kStateTopic, dds::kDiagnosticsTopic, dds::kEventsTopic,
             c.commands_enabled ? std::string("on ") + dds::kCommandTopic : std::string("off"));
+  if (c.commands_enabled && !c.dds_security) {
+    log_.warn(
+        "commands without DDS Security (telemetry.security: plain): any program on the DDS "
+        "network can arm, disarm and switch this robot; set telemetry.security: dds with "
+        "an enclave (docs/security.md)");
+  }
   event_now(LoopEvent::kStarted, t.state_decimation, "");
   thread_ = std::thread([this] { run(); });
   pthread_setname_np(thread_.native_handle(), "balancerd-dds");

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -57,9 +58,24 @@ inline constexpr Qos kDiagnosticsQos{true, true, 1};  ///< late subscribers get 
 inline constexpr Qos kEventsQos{true, true, 64};
 inline constexpr Qos kCommandQos{true, false, 0};  ///< keep all: no command is overwritten
 
+/// DDS Security (OMG DDS Security 1.1: authentication, access control, cryptography, the
+/// plugins Debian's Cyclone ships) for one participant: the files of one identity.
+struct Security {
+  std::string enclave;  ///< the folder they came from (for messages)
+  std::string identity_ca, certificate, private_key, permissions_ca, governance, permissions;
+  std::string revoked;  ///< the identity CA's revocation list, if any: those peers are refused
+
+  /// The files of a ROS 2 (SROS2) enclave folder: identity_ca.cert.pem, cert.pem, key.pem,
+  /// permissions_ca.cert.pem, governance.p7s, permissions.p7s, and crl.pem if there is one.
+  /// Throws naming the folder and the first file that is missing.
+  static Security from_enclave(const std::string& dir);
+};
+
 class Participant {
  public:
-  explicit Participant(int domain_id);  ///< throws naming the domain and Cyclone's error
+  /// Throws naming the domain (and the enclave) with Cyclone's error; with security, Cyclone has
+  /// printed its reason (a certificate, a signature, a subject name) on stderr.
+  explicit Participant(int domain_id, const std::optional<Security>& security = std::nullopt);
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

@@ -33,7 +33,12 @@ struct TelemetryConfig {
   bool enabled = true;
   int domain_id = 0;
   std::string
-      cyclone_config;        ///< Cyclone XML (relative to the file that set it); "": CYCLONEDDS_URI
+      cyclone_config;  ///< Cyclone XML (relative to the file that set it); "": CYCLONEDDS_URI
+  /// DDS Security for every topic: balancerd's identity is the enclave folder (SROS2 layout, made
+  /// by scripts/make-keystore; relative to the file that set it). Off: anyone on the network may
+  /// read the telemetry and, with commands enabled, arm the robot (balancerd warns).
+  bool dds_security = false;
+  std::string enclave;
   int state_decimation = 1;  ///< publish the state every Nth cycle
   double diagnostics_rate_hz = 10.0;
   /// The publisher thread: 0 SCHED_OTHER; 1..rt.priority-1 SCHED_FIFO, so that other programs on
