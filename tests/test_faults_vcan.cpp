@@ -450,7 +450,8 @@ TEST(Faults, WithoutRealTimePermissionItRefusesToStartUnlessTheConfigAllowsIt) {
 // The interface down, then up; then removed and created again (a new ifindex: the old socket
 // stays unbound for good). Each time the bus notices from its own send or receive, reports the
 // link down, tries to reopen once per 100 ms (never a busy loop), and once the interface is
-// back its frames reach another socket again (cansend's, and a raw socket of the test). On
+// back (its own thread reopens, not the loop's calls) its frames reach another socket again
+// (cansend's, and a raw socket of the test). On
 // vcan1, so that no other test's vcan0 goes away. On the wall clock: no closed loop here, and
 // the bounds are counts of attempts per elapsed time, not durations. What the loop makes of a
 // link that is down (a FAULT naming it, an arm after it is back) is tested on the in-memory bus:
@@ -464,14 +465,17 @@ TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
   std::array<RxFrame, 8> rx;
   std::string results;
   const can_frame probe = vesc::set_duty(7, 0.0);
-  const auto works_again = [&](const char* phase) {
-    // Reopened within a few tries of 100 ms, then both directions work.
+  const auto works_again = [&](const char* phase, std::uint64_t reopens) {
+    // Reopened within a few tries of 100 ms by the bus's own thread, with no call from the loop
+    // (whose cycle must not open or close sockets); the loop's next receive takes the link as
+    // up; then both directions work.
     const auto up = std::chrono::steady_clock::now();
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    while (!bus.link_up() && std::chrono::steady_clock::now() < end) {
-      (void)bus.receive(rx);
+    while (bus.reopens_so_far() < reopens && std::chrono::steady_clock::now() < end)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
+    ASSERT_EQ(bus.reopens_so_far(), reopens) << phase << ": reopened while nobody called it";
+    EXPECT_FALSE(bus.link_up()) << "the loop's view changes only in its own receive";
+    (void)bus.receive(rx);
     ASSERT_TRUE(bus.link_up()) << phase;
     const long waited_ms = static_cast<long>(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - up).count());
@@ -517,11 +521,11 @@ TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
     ASSERT_EQ(std::system(back), 0);
   };
   down_for("ip link set vcan1 down", "ip link set vcan1 up");
-  works_again("after down and up");
+  works_again("after down and up", 1);
   EXPECT_EQ(bus.counters().link_downs, 1u);
   EXPECT_EQ(bus.counters().reopens, 1u);
   down_for("ip link del vcan1", "ip link add dev vcan1 type vcan && ip link set vcan1 up");
-  works_again("after it was removed and created again");
+  works_again("after it was removed and created again", 2);
   EXPECT_EQ(bus.counters().link_downs, 2u);
   EXPECT_EQ(bus.counters().reopens, 2u);
   measured().push_back({"CAN interface down, then up; removed and re-created",

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <linux/can/raw.h>
 #include <net/if.h>
+#include <pthread.h>
 #include <sys/ioctl.h>
 #include <unistd.h>
 
@@ -87,13 +88,15 @@ SocketCanBus::SocketCanBus(const CanBusConfig& c) : config_(c), load_(c.bitrate_
     msgs_[i].msg_hdr.msg_iov = &iov_[i];
     msgs_[i].msg_hdr.msg_iovlen = 1;
   }
+  reopener_ = std::thread([this] { reopen_while_lost(); });
+  pthread_setname_np(reopener_.native_handle(), "balancer-canup");
 }
 
-void SocketCanBus::link_lost(std::int64_t mono_ns) noexcept {
+void SocketCanBus::link_lost() noexcept {
   if (!link_up_) return;
   link_up_ = false;
   ++counters_.link_downs;
-  next_reopen_ns_ = mono_ns + kReopenEveryNs;
+  link_.store(Link::kLost);  // no wake-up call from the loop: the thread looks every 100 ms
 }
 
 bool SocketCanBus::interface_up() const noexcept {
@@ -107,30 +110,47 @@ bool SocketCanBus::interface_up() const noexcept {
   return (std::strtoul(text, nullptr, 16) & IFF_UP) != 0;  // "0x1003": hexadecimal flags
 }
 
-void SocketCanBus::try_reopen(std::int64_t mono_ns) noexcept {
-  if (mono_ns < next_reopen_ns_) return;
-  next_reopen_ns_ = mono_ns + kReopenEveryNs;
-  ++counters_.reopen_attempts;
-  if (!interface_up()) return;
+void SocketCanBus::reopen_while_lost() {
+  std::unique_lock lock(wake_mutex_);
+  while (!wake_.wait_for(lock, kReopenEvery, [this] { return stopping_; })) {
+    // The old socket's last reference goes here, once the loop has taken the new one, so that
+    // its release (which takes the rtnl lock) never falls to a receive or send still in it.
+    if (retired_fd_ >= 0 && link_.load() == Link::kUp) {
+      ::close(retired_fd_);
+      retired_fd_ = -1;
+    }
+    if (link_.load() == Link::kLost && try_reopen()) link_.store(Link::kReopened);
+  }
+}
+
+bool SocketCanBus::try_reopen() noexcept {
+  ++reopen_attempts_;
+  if (!interface_up()) return false;
   const char* step = "";
   const int fd = open_socket(&step);
-  if (fd < 0) return;  // still down or gone: the next try in 100 ms
+  if (fd < 0) return false;  // still down or gone: the next try in 100 ms
+  const int old = ::dup(fd_);
   // In the old socket's place: whoever holds the descriptor now holds the new socket.
-  if (::dup3(fd, fd_, O_CLOEXEC) < 0) {
+  if (old < 0 || ::dup3(fd, fd_, O_CLOEXEC) < 0) {
+    if (old >= 0) ::close(old);
     ::close(fd);
-    return;
+    return false;
   }
   ::close(fd);
-  ++counters_.reopens;
-  link_up_ = true;
-  // A controller brought down and up again is error-active: a bus-off before is over (no
-  // RESTARTED error frame says so when the restart is an ip link down/up).
-  errors_.level = CanErrorState::Level::kActive;
-  last_drop_count_ = 0;  // a new socket counts its drops from zero
-  drained_ns_ = mono_ns;
+  if (retired_fd_ >= 0) ::close(retired_fd_);
+  retired_fd_ = old;
+  ++reopens_;
+  return true;
 }
 
 SocketCanBus::~SocketCanBus() {
+  {
+    const std::lock_guard lock(wake_mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_one();
+  if (reopener_.joinable()) reopener_.join();
+  if (retired_fd_ >= 0) ::close(retired_fd_);
   if (fd_ >= 0) ::close(fd_);
 }
 
@@ -141,8 +161,17 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
   const std::int64_t realtime_ns = clock_ns(CLOCK_REALTIME);
   const std::int64_t mono_ns = clock_ns(CLOCK_MONOTONIC);
   if (!link_up_) {
-    try_reopen(mono_ns);
-    if (!link_up_) return 0;
+    const bool reopened = link_.load() == Link::kReopened;  // first: its counts are in too
+    counters_.reopen_attempts = reopen_attempts_.load();
+    counters_.reopens = reopens_.load();
+    if (!reopened) return 0;
+    link_up_ = true;
+    link_.store(Link::kUp);
+    // A controller brought down and up again is error-active: a bus-off before is over (no
+    // RESTARTED error frame says so when the restart is an ip link down/up).
+    errors_.level = CanErrorState::Level::kActive;
+    last_drop_count_ = 0;  // a new socket counts its drops from zero
+    drained_ns_ = mono_ns;
   }
   const std::int64_t earliest_ns = drained_ns_;
   const auto on_monotonic = [&](std::int64_t kernel_ns) {
@@ -160,7 +189,7 @@ std::size_t SocketCanBus::receive(std::span<RxFrame> out) noexcept {
         ::recvmmsg(fd_, msgs_.data(), static_cast<unsigned>(batch), MSG_DONTWAIT, nullptr);
     if (n < 0) {
       if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) ++counters_.rx_errors;
-      if (link_error(errno)) link_lost(mono_ns);
+      if (link_error(errno)) link_lost();
       if (errno == EAGAIN || errno == EWOULDBLOCK) drained_ns_ = mono_ns;
       break;
     }
@@ -238,7 +267,7 @@ bool SocketCanBus::send(const can_frame& f) noexcept {
   } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
     ++counters_.tx_eagain;
   } else {
-    if (link_error(errno)) link_lost(clock_ns(CLOCK_MONOTONIC));
+    if (link_error(errno)) link_lost();
     ++counters_.tx_errors;
   }
   return false;

@@ -2,17 +2,23 @@
 // A CAN_RAW socket set up like can-utils' candump: per-device filters, error frames, kernel
 // receive timestamps, SO_RXQ_OVFL drop counts, batched non-blocking receive; send never blocks.
 // When the interface goes down (ENETDOWN) or away (ENODEV, ENXIO: removed; a socket bound to it
-// stays unbound even once an interface of that name is back), the link is down. Every 100 ms
-// receive() then looks whether the interface is back up and, once it is, opens a new socket the
-// same way and puts it in the old one's place (dup3: the descriptor number, which the crash stop
-// and the lockstep wait hold, stays the same).
+// stays unbound even once an interface of that name is back), the link is down. A thread of its
+// own (not the loop's: opening and closing a CAN socket takes the kernel's rtnl lock) then looks
+// every 100 ms whether the interface is back up and, once it is, opens a new socket the same way
+// and puts it in the old one's place (dup3: the descriptor number, which the crash stop and the
+// lockstep wait hold, stays the same). The next receive() takes the link as up again.
 
 #include <sys/socket.h>
 
 #include <array>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
+#include <mutex>
 #include <span>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "balancer/drivers/can_bus.hpp"
@@ -30,7 +36,8 @@ struct CanBusConfig {
 class SocketCanBus final : public CanBus {
  public:
   /// Set-up: throws std::runtime_error naming the interface and the step that failed (no such
-  /// interface, interface down, a socket option refused).
+  /// interface, interface down, a socket option refused). Starts the reopening thread, which
+  /// sleeps while the link is up.
   explicit SocketCanBus(const CanBusConfig& c);
   ~SocketCanBus() override;
   SocketCanBus(const SocketCanBus&) = delete;
@@ -58,7 +65,11 @@ class SocketCanBus final : public CanBus {
   [[nodiscard]] const std::string& interface() const noexcept { return config_.interface; }
   [[nodiscard]] int fd() const noexcept { return fd_; }
 
-  static constexpr std::int64_t kReopenEveryNs = 100000000;
+  /// Sockets opened in the old one's place so far (any thread; counters() has it as of the last
+  /// receive()).
+  [[nodiscard]] std::uint64_t reopens_so_far() const noexcept { return reopens_.load(); }
+
+  static constexpr std::chrono::milliseconds kReopenEvery{100};
 
  private:
   /// A socket set up as config_ says, or -1 with the step that failed (errno holds why).
@@ -68,15 +79,26 @@ class SocketCanBus final : public CanBus {
   /// a name that does not exist makes it try to load a module (modprobe netdev-NAME), which
   /// blocks the caller for the time a process takes to start.
   [[nodiscard]] bool interface_up() const noexcept;
-  void link_lost(std::int64_t mono_ns) noexcept;
-  void try_reopen(std::int64_t mono_ns) noexcept;
+  void link_lost() noexcept;
+  /// The reopening thread: every kReopenEvery, a try if the link is lost.
+  void reopen_while_lost();
+  bool try_reopen() noexcept;
 
   CanBusConfig config_;
   std::array<char, 64> sysfs_flags_{};  ///< /sys/class/net/IFACE/flags
   bool sysfs_ = false;                  ///< it was there at set-up
   int fd_ = -1;
-  bool link_up_ = true;
-  std::int64_t next_reopen_ns_ = 0;
+  bool link_up_ = true;  ///< the loop's view, changed only by the loop
+  /// Between the loop and the reopening thread: the loop sets kLost, the thread kReopened once
+  /// the new socket is in place, the loop kUp once it has seen that.
+  enum class Link { kUp, kLost, kReopened };
+  std::atomic<Link> link_{Link::kUp};
+  std::atomic<std::uint64_t> reopen_attempts_{0}, reopens_{0};
+  int retired_fd_ = -1;  ///< the replaced socket, closed by the thread once the loop took the new
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  bool stopping_ = false;  ///< under wake_mutex_
+  std::thread reopener_;
   CanCounters counters_;
   CanErrorState errors_;
   BusLoadMeter load_;
