@@ -104,4 +104,5 @@ target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::n
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
 add_dependencies(balancer_echo_tests balancer-echo)
-gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 60 RESOURCE_LOCK dds)
+# 300 s: the security tests wait for secure handshakes and then twice as long as one took.
+gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 300 RESOURCE_LOCK dds)

@@ -204,10 +204,15 @@ TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
             std::string::npos);
   const std::string cyclone = ::testing::TempDir() + "config-secured-cyclone.xml";
   std::ofstream(cyclone) << "<CycloneDDS><Domain><Security></Security></Domain></CycloneDDS>\n";
-  EXPECT_NE(robot_error(replaced(with_enclave, "../dds_idl/cyclonedds-loopback.xml", cyclone))
-                .find("telemetry.cyclone_config: has a <Security> section of its own"),
-            std::string::npos)
-      << "one place for the identity";
+  for (const std::string& text : {with_enclave, ok}) {
+    EXPECT_NE(robot_error(replaced(text, "../dds_idl/cyclonedds-loopback.xml", cyclone))
+                  .find("telemetry.cyclone_config: has a <Security> section of its own"),
+              std::string::npos)
+        << "one place for the identity, also when the robot's file says plain";
+  }
+  const std::string commented = ::testing::TempDir() + "config-commented-cyclone.xml";
+  std::ofstream(commented) << "<CycloneDDS><!-- no <Security> here --><Domain/></CycloneDDS>\n";
+  EXPECT_EQ(robot_error(replaced(ok, "../dds_idl/cyclonedds-loopback.xml", commented)), "no error");
 }
 
 // Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).

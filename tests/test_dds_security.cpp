@@ -225,20 +225,23 @@ TEST(DdsSecurity, OnlyTheFleetSeesTheTelemetry) {
   dds::Writer<balancer_msg_dds__State_> w(p, &balancer_msg_dds__State__desc, dds::kStateTopic,
                                           dds::kStateLosslessQos);
   const std::string out = keys.dir() + "/echo";
-  const std::vector<std::string> record = {"state", "--quiet", "--stats", "--duration", "8"};
+  const std::vector<std::string> record = {"state", "--quiet", "--stats"};
   const pid_t plain = echo(record, domain, out + "-plain");
   std::vector<std::string> observe = record;
-  observe.push_back("--enclave");
-  observe.push_back(keys.enclave("fleet", "observer"));
+  for (const std::string& a : {std::string("--count"), std::string("200"), std::string("--enclave"),
+                               keys.enclave("fleet", "observer")}) {
+    observe.push_back(a);
+  }
   const pid_t observer = echo(observe, domain, out + "-obs");
-  ASSERT_TRUE(w.wait_for_match(8s)) << "the observer never subscribed";
+  ASSERT_TRUE(w.wait_for_match(60s)) << "the observer never subscribed";
   for (std::uint64_t seq = 0; seq < 200; ++seq) {
     balancer_msg_dds__State_ s{};
     s.sequence_number = seq;
     ASSERT_TRUE(w.write(s));
   }
-  ASSERT_TRUE(w.wait_for_acks(8s)) << "a reliable reader acknowledged every sample";
-  EXPECT_EQ(wait_exit(observer), 0);
+  ASSERT_TRUE(w.wait_for_acks(60s)) << "a reliable reader acknowledged every sample";
+  EXPECT_EQ(wait_exit(observer), 0) << "it ends after its 200th sample";
+  kill(plain, SIGTERM);  // it prints its count on a signal
   EXPECT_EQ(wait_exit(plain), 0);
   const auto seen = nlohmann::json::parse(read_file(out + "-obs.out"));
   EXPECT_EQ(seen["received"], 200) << seen.dump();
@@ -260,7 +263,7 @@ TEST(DdsSecurity, AnIncompleteEnclaveIsNamed) {
   }
   EXPECT_THROW((void)dds::Security::from_enclave(keys.dir() + "/none"), std::runtime_error);
   const std::string out = keys.dir() + "/echo-bad";
-  EXPECT_NE(wait_exit(echo({"--send", "arm", "--enclave", e}, 0, out)), 0);
+  EXPECT_NE(wait_exit(echo({"--send", "arm", "--enclave", e}, 100 + getpid() % 100, out)), 0);
   EXPECT_NE(read_file(out + ".err").find("has no permissions.p7s"), std::string::npos)
       << read_file(out + ".err");
 }

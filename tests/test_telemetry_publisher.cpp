@@ -132,17 +132,31 @@ bool take_until(dds::Reader<T>& r, Pred done, std::chrono::milliseconds timeout 
   return false;
 }
 
-// Commands from anyone on the network are allowed only by telemetry.security: plain, and said so.
+// Commands from anyone on the network are allowed only by telemetry.security: plain, and said so;
+// with DDS Security (an enclave made by scripts/make-keystore) nothing is said.
 TEST_F(Publisher, UnsecuredCommandsAreWarnedAbout) {
-  for (const bool commands : {true, false}) {
-    config.commands_enabled = commands;
+  const std::string keys = ::testing::TempDir() + "publisher-keys-" + std::to_string(getpid());
+  ASSERT_EQ(std::system(("rm -rf " + keys + " && " BALANCER_SOURCE_DIR "/scripts/make-keystore " +
+                         keys + " balancerd:daemon >/dev/null")
+                            .c_str()),
+            0);
+  struct Case {
+    bool commands, secured, warned;
+  };
+  for (const Case c :
+       {Case{true, false, true}, Case{false, false, false}, Case{true, true, false}}) {
+    config.commands_enabled = c.commands;
+    config.dds_security = c.secured;
+    config.enclave = c.secured ? keys + "/enclaves/balancerd" : "";
     std::ostringstream lines;
     spdlog::logger captured("test", std::make_shared<spdlog::sinks::ostream_sink_st>(lines));
     { TelemetryPublisher pub(telemetry, config, captured); }
     const bool warned =
         lines.str().find("[warning] commands without DDS Security") != std::string::npos;
-    EXPECT_EQ(warned, commands) << lines.str();
+    EXPECT_EQ(warned, c.warned) << "commands " << c.commands << ", secured " << c.secured << ": "
+                                << lines.str();
   }
+  std::system(("rm -rf " + keys).c_str());
 }
 
 TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {

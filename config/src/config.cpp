@@ -206,10 +206,15 @@ RtConfig read_rt(Section s, const Problems& problems) {
   return r;
 }
 
-// Whether a Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity).
+// Whether a Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity),
+// outside its comments.
 bool names_dds_security(const std::string& cyclone_file) {
   std::ifstream in(cyclone_file);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (auto at = text.find("<!--"); at != std::string::npos; at = text.find("<!--", at)) {
+    const auto end = text.find("-->", at);
+    text.erase(at, end == std::string::npos ? std::string::npos : end + 3 - at);
+  }
   return text.find("<Security") != std::string::npos ||
          text.find("<DDSSecurity") != std::string::npos;
 }
@@ -234,10 +239,10 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
     s.fail_key("domain_id", "must be at most 230 with security: dds (DDS Security's domain limit)");
   if (!t.dds_security && !t.enclave.empty())
     s.fail_key("enclave", "is used only with security: dds (set it to \"\" or security to dds)");
-  if (t.dds_security && names_dds_security(t.cyclone_config)) {
+  if (!t.cyclone_config.empty() && names_dds_security(t.cyclone_config)) {
     s.fail_key("cyclone_config",
-               "has a <Security> section of its own: with security: dds the "
-               "identity is the enclave's, so leave DDS Security out of this file");
+               "has a <Security> section of its own: DDS Security is telemetry.security and "
+               "telemetry.enclave, so leave it out of this file");
   }
   t.state_decimation = static_cast<int>(s.integer("state_decimation", 1, 1000));
   t.diagnostics_rate_hz = s.number("diagnostics_rate_hz", 0.1, 1000.0);

@@ -20,14 +20,17 @@
       <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>
       <rtps_protection_kind>NONE</rtps_protection_kind>
       <topic_access_rules>
-        <!-- the first rule whose expression (fnmatch; * also matches /) names the topic applies -->
+        <!-- the first rule whose expression (fnmatch; * also matches /) names the topic applies.
+             Every submessage encrypted, with a MAC per receiver (origin authentication): a
+             reader holds the writer's key, and without it a robot that reads the operator's
+             commands could forge them towards the other robots. -->
         <topic_rule>
           <topic_expression>rt/balancer/command</topic_expression>
           <enable_discovery_protection>true</enable_discovery_protection>
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>SIGN</metadata_protection_kind>
+          <metadata_protection_kind>ENCRYPT_WITH_ORIGIN_AUTHENTICATION</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
         <!-- rt/balancer/state, rt/balancer/diagnostics, rt/balancer/events -->
@@ -37,7 +40,7 @@
           <enable_liveliness_protection>true</enable_liveliness_protection>
           <enable_read_access_control>true</enable_read_access_control>
           <enable_write_access_control>true</enable_write_access_control>
-          <metadata_protection_kind>SIGN</metadata_protection_kind>
+          <metadata_protection_kind>ENCRYPT_WITH_ORIGIN_AUTHENTICATION</metadata_protection_kind>
           <data_protection_kind>ENCRYPT</data_protection_kind>
         </topic_rule>
       </topic_access_rules>
