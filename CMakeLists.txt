@@ -22,6 +22,16 @@ if(BALANCER_SANITIZE)
   # at -O1 (test_telemetry_publisher.cpp); the sanitizers check uninitialized use at run time.
   add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
+option(BALANCER_TSAN "Build with ThreadSanitizer (not with BALANCER_SANITIZE)" OFF)
+if(BALANCER_TSAN)
+  if(BALANCER_SANITIZE)
+    message(FATAL_ERROR "BALANCER_TSAN and BALANCER_SANITIZE: ThreadSanitizer and AddressSanitizer "
+                        "cannot share a build; use two build folders (scripts/test does)")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)  # as with ASan, -O1
+endif()
 option(BALANCER_FUZZ "Build the libFuzzer targets of fuzz/ (clang; scripts/fuzz)" OFF)
 if(BALANCER_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

@@ -10,8 +10,9 @@ void note() {
 }
 }  // namespace
 
-#if defined(__SANITIZE_ADDRESS__)
-// Under AddressSanitizer malloc belongs to the sanitizer; it calls this hook on every allocation.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Under AddressSanitizer and ThreadSanitizer malloc belongs to the sanitizer; it calls this hook
+// on every allocation.
 extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
                                                                              std::size_t),
                                                          void (*free_hook)(const volatile void*));

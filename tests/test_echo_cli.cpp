@@ -12,6 +12,8 @@
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
+#include "fields.hpp"
+#include "idl_fields.hpp"
 
 namespace {
 
@@ -144,6 +146,26 @@ TEST(EchoCli, SendsEachCommandAndWaitsForItsAcknowledgement) {
     EXPECT_EQ(std::string(got[0].controller), c.controller) << c.arg;
     EXPECT_NE(got[0].sequence_number, 0u);
   }
+}
+
+// balancer-echo's columns (its CSV header, its printout) are the IDL's fields, in their order.
+template <typename T>
+std::vector<std::string> echo_fields() {
+  std::vector<std::string> names;
+  balancer::echo::for_each_field(T{},
+                                 [&](const char* name, const auto&) { names.push_back(name); });
+  return names;
+}
+std::vector<std::string> names_of(const std::vector<std::string>& typed) {
+  std::vector<std::string> names;
+  for (const std::string& f : typed) names.push_back(f.substr(f.find(' ') + 1));
+  return names;
+}
+TEST(EchoCli, ItsColumnsAreTheIdlFieldsInTheirOrder) {
+  using balancer::test::idl_fields;
+  EXPECT_EQ(echo_fields<balancer_msg_dds__State_>(), names_of(idl_fields("State")));
+  EXPECT_EQ(echo_fields<balancer_msg_dds__Diagnostics_>(), names_of(idl_fields("Diagnostics")));
+  EXPECT_EQ(echo_fields<balancer_msg_dds__Event_>(), names_of(idl_fields("Event")));
 }
 
 TEST(EchoCli, BadArgumentsAreRefused) {

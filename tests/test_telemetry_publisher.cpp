@@ -14,9 +14,11 @@
 #include <regex>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"
+#include "idl_fields.hpp"
 
 namespace balancer {
 namespace {
@@ -103,6 +105,28 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   const auto cmd = msg_constants("Command.msg");
   EXPECT_EQ(cmd.at("ESTOP"), 2);
   EXPECT_EQ(cmd.at("SELECT_CONTROLLER"), 3);
+}
+
+// The fields of a .msg file ("type name" lines; constants and comments aside), in order, as
+// idl_fields gives the IDL's: ROS 2 reads the wire's CDR by the .msg, field by field.
+std::vector<std::string> msg_fields(const std::string& file) {
+  std::ifstream in(std::string(BALANCER_SOURCE_DIR "/dds_idl/msg/") + file);
+  EXPECT_TRUE(in) << file;
+  std::vector<std::string> out;
+  const std::regex re(R"(^([a-z0-9<=]+) ([a-z_0-9]+)$)");
+  std::smatch m;
+  for (std::string line; std::getline(in, line);) {
+    if (std::regex_match(line, m, re)) out.push_back(m[1].str() + " " + m[2].str());
+  }
+  return out;
+}
+
+TEST(MsgContract, EveryMsgFileHasTheIdlFieldsInTheirOrder) {
+  for (const char* type : {"State", "Diagnostics", "Event", "Command"}) {
+    const auto idl = test::idl_fields(type);
+    EXPECT_GT(idl.size(), 2u) << type;
+    EXPECT_EQ(msg_fields(std::string(type) + ".msg"), idl) << type;
+  }
 }
 
 class Publisher : public ::testing::Test {
@@ -193,12 +217,17 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   DiagnosticsSample g;
   g.cycles = 1234;
   g.bus_load = 0.5;
+  g.can_reopen_attempts = 7;
+  g.can_discarded_at_start = 8;
+  g.can_kernel_drops_at_start = 9;
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
                                                    dds::kDiagnosticsTopic, dds::kDiagnosticsQos);
-  EXPECT_TRUE(
-      take_until(late, [](const auto& x) { return x.cycles == 1234 && x.bus_load == 0.5; }));
+  EXPECT_TRUE(take_until(late, [](const auto& x) {
+    return x.cycles == 1234 && x.bus_load == 0.5 && x.can_reopen_attempts == 7 &&
+           x.can_discarded_at_start == 8 && x.can_kernel_drops_at_start == 9;
+  }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }
 

@@ -69,6 +69,8 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("encoder_error_flags", d.encoder_error_flags);
   f("encoder_stuck_replies", d.encoder_stuck_replies);
   f("non_finite_cycles", d.non_finite_cycles);
+  f("commands_rejected", d.commands_rejected);
+  f("dds_write_failures", d.dds_write_failures);
   f("imu_rejected_frames", d.imu_rejected_frames);
   f("motor_rejected_frames", d.motor_rejected_frames);
   f("fault_requests", d.fault_requests);
@@ -80,8 +82,9 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("can_link_downs", d.can_link_downs);
   f("can_reopens", d.can_reopens);
   f("kalman_gated_updates", d.kalman_gated_updates);
-  f("commands_rejected", d.commands_rejected);
-  f("dds_write_failures", d.dds_write_failures);
+  f("can_reopen_attempts", d.can_reopen_attempts);
+  f("can_discarded_at_start", d.can_discarded_at_start);
+  f("can_kernel_drops_at_start", d.can_kernel_drops_at_start);
 }
 
 template <typename F>

@@ -402,6 +402,9 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.fault_causes = stats_.fault_causes;
   g.can_link_downs = cc.link_downs;
   g.can_reopens = cc.reopens;
+  g.can_reopen_attempts = cc.reopen_attempts;
+  g.can_discarded_at_start = cc.discarded_at_start;
+  g.can_kernel_drops_at_start = cc.kernel_drops_at_start;
   g.kalman_gated_updates = estimator_.gated_updates();
   t.diagnostics.push(g);
 }

@@ -95,6 +95,9 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.fault_causes = g.fault_causes;
   d.can_link_downs = g.can_link_downs;
   d.can_reopens = g.can_reopens;
+  d.can_reopen_attempts = g.can_reopen_attempts;
+  d.can_discarded_at_start = g.can_discarded_at_start;
+  d.can_kernel_drops_at_start = g.can_kernel_drops_at_start;
   d.kalman_gated_updates = g.kalman_gated_updates;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;

@@ -82,7 +82,8 @@ struct DiagnosticsSample {
   std::uint8_t left_fault_code = 0, right_fault_code = 0;
   double left_fet_temp_c = 0.0, right_fet_temp_c = 0.0;
   std::uint32_t fault_causes = 0;
-  std::uint64_t can_link_downs = 0, can_reopens = 0;
+  std::uint64_t can_link_downs = 0, can_reopens = 0, can_reopen_attempts = 0;
+  std::uint64_t can_discarded_at_start = 0, can_kernel_drops_at_start = 0;
   std::uint64_t kalman_gated_updates = 0;
 };
 
