@@ -132,6 +132,9 @@ rt:
                                  # estimator catches up, stops meanwhile; the controller restarts)
   resume_min_balancing_s: 1.0    # and only if balancing had lasted this long: a device that
                                  # flaps faults for good
+  arm_timeout_s: 30              # an arm (or an armed start) that has not led to balancing this
+                                 # long (devices stale, robot not upright) disarms: no robot drives
+                                 # off long after it was armed. 0: never
   latch_file: /run/balancer/abnormal-exit  # left by a run that did not end cleanly: the next
                                  # start is disarmed until armed (or balancerd --clear-latch)
   clock: wall                    # wall on a robot; simulation only for a lockstep run against

@@ -78,6 +78,7 @@ void check_accepted(const Config& c) {
   FUZZ_CHECK(rt.priority >= 1 && rt.priority <= 99);
   FUZZ_CHECK(rt.start_tilt_rad < rt.fall_tilt_rad && rt.resume_tilt_rad < rt.fall_tilt_rad);
   FUZZ_CHECK(rt.latch_file.starts_with('/'));
+  FUZZ_CHECK(rt.arm_timeout_s == 0.0 || rt.arm_timeout_s > rt.estimator_warmup_s);
   (void)parse_controller(rt.controller);  // balancerd's next step; throws if the name is not one
   const TelemetryConfig& t = c.telemetry;
   FUZZ_CHECK(t.publisher_priority < rt.priority);

@@ -98,6 +98,11 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
   EXPECT_NE(robot_error(replaced(ok, "hb_rad: 0.17", "hb_rad: 0.7"))
                 .find("control.weighting.hb_rad: must be < mb_rad"),
             std::string::npos);
+  EXPECT_NE(robot_error(replaced(ok, "arm_timeout_s: 30", "arm_timeout_s: 0.5"))
+                .find("rt.arm_timeout_s: must be 0 (never) or longer than estimator_warmup_s"),
+            std::string::npos)
+      << "an arm that could never lead to balancing";
+  EXPECT_EQ(robot_error(replaced(ok, "arm_timeout_s: 30", "arm_timeout_s: 0")), "no error");
   EXPECT_NE(robot_error("robot: [1, 2").find("not valid YAML"), std::string::npos);
   const std::string sim = text_of(kSimulationFile);
   EXPECT_NE(simulation_error(replaced(sim, "backlash_model: sandwich", "backlash_model: rubber"))

@@ -111,6 +111,54 @@ TEST(LoopStateMachine, BalancingBeginsAfterTheWarmupAndOnlyUpright) {
   EXPECT_TRUE(m.estimate(0.3, 53 * kMs).drive) << "balancing holds beyond the start bound";
 }
 
+// An arm that has not led to balancing within rt.arm_timeout_s is withdrawn, counted from the
+// first cycle after it: while the devices stay stale, and while the robot lies on the floor. An
+// arm that led to balancing is used up, however long balancing lasts; 0 never withdraws one.
+TEST(LoopStateMachine, AnArmThatNeverLedToBalancingIsWithdrawn) {
+  LoopRules r = rules();
+  r.arm_timeout_ns = 5000 * kMs;
+  LoopStateMachine stale(r);  // armed from the start; the IMU never heard
+  for (std::int64_t t = 0; t <= 5000 * kMs; t += kMs) {
+    ASSERT_FALSE(stale.devices(kFaultImuStale, t).transition.happened) << t;
+  }
+  EXPECT_EQ(stale.state(), LoopState::kWaiting);
+  const auto expired = stale.devices(kFaultImuStale, 5001 * kMs);
+  EXPECT_EQ(expired.transition.event, LoopEvent::kArmExpired);
+  EXPECT_EQ(expired.transition.a, 5001) << "ms since the arm";
+  EXPECT_EQ(expired.transition.x, static_cast<double>(kFaultImuStale));
+  EXPECT_FALSE(expired.estimate);
+  EXPECT_EQ(stale.state(), LoopState::kDisarmed);
+  EXPECT_FALSE(stale.devices(kFresh, 5002 * kMs).estimate) << "fresh later changes nothing";
+
+  // Armed again at 20 s (no cycle ran since 5 s: the time counts from the next one), fresh, but
+  // the robot lies at 0.5 rad until 30 s; then someone stands it up.
+  EXPECT_EQ(stale.command(LoopStateMachine::Command::kArm).a, 1);
+  std::int64_t t = 20000 * kMs;
+  for (; t <= 25000 * kMs; t += kMs) {
+    ASSERT_TRUE(stale.devices(kFresh, t).estimate) << t;
+    ASSERT_FALSE(stale.estimate(0.5, t).drive);
+  }
+  EXPECT_EQ(stale.state(), LoopState::kWarmup) << "waiting upright for 5 s: not yet withdrawn";
+  EXPECT_EQ(stale.devices(kFresh, t).transition.event, LoopEvent::kArmExpired);
+  EXPECT_EQ(stale.state(), LoopState::kDisarmed);
+  for (t += kMs; t < 31000 * kMs; t += kMs) {
+    EXPECT_FALSE(stale.devices(kFresh, t).estimate);
+    EXPECT_FALSE(stale.estimate(0.0, t).drive) << "stood up after the arm was withdrawn";
+  }
+
+  LoopStateMachine used(r);
+  t = balance_for(used, to_balancing(used, 0), 60000 * kMs);
+  EXPECT_EQ(used.state(), LoopState::kBalancing) << "an arm that led to balancing is used up";
+
+  r.arm_timeout_ns = 0;
+  LoopStateMachine never(r);
+  for (t = 0; t < 3600000 * kMs; t += 100 * kMs) {
+    (void)never.devices(kFresh, t);
+    (void)never.estimate(0.5, t);
+  }
+  EXPECT_EQ(never.state(), LoopState::kWarmup) << "0: an arm waits as long as it takes";
+}
+
 TEST(LoopStateMachine, ATiltBeyondTheLimitIsAFallAfterWhichNothingIsWatched) {
   LoopStateMachine m(rules());
   const std::int64_t t = to_balancing(m, 0) + kMs;

@@ -92,11 +92,13 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   EXPECT_EQ(state.at("STATE_FALLEN"), static_cast<int>(LoopState::kFallen));
   EXPECT_EQ(state.at("STATE_ESTOP"), static_cast<int>(LoopState::kEstop));
   const auto event = msg_constants("Event.msg");
-  EXPECT_EQ(event.size(), 24u) << "one constant per LoopEvent";
+  EXPECT_EQ(event.size(), static_cast<std::size_t>(LoopEvent::kArmExpired) + 1)
+      << "one constant per LoopEvent";
   EXPECT_EQ(event.at("FAULT"), static_cast<int>(LoopEvent::kFault));
   EXPECT_EQ(event.at("STARTED_DISARMED"), static_cast<int>(LoopEvent::kStartedDisarmed));
   EXPECT_EQ(event.at("DRIVER_FAULT"), static_cast<int>(LoopEvent::kDriverFault));
   EXPECT_EQ(event.at("CAN_LINK"), static_cast<int>(LoopEvent::kCanLink));
+  EXPECT_EQ(event.at("ARM_EXPIRED"), static_cast<int>(LoopEvent::kArmExpired));
   EXPECT_EQ(event.at("SENSORS_FRESH"), static_cast<int>(LoopEvent::kSensorsFresh));
   EXPECT_EQ(event.at("FELL"), static_cast<int>(LoopEvent::kFell));
   EXPECT_EQ(event.at("EMERGENCY_STOP"), static_cast<int>(LoopEvent::kEmergencyStop));

@@ -196,6 +196,9 @@ RtConfig read_rt(Section s, const Problems& problems) {
   r.resume_tilt_rad = s.number("resume_tilt_rad", 0.01, 0.35);
   r.resume_settle_s = s.number("resume_settle_s", 0.0, 0.1);
   r.resume_min_balancing_s = s.number("resume_min_balancing_s", 0.0, 60.0);
+  r.arm_timeout_s = s.number("arm_timeout_s", 0.0, 3600.0);
+  if (problems.none() && r.arm_timeout_s > 0.0 && r.arm_timeout_s <= r.estimator_warmup_s)
+    s.fail_key("arm_timeout_s", "must be 0 (never) or longer than estimator_warmup_s");
   if (problems.none() && r.start_tilt_rad >= r.fall_tilt_rad)
     s.fail_key("start_tilt_rad", "must be below fall_tilt_rad");
   if (problems.none() && r.resume_tilt_rad >= r.fall_tilt_rad)

@@ -41,7 +41,7 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
                     c.rt.fall_tilt_rad, c.rt.start_tilt_rad, c.rt.resume_tilt_rad,
                     seconds_to_ns(c.rt.resume_settle_s), seconds_to_ns(c.rt.resume_min_balancing_s),
-                    c.telemetry.start_armed}) {
+                    seconds_to_ns(c.rt.arm_timeout_s), c.telemetry.start_armed}) {
   for (const ControllerKind k : kAllControllers) {
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));

@@ -87,6 +87,13 @@ EventText describe(const LogRecord& r) {
                        : "CAN interface down or gone: nothing reaches the motors; reopening its "
                          "socket every 100 ms",
               r.a == 0};
+    case LoopEvent::kArmExpired:
+      return {
+          fmt::format("armed {:.1f} s ago and never balanced ({}): disarmed (rt.arm_timeout_s); "
+                      "arm again",
+                      static_cast<double>(r.a) / 1000.0,
+                      r.x != 0.0 ? "devices stale" : "not upright, or still warming up"),
+          true};
     case LoopEvent::kStartedDisarmed:
       return {
           "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "

@@ -61,6 +61,7 @@ LoopTransition LoopStateMachine::command(Command c) noexcept {
     case Command::kArm:
       if (armed()) return {true, LoopEvent::kArmed, 0, 0.0};
       state_ = LoopState::kWaiting;  // warm-up again once every device is fresh
+      arm_unstamped_ = true;
       return {true, LoopEvent::kArmed, 1, 0.0};
     case Command::kDisarm:
       if (state_ == LoopState::kEstop) return {};  // an e-stop stays latched until armed
@@ -97,6 +98,17 @@ LoopStateMachine::AfterDevices LoopStateMachine::devices(std::uint32_t stale,
                                                          std::int64_t now_ns) noexcept {
   AfterDevices out;
   if (!armed()) return out;  // nothing but an arm changes these states
+  if (arm_unstamped_) {
+    arm_unstamped_ = false;
+    armed_at_ns_ = now_ns;
+  }
+  if ((state_ == LoopState::kWaiting || state_ == LoopState::kWarmup) && r_.arm_timeout_ns > 0 &&
+      now_ns - armed_at_ns_ > r_.arm_timeout_ns) {
+    state_ = LoopState::kDisarmed;  // never balanced on this arm: withdrawn
+    out.transition = {true, LoopEvent::kArmExpired, (now_ns - armed_at_ns_) / 1000000,
+                      static_cast<double>(stale)};
+    return out;
+  }
   const bool window_open = now_ns - fault_start_ns_ <= r_.fault_resume_ns;
   if (stale != 0) {  // no command from stale data
     if (state_ == LoopState::kBalancing) {

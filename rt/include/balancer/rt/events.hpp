@@ -42,6 +42,7 @@ enum class LoopEvent : std::uint8_t {
   kStartedDisarmed,     ///< the last run ended abnormally (rt.latch_file): disarmed until armed
   kDriverFault,         ///< a motor driver's own fault: a = 0 left / 1 right, x = its fault code
   kCanLink,             ///< a = 0: the CAN interface went down or away; 1: its socket reopened
+  kArmExpired,  ///< armed a ms ago and never balanced (x = the stale devices' FaultCause bits)
 };
 
 struct LogRecord {

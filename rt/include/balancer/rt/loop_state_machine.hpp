@@ -57,6 +57,7 @@ struct LoopRules {
   double resume_tilt_rad = 0.2;                       ///< rt.resume_tilt_rad
   std::int64_t resume_settle_ns = 10000000;           ///< rt.resume_settle_s: fresh this long first
   std::int64_t resume_min_balancing_ns = 1000000000;  ///< rt.resume_min_balancing_s
+  std::int64_t arm_timeout_ns = 30000000000;          ///< rt.arm_timeout_s; 0: never
   bool start_armed = true;  ///< telemetry.commands.start_armed, and no abnormal last exit
 };
 
@@ -70,7 +71,8 @@ struct LoopTransition {
 
 /// The rules (every state but balancing sends stop commands; the loop sends what it is told):
 /// - Balancing starts only from an arm (or the start), after every device has been fresh for the
-///   warm-up, and only while the robot is upright within start_tilt_rad.
+///   warm-up, and only while the robot is upright within start_tilt_rad. An arm that has not led
+///   to balancing within arm_timeout_ns (counted from the first cycle after it) disarms.
 /// - A stale device while balancing is a fault that resumes by itself only if balancing had
 ///   lasted resume_min_balancing_ns (a flapping device cannot resume again and again), every
 ///   device is fresh again within fault_resume_s and stays fresh for resume_settle_ns (the
@@ -123,6 +125,8 @@ class LoopStateMachine {
   LoopState state_;
   std::int64_t warmup_start_ns_ = 0;
   bool upright_wait_noted_ = false;
+  bool arm_unstamped_ = true;  ///< armed since the last devices(): its time is that call's
+  std::int64_t armed_at_ns_ = 0;
   std::int64_t balancing_since_ns_ = 0;
   std::int64_t fault_start_ns_ = 0;
   bool fault_may_resume_ = false;

@@ -21,6 +21,9 @@ struct RtConfig {
   double resume_tilt_rad = 0.2;     ///< a short fault resumes only this close to upright
   double resume_settle_s = 0.01;    ///< ... and after every device has been fresh this long
   double resume_min_balancing_s = 1.0;  ///< ... and only after balancing had lasted this long
+  /// An arm (or the start, armed) that has not led to balancing this long is withdrawn: the loop
+  /// disarms. 0: it never is.
+  double arm_timeout_s = 30.0;
   /// Left by a run that did not end cleanly (crash, signal, watchdog): the next start is disarmed.
   std::string latch_file = "/run/balancer/abnormal-exit";
   /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
