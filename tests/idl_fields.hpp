@@ -19,7 +19,12 @@ inline std::vector<std::string> idl_fields(const std::string& type) {
   for (std::string line; std::getline(in, line);) {
     if (line == "struct " + type + "_ {") inside = true;
     if (inside && line == "};") break;
-    if (!inside || !std::regex_match(line, m, field)) continue;
+    if (!inside || line.find_first_not_of(' ') == std::string::npos) continue;
+    if (!std::regex_match(line, m, field)) {
+      if (line.rfind("struct ", 0) != 0 && line.find_first_not_of(' ') != line.find("//"))
+        out.push_back("? " + line);  // a line it does not understand: no .msg field matches it
+      continue;
+    }
     std::string t = m[1];
     if (ros.count(t) != 0) t = ros.at(t);
     if (t.rfind("string<", 0) == 0) t = "string<=" + t.substr(7, t.size() - 8);

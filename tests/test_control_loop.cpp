@@ -842,6 +842,28 @@ TEST(ControlLoop, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing);
 }
 
+// The shipped rt.arm_timeout_s (30 s): an armed start whose devices never answer is withdrawn,
+// said in the log, and the devices answering later change nothing: stops, every cycle.
+TEST(ControlLoop, AnArmedStartWhoseDevicesNeverAnswerIsWithdrawn) {
+  Rig r;
+  ASSERT_EQ(r.c.rt.arm_timeout_s, 30.0);
+  const int cycles = static_cast<int>(std::lround(r.c.rt.arm_timeout_s * 1e9 / kMs)) + 2;
+  for (int i = 0; i < cycles; ++i) r.cycle();
+  EXPECT_EQ(r.loop->state(), LoopState::kDisarmed);
+  bool expired = false;
+  for (LogRecord e; r.log.pop(e);) expired = expired || e.event == LoopEvent::kArmExpired;
+  EXPECT_TRUE(expired) << "ARM_EXPIRED in the log";
+  (void)r.sent();
+  for (int i = 0; i < 200; ++i) {
+    r.feed(true);
+    r.cycle();
+    const Sent s = r.sent();
+    ASSERT_EQ(s.to_left + s.to_right, 2) << "a stop to each motor, cycle " << i;
+    ASSERT_EQ(s.nonzero, 0) << "cycle " << i;
+  }
+  EXPECT_EQ(r.loop->state(), LoopState::kDisarmed);
+}
+
 // A controller that drives the motors for 20 cycles, then throws out of its noexcept step:
 // the process terminates (a bug, as the handler must survive it).
 class ThrowingController final : public Controller {

@@ -4,6 +4,7 @@
 // arrives is read by the test's own reader; nothing here trusts balancer-echo's word for it.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -85,6 +86,7 @@ pid_t echo(std::vector<std::string> args, int domain, const std::string& out) {
   }
   const pid_t pid = fork();
   if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test killed mid-way (a timeout) leaves no waiter
     if (!freopen((out + ".out").c_str(), "w", stdout) ||
         !freopen((out + ".err").c_str(), "w", stderr)) {
       _exit(126);

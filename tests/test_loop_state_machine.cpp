@@ -146,6 +146,14 @@ TEST(LoopStateMachine, AnArmThatNeverLedToBalancingIsWithdrawn) {
     EXPECT_FALSE(stale.estimate(0.0, t).drive) << "stood up after the arm was withdrawn";
   }
 
+  LoopStateMachine rearmed(r);  // armed again at 4 s while waiting: 5 s from then
+  for (t = 0; t <= 4000 * kMs; t += kMs) (void)rearmed.devices(kFaultImuStale, t);
+  EXPECT_EQ(rearmed.command(LoopStateMachine::Command::kArm).a, 0) << "armed already";
+  for (const std::int64_t again = t; t <= again + 5000 * kMs; t += kMs) {
+    ASSERT_FALSE(rearmed.devices(kFaultImuStale, t).transition.happened) << t;
+  }
+  EXPECT_EQ(rearmed.devices(kFaultImuStale, t).transition.event, LoopEvent::kArmExpired);
+
   LoopStateMachine used(r);
   t = balance_for(used, to_balancing(used, 0), 60000 * kMs);
   EXPECT_EQ(used.state(), LoopState::kBalancing) << "an arm that led to balancing is used up";

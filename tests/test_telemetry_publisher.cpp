@@ -116,9 +116,15 @@ std::vector<std::string> msg_fields(const std::string& file) {
   EXPECT_TRUE(in) << file;
   std::vector<std::string> out;
   const std::regex re(R"(^([a-z0-9<=]+) ([a-z_0-9]+)$)");
+  const std::regex constant(R"(^[a-z0-9]+ [A-Z_0-9]+=\d+$)");
   std::smatch m;
   for (std::string line; std::getline(in, line);) {
-    if (std::regex_match(line, m, re)) out.push_back(m[1].str() + " " + m[2].str());
+    if (std::regex_match(line, m, re)) {
+      out.push_back(m[1].str() + " " + m[2].str());
+    } else {
+      EXPECT_TRUE(line.empty() || line[0] == '#' || std::regex_match(line, constant))
+          << file << ": a line this test does not understand: " << line;
+    }
   }
   return out;
 }

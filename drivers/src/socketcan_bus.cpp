@@ -88,7 +88,12 @@ SocketCanBus::SocketCanBus(const CanBusConfig& c) : config_(c), load_(c.bitrate_
     msgs_[i].msg_hdr.msg_iov = &iov_[i];
     msgs_[i].msg_hdr.msg_iovlen = 1;
   }
-  reopener_ = std::thread([this] { reopen_while_lost(); });
+  try {
+    reopener_ = std::thread([this] { reopen_while_lost(); });
+  } catch (...) {
+    ::close(fd_);
+    throw;
+  }
   pthread_setname_np(reopener_.native_handle(), "balancer-canup");
 }
 
@@ -128,8 +133,8 @@ bool SocketCanBus::try_reopen() noexcept {
   if (!interface_up()) return false;
   const char* step = "";
   const int fd = open_socket(&step);
-  if (fd < 0) return false;  // still down or gone: the next try in 100 ms
-  const int old = ::dup(fd_);
+  if (fd < 0) return false;                          // still down or gone: the next try in 100 ms
+  const int old = ::fcntl(fd_, F_DUPFD_CLOEXEC, 0);  // no child of ours may hold it instead
   // In the old socket's place: whoever holds the descriptor now holds the new socket.
   if (old < 0 || ::dup3(fd, fd_, O_CLOEXEC) < 0) {
     if (old >= 0) ::close(old);

@@ -261,6 +261,10 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   const LoopStateMachine::AfterDevices devices =
       sm_.devices(stale_devices(mono_ns, rx_now_ns_), mono_ns);
   note(devices.transition, mono_ns);
+  if (!sm_.armed()) {  // the arm expired just now
+    send_stop();
+    return;
+  }
   if (!devices.estimate) {
     stale_logged_ = sm_.state() != LoopState::kWaiting;
     ++stats_.stale_cycles;

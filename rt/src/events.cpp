@@ -92,7 +92,7 @@ EventText describe(const LogRecord& r) {
           fmt::format("armed {:.1f} s ago and never balanced ({}): disarmed (rt.arm_timeout_s); "
                       "arm again",
                       static_cast<double>(r.a) / 1000.0,
-                      r.x != 0.0 ? "devices stale" : "not upright, or still warming up"),
+                      r.x != 0.0 ? "devices stale" : "devices fresh, the robot not upright"),
           true};
     case LoopEvent::kStartedDisarmed:
       return {

@@ -59,7 +59,10 @@ bool LoopStateMachine::armed() const noexcept {
 LoopTransition LoopStateMachine::command(Command c) noexcept {
   switch (c) {
     case Command::kArm:
-      if (armed()) return {true, LoopEvent::kArmed, 0, 0.0};
+      if (armed()) {  // again while waiting or warming up: the arm's time starts over
+        if (state_ == LoopState::kWaiting || state_ == LoopState::kWarmup) arm_unstamped_ = true;
+        return {true, LoopEvent::kArmed, 0, 0.0};
+      }
       state_ = LoopState::kWaiting;  // warm-up again once every device is fresh
       arm_unstamped_ = true;
       return {true, LoopEvent::kArmed, 1, 0.0};

@@ -37,7 +37,7 @@ class SocketCanBus final : public CanBus {
  public:
   /// Set-up: throws std::runtime_error naming the interface and the step that failed (no such
   /// interface, interface down, a socket option refused). Starts the reopening thread, which
-  /// sleeps while the link is up.
+  /// looks at the link's state every 100 ms.
   explicit SocketCanBus(const CanBusConfig& c);
   ~SocketCanBus() override;
   SocketCanBus(const SocketCanBus&) = delete;

@@ -18,7 +18,7 @@ enum class LoopState : std::uint8_t {
   kBalancing,  ///< the controller drives the motors
   kFault,      ///< zero duty; resumes only after a short stale spell while balancing, else armed
   kFallen,     ///< tilt beyond rt.fall_tilt_rad: zero duty until armed again
-  kDisarmed,   ///< disarm command, telemetry.commands.start_armed false, or an abnormal last exit
+  kDisarmed,   ///< disarm command, start_armed false, an abnormal last exit, or an arm expired
   kEstop,      ///< emergency stop: zero duty, latched until armed
 };
 [[nodiscard]] const char* to_string(LoopState s) noexcept;
@@ -72,7 +72,8 @@ struct LoopTransition {
 /// The rules (every state but balancing sends stop commands; the loop sends what it is told):
 /// - Balancing starts only from an arm (or the start), after every device has been fresh for the
 ///   warm-up, and only while the robot is upright within start_tilt_rad. An arm that has not led
-///   to balancing within arm_timeout_ns (counted from the first cycle after it) disarms.
+///   to balancing within arm_timeout_ns (counted from the first cycle after it; an arm while
+///   waiting or warming up starts the count over) disarms.
 /// - A stale device while balancing is a fault that resumes by itself only if balancing had
 ///   lasted resume_min_balancing_ns (a flapping device cannot resume again and again), every
 ///   device is fresh again within fault_resume_s and stays fresh for resume_settle_ns (the
