@@ -118,6 +118,20 @@ std::size_t take_all(dds::Reader<balancer_msg_dds__Command_>& r,
   return n;
 }
 
+// balancerd's side, in this process: the fleet's balancerd identity and a command reader.
+struct Balancerd {
+  Balancerd(const Keystores& keys, int domain)
+      : participant(domain, identity(keys)),
+        commands(participant, &balancer_msg_dds__Command__desc, dds::kCommandTopic,
+                 dds::kCommandQos) {}
+  static dds::Security identity(const Keystores& keys) {
+    dds::use_config_file(dds::kLoopbackConfig);
+    return dds::Security::from_enclave(keys.enclave("fleet", "balancerd"));
+  }
+  dds::Participant participant;
+  dds::Reader<balancer_msg_dds__Command_> commands;
+};
+
 // Only the operator's command reaches balancerd's reader. The unsecured program and the two
 // forgers (the operator's name under another CA; the observer with permissions it signed itself)
 // start first and keep trying for a minute; the observer is refused its writer at once.
@@ -125,10 +139,7 @@ TEST(DdsSecurity, OnlyTheOperatorsCommandReachesBalancerd) {
   Keystores keys;
   ASSERT_TRUE(keys.ok()) << "scripts/make-keystore failed";
   const int domain = 100 + (getpid() + 37) % 100;
-  dds::use_config_file(dds::kLoopbackConfig);
-  const dds::Participant p(domain, dds::Security::from_enclave(keys.enclave("fleet", "balancerd")));
-  dds::Reader<balancer_msg_dds__Command_> reader(p, &balancer_msg_dds__Command__desc,
-                                                 dds::kCommandTopic, dds::kCommandQos);
+  Balancerd balancerd(keys, domain);
   const std::string out = keys.dir() + "/echo";
   const std::vector<std::string> arm = {"--send", "arm", "--timeout", "600"};
   const auto with = [](std::vector<std::string> a, const std::string& enclave) {
@@ -156,7 +167,7 @@ TEST(DdsSecurity, OnlyTheOperatorsCommandReachesBalancerd) {
             << " ms (a figure, not asserted)\n";
   std::vector<balancer_msg_dds__Command_> got;
   for (int i = 0; i < 500 && got.empty(); ++i) {
-    take_all(reader, got);
+    take_all(balancerd.commands, got);
     std::this_thread::sleep_for(10ms);
   }
   ASSERT_EQ(got.size(), 1u);
@@ -165,7 +176,7 @@ TEST(DdsSecurity, OnlyTheOperatorsCommandReachesBalancerd) {
   // The others had longer than the operator needed from start to acknowledgement (and twice
   // that again): a program that may write commands would have been matched by now.
   std::this_thread::sleep_for(std::max<std::chrono::steady_clock::duration>(2 * operator_took, 3s));
-  take_all(reader, got);
+  take_all(balancerd.commands, got);
   EXPECT_EQ(got.size(), 1u) << "nothing but the operator's command arrived";
   for (const auto& [pid, name] :
        {std::pair{plain, "-plain"}, std::pair{impostor, "-imp"}, std::pair{forger, "-forged"}}) {
@@ -192,10 +203,7 @@ TEST(DdsSecurity, ARevokedOperatorIsNotHeard) {
             0);
   ASSERT_TRUE(std::filesystem::exists(keys.enclave("fleet", "balancerd") + "/crl.pem"));
   const int domain = 100 + (getpid() + 83) % 100;
-  dds::use_config_file(dds::kLoopbackConfig);
-  const dds::Participant p(domain, dds::Security::from_enclave(keys.enclave("fleet", "balancerd")));
-  dds::Reader<balancer_msg_dds__Command_> reader(p, &balancer_msg_dds__Command__desc,
-                                                 dds::kCommandTopic, dds::kCommandQos);
+  Balancerd balancerd(keys, domain);
   const std::string out = keys.dir() + "/echo";
   const pid_t old =
       echo({"--send", "arm", "--timeout", "600", "--enclave", lost}, domain, out + "-lost");
@@ -208,7 +216,7 @@ TEST(DdsSecurity, ARevokedOperatorIsNotHeard) {
   const auto alice_took = std::chrono::steady_clock::now() - start;
   std::this_thread::sleep_for(std::max<std::chrono::steady_clock::duration>(2 * alice_took, 3s));
   std::vector<balancer_msg_dds__Command_> got;
-  take_all(reader, got);
+  take_all(balancerd.commands, got);
   ASSERT_EQ(got.size(), 1u) << "alice's e-stop and nothing else";
   EXPECT_EQ(got[0].command, 2);
   EXPECT_TRUE(still_running(old)) << "the revoked operator is still waiting: "
