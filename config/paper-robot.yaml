@@ -94,6 +94,8 @@ devices:
     battery_max_V: 13.0          # 3.0 V/cell or above 4.33 V/cell is a fault
     fet_temp_max_C: 80           # FETs hotter than this (STATUS_4) is a fault; keep it below the
                                  # firmware's l_temp_fet_start (85 C in mcconf_default.h)
+    fet_temp_min_C: -30          # colder than this is no robot's weather but a broken sensor (an
+                                 # open NTC reads very cold, and then hides real heat): a fault too
     host_id: 254                 # balancerd's CAN id, the sender of its requests to the VESCs
     fault_poll_hz: 10            # each VESC's fault code (COMM_GET_VALUES_SELECTIVE) this often;
                                  # no answer for 3 periods is a fault

@@ -80,14 +80,15 @@ gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 1500 RESO
 
 # The fault table on vcan0: each row injected and measured from the bus (docs/faults.md).
 add_executable(balancer_fault_tests test_faults_vcan.cpp)
-target_link_libraries(balancer_fault_tests PRIVATE balancer::drivers nlohmann_json::nlohmann_json
-  GTest::gtest_main balancer::warnings)
+target_link_libraries(balancer_fault_tests PRIVATE balancer::drivers balancer::dds
+  nlohmann_json::nlohmann_json GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_fault_tests PRIVATE
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCERD_EXE="$<TARGET_FILE:balancerd>"
-  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>")
-add_dependencies(balancer_fault_tests balancerd balancer-sim)
+  BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>"
+  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
+add_dependencies(balancer_fault_tests balancerd balancer-sim balancer-echo)
 gtest_discover_tests(balancer_fault_tests PROPERTIES LABELS vcan TIMEOUT 600 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 

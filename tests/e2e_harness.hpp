@@ -1,6 +1,7 @@
 #pragma once
-// What the end-to-end tests on vcan0 share: child processes that die with the test, a raw-socket
-// record of the bus, and one lockstep run of balancer-sim and balancerd with its files.
+// What the end-to-end tests on vcan share: child processes that die with the test, a raw-socket
+// record of the bus, and one run of balancer-sim and balancerd (in lockstep, or on the wall clock)
+// with its files.
 #include <gtest/gtest.h>
 #include <linux/can.h>
 #include <linux/can/raw.h>
@@ -24,6 +25,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace balancer::e2e {
@@ -101,20 +103,21 @@ inline std::map<std::string, std::vector<double>> read_csv(const std::string& fi
   return cols;
 }
 
-// Every frame on vcan0 with its kernel receive time, in bus order, from a raw socket of the test
+// Every frame on a vcan (vcan0 unless told) with its kernel receive time, in bus order, from a raw
+// socket of the test
 // (not the project's code) that a thread drains as frames come, with a queue of 16 MB (seconds
 // of traffic) and its own drop count (SO_RXQ_OVFL), so that a complete record is checked, not
 // assumed. The duty commands to VESC 1 and 2 are what most tests look at.
 class BusRecorder {
  public:
-  BusRecorder() {
+  explicit BusRecorder(const char* interface = "vcan0") {
     fd_ = socket(PF_CAN, SOCK_RAW, CAN_RAW);
     const int rcvbuf = 16 << 20, one = 1;
     setsockopt(fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf);
     setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
     setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
     ifreq ifr{};
-    std::strcpy(ifr.ifr_name, "vcan0");
+    std::strncpy(ifr.ifr_name, interface, IFNAMSIZ - 1);
     sockaddr_can addr{};
     addr.can_family = AF_CAN;
     if (fd_ < 0 || ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) return;
@@ -170,6 +173,8 @@ class BusRecorder {
   [[nodiscard]] std::uint32_t dropped() const { return dropped_; }
   /// Non-zero duties seen so far (while recording).
   [[nodiscard]] std::size_t nonzero() const { return nonzero_.load(); }
+  /// Duties of zero (stops) seen so far (while recording).
+  [[nodiscard]] std::size_t stops() const { return stops_.load(); }
   /// The newest lockstep SYNC period seen so far (while recording), -1 before the first.
   [[nodiscard]] std::int64_t sync_period() const { return sync_.load(); }
 
@@ -200,7 +205,7 @@ class BusRecorder {
           }
         }
         frames_.push_back({t, f});
-        if (is_duty(f) && raw_duty(f) != 0) ++nonzero_;
+        if (is_duty(f)) ++(raw_duty(f) != 0 ? nonzero_ : stops_);
         if (const std::int64_t n = sync_of(f); n >= 0) sync_ = n;
       }
     }
@@ -209,25 +214,31 @@ class BusRecorder {
   bool ok_ = false;
   std::atomic<bool> stop_{false};
   std::uint32_t dropped_ = 0;
-  std::atomic<std::size_t> nonzero_{0};
+  std::atomic<std::size_t> nonzero_{0}, stops_{0};
   std::atomic<std::int64_t> sync_{-1};
   std::vector<Frame> frames_;
   std::thread thread_;
 };
 using DutyRecorder = BusRecorder;
 
-// One lockstep run's processes and files. Recordings go to /tmp (a tmpfs in the QEMU guest:
+// One run's processes and files: in lockstep (balancer-sim --lockstep, balancerd --sim-time), or
+// on the wall clock, on vcan0 unless told. Recordings go to /tmp (a tmpfs in the QEMU guest:
 // writing megabytes onto the 9p share stalls the emulated CPUs) and are copied to the build tree
 // at the end for a look afterwards.
-class LockstepRobot {
+enum class Clock { kLockstep, kWall };
+
+class RobotRun {
  public:
-  explicit LockstepRobot(const std::string& name)
+  explicit RobotRun(const std::string& name, Clock clock = Clock::kLockstep,
+                    std::string interface = "vcan0")
       : dir_("/tmp/balancer-" + name + "-" + std::to_string(getpid())),
         keep_(BALANCER_BINARY_DIR "/" + name),
-        sock_(dir_ + "/encoder.sock") {
+        sock_(dir_ + "/encoder.sock"),
+        can_(std::move(interface)),
+        clock_(clock) {
     std::system(("rm -rf " + dir_ + " " + keep_ + " && mkdir -p " + dir_).c_str());
   }
-  ~LockstepRobot() {
+  ~RobotRun() {
     for (const pid_t p : {rt_, sim_}) {
       if (p > 0 && waitpid(p, nullptr, WNOHANG) == 0) {
         kill(p, SIGKILL);
@@ -253,18 +264,18 @@ class LockstepRobot {
                                      "--config",
                                      kConfig,
                                      "--can",
-                                     "vcan0",
+                                     can_,
                                      "--spi-socket",
                                      sock_,
                                      "--initial-tilt",
                                      "0.05",
-                                     "--lockstep",
                                      "--seed",
                                      std::to_string(seed),
                                      "--summary-json",
                                      dir_ + "/sim.json",
                                      "--truth-csv",
                                      dir_ + "/truth.csv"};
+    if (clock_ == Clock::kLockstep) argv.emplace_back("--lockstep");
     if (world_s > 0.0) argv.insert(argv.end(), {"--duration", std::to_string(world_s)});
     argv.insert(argv.end(), extra.begin(), extra.end());
     sim_ = spawn(argv, "/dev/null");
@@ -272,17 +283,17 @@ class LockstepRobot {
       std::this_thread::sleep_for(100ms);
     return access(sock_.c_str(), F_OK) == 0;
   }
-  // balancerd on CPU 1 (its loop by rt.cpu, its SCHED_FIFO publisher by taskset), simulated time.
-  // Its abnormal-exit latch is this run's own (latch_file()), so that no test meets another's.
-  void start_balancerd(std::vector<std::string> args) {
+  // balancerd on CPU 1 (its loop by rt.cpu, its SCHED_FIFO publisher by taskset), in simulated
+  // time in lockstep. Its abnormal-exit latch is this run's own (latch_file()), so that no test
+  // meets another's.
+  void start_balancerd(const std::vector<std::string>& args) {
     const std::string overlay = dir_ + "/latch.yaml";
     std::ofstream(overlay) << "rt:\n  latch_file: " << latch_file() << "\n";
-    std::vector<std::string> argv = {
-        "taskset",        "-c",           "1",          BALANCERD_EXE,
-        "--config",       kConfig,        "--config",   kLockstepConfig,
-        "--config",       overlay,        "--sim-time", "--can",
-        "vcan0",          "--spi-socket", sock_,        "--stats-json",
-        dir_ + "/rt.json"};
+    std::vector<std::string> argv = {"taskset", "-c", "1", BALANCERD_EXE, "--config", kConfig};
+    if (clock_ == Clock::kLockstep) argv.insert(argv.end(), {"--config", kLockstepConfig});
+    argv.insert(argv.end(), {"--config", overlay, "--can", can_, "--spi-socket", sock_,
+                             "--stats-json", dir_ + "/rt.json"});
+    if (clock_ == Clock::kLockstep) argv.emplace_back("--sim-time");
     argv.insert(argv.end(), args.begin(), args.end());
     rt_ = spawn(argv, "/dev/null");
   }
@@ -297,7 +308,8 @@ class LockstepRobot {
   [[nodiscard]] std::string latch_file() const { return dir_ + "/abnormal-exit"; }
 
  private:
-  std::string dir_, keep_, sock_;
+  std::string dir_, keep_, sock_, can_;
+  Clock clock_;
   pid_t sim_ = -1, rt_ = -1;
 };
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -218,6 +219,22 @@ TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
   const std::string commented = ::testing::TempDir() + "config-commented-cyclone.xml";
   std::ofstream(commented) << "<CycloneDDS><!-- no <Security> here --><Domain/></CycloneDDS>\n";
   EXPECT_EQ(robot_error(replaced(ok, "../dds_idl/cyclonedds-loopback.xml", commented)), "no error");
+  // With cyclone_config "", Cyclone reads CYCLONEDDS_URI: its files and inline XML are checked.
+  const std::string from_env = replaced(ok, "../dds_idl/cyclonedds-loopback.xml", "\"\"");
+  const char* const kFromEnv = "telemetry.cyclone_config: is \"\", so Cyclone reads CYCLONEDDS_URI";
+  for (const std::string& uri :
+       {"file://" + commented + ",file://" + cyclone, commented + ", " + cyclone,
+        std::string("<CycloneDDS><Domain><Security/></Domain></CycloneDDS>")}) {
+    ::setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+    EXPECT_NE(robot_error(from_env).find(kFromEnv), std::string::npos) << uri;
+  }
+  for (const std::string& uri : {"file://" + commented, std::string("<CycloneDDS/>")}) {
+    ::setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+    EXPECT_EQ(robot_error(from_env), "no error") << uri;
+  }
+  ::setenv("CYCLONEDDS_URI", ("file://" + cyclone).c_str(), 1);
+  EXPECT_EQ(robot_error(ok), "no error") << "a file named in the config replaces the variable";
+  ::unsetenv("CYCLONEDDS_URI");
 }
 
 // Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).

@@ -352,6 +352,19 @@ TEST(ControlLoop, EachDriverIsAskedForItsFaultCodeAndItsOwnFaultLatches) {
   }
   EXPECT_TRUE(named);
   EXPECT_EQ(r.loop->stats().fault_causes, kFaultRightDriver | kFaultLeftOverTemp);
+
+  // Colder than fet_temp_min_C (-30 C) is a sensor gone wrong, not a cool driver.
+  r.fet_C[0] = 25.0;
+  ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kArm, ControllerKind::kWeighted}));
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  r.fet_C[1] = -29.5;
+  r.run(200);
+  EXPECT_EQ(r.loop->state(), LoopState::kBalancing) << "cold, but within the sensor's range";
+  r.fet_C[1] = -30.5;
+  r.run(200);  // STATUS_4 comes at 10 Hz
+  EXPECT_EQ(r.loop->state(), LoopState::kFault);
+  EXPECT_EQ(r.loop->stats().fault_causes & kFaultRightOverTemp, kFaultRightOverTemp);
 }
 
 TEST(ControlLoop, ADriverThatNeverAnswersItsFaultCodeIsStale) {

@@ -20,7 +20,7 @@ using namespace std::chrono_literals;
 using namespace balancer::e2e;
 
 TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
-  LockstepRobot robot("e2e");
+  RobotRun robot("e2e");
   DutyRecorder bus;
   ASSERT_TRUE(bus.ok());
   ASSERT_TRUE(robot.start_simulator(22.0, 1)) << "balancer-sim did not create its socket";
@@ -68,7 +68,7 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
 // about the telemetry; the weighted controller is tested above.
 TEST(EndToEnd, DdsTelemetryAndCommandsOnTheBalancingRobot) {
   namespace dds = balancer::dds;
-  LockstepRobot robot("e2e-dds");
+  RobotRun robot("e2e-dds");
   const std::string dir = robot.dir();
   const std::string echo = BALANCER_ECHO_EXE;
   const std::string dds_cfg = dds::kLoopbackConfig;
@@ -248,7 +248,7 @@ TEST(EndToEnd, TwoLockstepRunsWithTheSameSeedAreIdentical) {
   std::vector<std::string> truths;
   std::vector<std::vector<DutyRecorder::Duty>> runs;
   for (const char* name : {"e2e-same-1", "e2e-same-2"}) {
-    LockstepRobot robot(name);
+    RobotRun robot(name);
     DutyRecorder bus;
     ASSERT_TRUE(bus.ok());
     ASSERT_TRUE(robot.start_simulator(3.0, 1));
@@ -279,7 +279,7 @@ TEST(EndToEnd, TwoLockstepRunsWithTheSameSeedAreIdentical) {
 // as systemd's automatic restart would make it, comes up disarmed: the bus carries only stop
 // commands from it, every cycle, until an operator arms it. Its clean end then clears the latch.
 TEST(EndToEnd, AfterAKillTheNextStartIsDisarmedOnTheBus) {
-  LockstepRobot robot("e2e-latch");
+  RobotRun robot("e2e-latch");
   DutyRecorder bus;
   ASSERT_TRUE(bus.ok());
   ASSERT_TRUE(robot.start_simulator(0.0, 1));

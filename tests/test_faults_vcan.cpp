@@ -13,6 +13,7 @@
 #include <iostream>
 #include <optional>
 
+#include "balancer/dds/dds.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "e2e_harness.hpp"
@@ -131,7 +132,7 @@ bool has_cause(const nlohmann::json& r, const std::string& cause) {
 
 // A lockstep run that ends by itself: balancer-sim for world_s seconds with sim_args, balancerd
 // balancing with the LQR, both exiting 0; every frame of it on the bus (a complete record).
-std::vector<BusRecorder::Frame> run_to_the_end(LockstepRobot& robot, double world_s,
+std::vector<BusRecorder::Frame> run_to_the_end(RobotRun& robot, double world_s,
                                                const std::vector<std::string>& sim_args) {
   BusRecorder bus;
   EXPECT_TRUE(bus.ok());
@@ -193,7 +194,7 @@ TEST_P(DeviceFault, StopsOnTheBusWithinItsBoundAndNamesTheCause) {
   std::string slug = std::string("fault-") + row.injected;
   std::replace_if(
       slug.begin(), slug.end(), [](char c) { return !std::isalnum(c); }, '-');
-  LockstepRobot robot(slug);
+  RobotRun robot(slug);
   const Timeline t(run_to_the_end(robot, 2.6, {"--fault", row.injected}));
   const auto r = read_json(robot.dir() + "/rt.json");
 
@@ -253,7 +254,7 @@ INSTANTIATE_TEST_SUITE_P(
 // Malformed frames are counted (in the summary and in Diagnostics) and ignored: the robot
 // balances on through 50 of them.
 TEST(Faults, MalformedShortAndUnknownFramesAreCountedAndIgnored) {
-  LockstepRobot robot("fault-corrupt-frames");
+  RobotRun robot("fault-corrupt-frames");
   const Timeline t(run_to_the_end(robot, 2.6, {"--fault", "corrupt-frames:50@2"}));
   EXPECT_TRUE(t.drove_in(1100, t.last_command)) << "it never stopped";
   const auto r = read_json(robot.dir() + "/rt.json");
@@ -284,7 +285,7 @@ class SignalFault : public ::testing::TestWithParam<SignalRow> {};
 
 TEST_P(SignalFault, TheLastFramesOnTheBusAreStops) {
   const SignalRow& row = GetParam();
-  LockstepRobot robot(std::string("fault-") + row.name);
+  RobotRun robot(std::string("fault-") + row.name);
   BusRecorder bus;
   ASSERT_TRUE(bus.ok());
   ASSERT_TRUE(robot.start_simulator(0.0, 1));
@@ -334,7 +335,7 @@ INSTANTIATE_TEST_SUITE_P(EveryRow, SignalFault,
 // bus show as the duty they apply falling to zero. The simulator goes on in real time once
 // balancerd stops answering.
 TEST(Faults, AfterSigkillTheVescsOwnTimeoutReleasesTheMotors) {
-  LockstepRobot robot("fault-KILL");
+  RobotRun robot("fault-KILL");
   BusRecorder bus;
   ASSERT_TRUE(bus.ok());
   ASSERT_TRUE(robot.start_simulator(4.0, 1, {"--lockstep-timeout", "1"}));
@@ -377,7 +378,7 @@ TEST(Faults, AfterSigkillTheVescsOwnTimeoutReleasesTheMotors) {
 // A push beyond what the controller can catch: stops from the cycle the estimate crosses
 // rt.fall_tilt_rad (0.8 rad), compared here with the period the model's own tilt crosses it.
 TEST(Faults, AFallStopsTheMotorsAndEndsFallen) {
-  LockstepRobot robot("fault-fall");
+  RobotRun robot("fault-fall");
   const Timeline t(run_to_the_end(robot, 3.0, {"--push", "1.0:20"}));
   const auto truth = read_csv(robot.dir() + "/truth.csv");
   const auto& tilt = truth.at("tilt_rad");
@@ -408,7 +409,7 @@ TEST(Faults, AFallStopsTheMotorsAndEndsFallen) {
 // service would be): a message that says what to grant, exit 1, and no command on the bus.
 // With rt.scheduling: other (a development machine) the same start runs.
 TEST(Faults, WithoutRealTimePermissionItRefusesToStartUnlessTheConfigAllowsIt) {
-  LockstepRobot robot("fault-no-rt");
+  RobotRun robot("fault-no-rt");
   BusRecorder bus;
   ASSERT_TRUE(bus.ok());
   ASSERT_TRUE(robot.start_simulator(1.5, 1));
@@ -454,8 +455,9 @@ TEST(Faults, WithoutRealTimePermissionItRefusesToStartUnlessTheConfigAllowsIt) {
 // (cansend's, and a raw socket of the test). On
 // vcan1, so that no other test's vcan0 goes away. On the wall clock: no closed loop here, and
 // the bounds are counts of attempts per elapsed time, not durations. What the loop makes of a
-// link that is down (a FAULT naming it, an arm after it is back) is tested on the in-memory bus:
-// ControlLoop.ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded.
+// link that is down (a FAULT naming it, an arm after it is back) is tested on the in-memory bus
+// (ControlLoop.ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded) and, with balancerd
+// running, in the next test.
 TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
   CanBusConfig c;
   c.interface = "vcan1";
@@ -532,7 +534,146 @@ TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
                         "ip link set vcan1 down / up; ip link del vcan1, add, up",
                         results + "frames both ways again (wall clock, the guest's)",
                         "FAULT, no crash, no busy loop; socket re-opened; re-arm on request",
-                        "link up (the loop's FAULT and arm: in memory)"});
+                        "link up (the daemon's FAULT and arm: the next row)"});
+}
+
+std::int64_t realtime_ns() {  // the clock of the bus's kernel receive stamps
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+// balancer-echo, as an operator on DDS (loopback): its exit status.
+int echo(const std::vector<std::string>& args, const std::string& err) {
+  std::string cmd = std::string("exec ") + BALANCER_ECHO_EXE + " --cyclone-config " +
+                    balancer::dds::kLoopbackConfig;
+  for (const std::string& a : args) cmd += " " + a;
+  return wait_exit(spawn({"sh", "-c", cmd + " 2>>" + err}, "/dev/null"), 300s);
+}
+
+// Until the bus shows balancerd driving (200 more non-zero duties): first without a command if
+// `arm_first` is false (armed at start), then with an arm, sent again after each 20 s without a
+// drive (an emulator's stall may fault the robot in its warm-up). Returns the arms sent, -1 if
+// it never drove.
+int arm_until_it_drives(const BusRecorder& bus, const std::string& dir, bool arm_first) {
+  const std::size_t before = bus.nonzero();
+  for (int arms = 0; arms <= 10; ++arms) {
+    if (arms > 0 || arm_first) {
+      EXPECT_EQ(echo({"--send", "arm", "--timeout", "120"}, dir + "/echo.err"), 0)
+          << read_file(dir + "/echo.err");
+    }
+    const int sent = arms + (arm_first ? 1 : 0);
+    for (int i = 0; i < 2000; ++i) {
+      if (bus.nonzero() >= before + 200) return sent;
+      std::this_thread::sleep_for(10ms);
+    }
+  }
+  return -1;
+}
+
+// balancerd's own count of `field` in its Diagnostics (balancer-echo diagnostics, one sample), or
+// -1 without a sample.
+long diagnostic(const std::string& dir, const std::string& field) {
+  const std::string csv = dir + "/diagnostics.csv";
+  std::remove(csv.c_str());
+  if (echo({"diagnostics", "--count", "1", "--duration", "60", "--quiet", "--csv", csv},
+           dir + "/echo.err") != 0)
+    return -1;
+  std::ifstream in(csv);
+  std::string header, row;
+  if (!std::getline(in, header) || !std::getline(in, row)) return -1;
+  std::stringstream names(header), values(row);
+  for (std::string name, value;
+       std::getline(names, name, ',') && std::getline(values, value, ',');) {
+    if (name == field) return std::stol(value);
+  }
+  ADD_FAILURE() << "no column " << field << " in " << header;
+  return -1;
+}
+
+// The CAN interface goes down under a balancing balancerd and comes back: the row above, at the
+// daemon's level, measured from the bus. On the wall clock (in lockstep a SYNC lost while the link
+// is down would stop the world for good), on vcan1, with the robot held on a stand (balancer-sim
+// --held: no stall of the emulator topples it) and balancerd's staleness limits at their widest;
+// a stall may still fault it, so an arm is sent again until it drives. The bus must show: driving
+// before the link went down; once it is back, stops every cycle and nothing else until the
+// operator's arm; then driving again. The link stays down until balancerd's Diagnostics count it
+// (a gate only, so that a stall cannot hide the whole outage from it; the facts are the bus's).
+TEST(Faults, TheCanInterfaceGoesDownUnderBalancerdAndOnlyAnArmDrivesAgain) {
+  RobotRun robot("fault-can-link", Clock::kWall, "vcan1");
+  const std::string dir = robot.dir();
+  const std::string overlay = dir + "/wall.yaml";
+  std::ofstream(overlay) << "devices:\n  motors:\n    status_timeout_s: 0.5\n  imu:\n"
+                            "    timeout_s: 0.1\n  encoder:\n    max_consecutive_failures: 100\n"
+                            "rt:\n  fault_resume_s: 0.5\ntelemetry:\n  commands:\n"
+                            "    enabled: true\n    start_armed: true\n";
+  BusRecorder bus("vcan1");
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(0.0, 1, {"--held"}));
+  robot.start_balancerd({"--config", overlay, "--controller", "lqr"});
+  const int arms_before = arm_until_it_drives(bus, dir, false);
+  ASSERT_GE(arms_before, 0) << "balancerd never drove on the wall clock";
+
+  const std::int64_t down_at = realtime_ns();
+  ASSERT_EQ(std::system("ip link set vcan1 down"), 0);
+  long downs = -1;
+  for (int i = 0; i < 100 && downs < 1; ++i) downs = diagnostic(dir, "can_link_downs");
+  ASSERT_EQ(downs, 1) << "balancerd's Diagnostics never counted the link down";
+  ASSERT_EQ(std::system("ip link set vcan1 up"), 0);
+  const std::int64_t up_at = realtime_ns();
+  // A second's worth of stop pairs on the bus after the link is back, however long that takes.
+  const std::size_t stops_before = bus.stops();
+  for (int i = 0; i < 30000 && bus.stops() < stops_before + 2000; ++i)
+    std::this_thread::sleep_for(10ms);
+  ASSERT_GE(bus.stops(), stops_before + 2000) << "no stops on the bus after the link came back";
+  const std::int64_t arm_at = realtime_ns();
+  const int arms_after = arm_until_it_drives(bus, dir, true);
+  ASSERT_GE(arms_after, 1) << "an arm after the link came back never made it drive";
+
+  kill(robot.balancerd(), SIGTERM);
+  EXPECT_EQ(robot.wait_balancerd(), 0);
+  robot.stop_simulator();
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
+  EXPECT_EQ(bus.dropped(), 0u) << "the test's record of the bus is complete";
+  std::int64_t last_drive_before = 0, first_after_up = 0, first_drive_after_arm = 0;
+  std::size_t stops_between = 0, drives_between = 0;
+  for (const BusRecorder::Frame& x : bus.frames()) {
+    if (!BusRecorder::is_duty(x.f)) continue;
+    const bool drive = BusRecorder::raw_duty(x.f) != 0;
+    if (x.t_ns < down_at && drive) last_drive_before = x.t_ns;
+    if (x.t_ns > up_at && first_after_up == 0) first_after_up = x.t_ns;
+    if (x.t_ns > up_at && x.t_ns < arm_at) ++(drive ? drives_between : stops_between);
+    if (x.t_ns > arm_at && drive && first_drive_after_arm == 0) first_drive_after_arm = x.t_ns;
+  }
+  EXPECT_GT(last_drive_before, 0) << "driving before the link went down";
+  EXPECT_EQ(drives_between, 0u) << "after the link was back, no drive before the arm";
+  EXPECT_GE(stops_between, 2000u) << "stops every cycle after the link was back";
+  EXPECT_GT(first_drive_after_arm, 0) << "driving after the arm";
+  ASSERT_GE(duties.size(), 2u);
+  EXPECT_EQ(duties[duties.size() - 2].raw, 0) << "the exit stop to VESC 1";
+  EXPECT_EQ(duties[duties.size() - 1].raw, 0) << "the exit stop to VESC 2";
+  const auto r = read_json(dir + "/rt.json");
+  EXPECT_EQ(r["can"]["link_downs"], 1) << r["can"].dump();
+  EXPECT_EQ(r["can"]["reopens"], 1) << r["can"].dump();
+  const auto ms = [](std::int64_t ns) { return std::to_string(ns / 1000000) + " ms"; };
+  const std::string figures = "the last drive " + ms(down_at - last_drive_before) +
+                              " before the link went down; after "
+                              "it was up, balancerd's first frame " +
+                              ms(first_after_up - up_at) + " later, then " +
+                              std::to_string(stops_between) + " stops and no drive in the " +
+                              ms(arm_at - up_at) + " until the arm; driving " +
+                              ms(first_drive_after_arm - arm_at) + " after the arm was sent (" +
+                              std::to_string(arms_after) +
+                              " sent; DDS discovery and the 1 s warm-up included); link_downs " +
+                              r["can"]["link_downs"].dump() + ", reopens " +
+                              r["can"]["reopens"].dump() + " (wall clock, the guest's)";
+  std::cerr << figures << "\n";
+  measured().push_back({"CAN interface down under a balancing balancerd, then up",
+                        "balancer-sim --held on vcan1; ip link set vcan1 down (until balancerd's "
+                        "Diagnostics count it), up; balancer-echo --send arm",
+                        figures, "FAULT; socket re-opened; stops until re-armed on request",
+                        "balancing after the arm; exit 0 on SIGTERM"});
 }
 
 }  // namespace

@@ -3,9 +3,15 @@
 // period, exactly as balancer-sim --lockstep and balancerd --sim-time do over vcan.
 #include <gtest/gtest.h>
 
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cctype>
+#include <chrono>
 #include <cstring>
 #include <iostream>
+#include <thread>
 
 #include "chip_spi.hpp"
 
@@ -15,6 +21,7 @@
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
@@ -73,6 +80,72 @@ TEST(VescModel, SendsItsStatusFramesAtTheirRatesExactly) {
   EXPECT_EQ(status1, 100);
   EXPECT_EQ(status4, 20);
   EXPECT_EQ(status5, 10);
+}
+
+// Held for good (balancer-sim --held), the robot stays at its initial tilt, wheels still, whatever
+// the motors are told; held until driven, the same commands let it go and move it.
+TEST(SimulatedRobot, HeldForGoodItStaysPutWhateverTheMotorsDo) {
+  const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  SimulatedRobot held(c, 0.05, {}, 1, {}, Held::kAlways);
+  SimulatedRobot let_go(c, 0.05, {}, 1, {}, Held::kUntilDriven);
+  const RobotState start = held.state();
+  const std::uint16_t counts = held.encoder_counts();
+  for (int n = 0; n < 500; ++n) {
+    for (SimulatedRobot* w : {&held, &let_go}) {
+      // Both wheels forward: the motors are mounted mirrored (devices.*_sign).
+      EXPECT_EQ(
+          w->on_frame(vesc::set_duty(c.devices.left_controller_id, 0.5 * c.devices.left_sign)), 1u);
+      EXPECT_EQ(
+          w->on_frame(vesc::set_duty(c.devices.right_controller_id, 0.5 * c.devices.right_sign)),
+          2u);
+      w->step();
+    }
+  }
+  EXPECT_EQ(start.tilt_rad, 0.05);
+  EXPECT_EQ(held.state().tilt_rad, start.tilt_rad);
+  EXPECT_EQ(held.state().tilt_rate_rad_s, 0.0);
+  EXPECT_EQ(held.state().wheel_rad, start.wheel_rad);
+  EXPECT_EQ(held.state().motor_rad, start.motor_rad);
+  EXPECT_EQ(held.encoder_counts(), counts);
+  EXPECT_LT(held.released_at_s(), 0.0);
+  EXPECT_NE(held.applied_V(), 0.0) << "the bridges drive; only the robot does not move";
+  EXPECT_EQ(let_go.released_at_s(), 0.0) << "let go in the first period it was driven";
+  EXPECT_GT(std::abs(let_go.state().wheel_rad - start.wheel_rad), 0.1)
+      << "half duty for half a second turns it";
+}
+
+// While no SYNC comes and the socket reports an error at once (its link down; here a socket whose
+// peer hung up), the lockstep wait sleeps between looks instead of spinning: at most one look per
+// 10 ms, however fast or slow the machine runs.
+TEST(RunLockstep, ASocketInErrorIsWaitedOnNotSpunOn) {
+  InMemoryCanBus wire(InMemoryCanBusConfig{});
+  SimTimeBus bus(wire, kMs);
+  int fds[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_STREAM, 0, fds), 0);
+  close(fds[1]);  // poll on fds[0]: POLLHUP at once, for good
+  std::atomic<bool> stop{false};
+  CyclicStats s;
+  std::uint64_t waits = 0, looks = 0, cycles = 0;
+  const auto start = std::chrono::steady_clock::now();
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    stop = true;
+  });
+  const bool gone = run_lockstep(
+      bus, fds[0], 0, stop, s, waits, [&](std::int64_t) { ++cycles; }, [] { return true; },
+      [&] {
+        ++looks;
+        return true;
+      });
+  stopper.join();
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                      std::chrono::steady_clock::now() - start)
+                      .count();
+  close(fds[0]);
+  EXPECT_FALSE(gone);
+  EXPECT_EQ(cycles, 0u);
+  EXPECT_GE(looks, 1u);
+  EXPECT_LE(looks, static_cast<std::uint64_t>(ms / 10 + 1)) << "in " << ms << " ms";
 }
 
 using Mode = LockstepGate::Mode;

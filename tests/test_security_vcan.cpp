@@ -34,7 +34,7 @@ pid_t send_arm(const std::string& enclave, const std::string& err) {
 }
 
 TEST(Security, OnlyTheOperatorArmsASecuredRobotAsSeenOnTheBus) {
-  LockstepRobot robot("e2e-security");
+  RobotRun robot("e2e-security");
   const std::string dir = robot.dir();
   const std::string make = std::string(BALANCER_SOURCE_DIR) + "/scripts/make-keystore ";
   ASSERT_EQ(std::system((make + dir + "/fleet >/dev/null").c_str()), 0);

@@ -2,10 +2,12 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <numbers>
+#include <sstream>
 
 #include "yaml_section.hpp"
 
@@ -148,6 +150,7 @@ DevicesConfig read_devices(Section s, const Problems& problems) {
   if (problems.none() && !(d.battery_min_V < d.battery_max_V))
     m.fail_key("battery_min_V", "must be below battery_max_V");
   d.fet_temp_max_C = m.number("fet_temp_max_C", 20.0, 120.0);
+  d.fet_temp_min_C = m.number("fet_temp_min_C", -60.0, 10.0);
   d.host_id = static_cast<std::uint8_t>(m.integer("host_id", 0, 254));
   if (problems.none() && (d.host_id == d.left_controller_id || d.host_id == d.right_controller_id))
     m.fail_key("host_id", "must differ from both controller ids");
@@ -209,17 +212,34 @@ RtConfig read_rt(Section s, const Problems& problems) {
   return r;
 }
 
-// Whether a Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity),
+// Whether Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity),
 // outside its comments.
-bool names_dds_security(const std::string& cyclone_file) {
-  std::ifstream in(cyclone_file);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+bool xml_names_dds_security(std::string text) {
   for (auto at = text.find("<!--"); at != std::string::npos; at = text.find("<!--", at)) {
     const auto end = text.find("-->", at);
     text.erase(at, end == std::string::npos ? std::string::npos : end + 3 - at);
   }
   return text.find("<Security") != std::string::npos ||
          text.find("<DDSSecurity") != std::string::npos;
+}
+
+std::string file_text(const std::string& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The same of what CYCLONEDDS_URI gives Cyclone: XML inline, or files (file:// or a plain path),
+// separated by commas.
+bool uri_names_dds_security(const std::string& uri) {
+  if (uri.find('<') != std::string::npos) return xml_names_dds_security(uri);
+  std::stringstream items(uri);
+  for (std::string item; std::getline(items, item, ',');) {
+    item.erase(0, item.find_first_not_of(" \t\n"));
+    item.erase(item.find_last_not_of(" \t\n") + 1);
+    if (item.rfind("file://", 0) == 0) item.erase(0, 7);
+    if (!item.empty() && xml_names_dds_security(file_text(item))) return true;
+  }
+  return false;
 }
 
 TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
@@ -242,10 +262,16 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
     s.fail_key("domain_id", "must be at most 230 with security: dds (DDS Security's domain limit)");
   if (!t.dds_security && !t.enclave.empty())
     s.fail_key("enclave", "is used only with security: dds (set it to \"\" or security to dds)");
-  if (!t.cyclone_config.empty() && names_dds_security(t.cyclone_config)) {
+  if (!t.cyclone_config.empty() && xml_names_dds_security(file_text(t.cyclone_config))) {
     s.fail_key("cyclone_config",
                "has a <Security> section of its own: DDS Security is telemetry.security and "
                "telemetry.enclave, so leave it out of this file");
+  }
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  if (t.cyclone_config.empty() && uri != nullptr && uri_names_dds_security(uri)) {
+    s.fail_key("cyclone_config",
+               "is \"\", so Cyclone reads CYCLONEDDS_URI, which has a <Security> section: DDS "
+               "Security is telemetry.security and telemetry.enclave, so leave it out of there");
   }
   t.state_decimation = static_cast<int>(s.integer("state_decimation", 1, 1000));
   t.diagnostics_rate_hz = s.number("diagnostics_rate_hz", 0.1, 1000.0);

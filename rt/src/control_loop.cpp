@@ -150,8 +150,10 @@ std::uint32_t ControlLoop::driver_faults(std::int64_t mono_ns) noexcept {
       if (m.fault_code != 0) log(mono_ns, LoopEvent::kDriverFault, i, m.fault_code);
     }
     if (m.fault_code != 0) faults |= fault_bits[i];
-    // A reading that is not a number is not a temperature below the limit.
-    if (m.last_temp_ns != 0 && !(m.fet_temp_C <= c_.devices.fet_temp_max_C)) faults |= heat_bits[i];
+    // A reading that is not a number is not a temperature within the limits.
+    if (m.last_temp_ns != 0 &&
+        !(m.fet_temp_C <= c_.devices.fet_temp_max_C && m.fet_temp_C >= c_.devices.fet_temp_min_C))
+      faults |= heat_bits[i];
   }
   return faults;
 }

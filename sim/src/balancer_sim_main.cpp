@@ -62,6 +62,7 @@ struct Options {
   std::string truth_csv;
   double max_catch_up_s = 0.01;
   bool lockstep = false;
+  bool held = false;
   double lockstep_timeout_s = 5.0;
   std::optional<std::uint64_t> seed;
 };
@@ -333,7 +334,8 @@ int run(const Options& o, spdlog::logger& log) {
   for (const std::string& f : o.faults) faults.push_back(balancer::parse_fault(f));
   balancer::SimulatedRobot world(
       c, tilt0, parse_pushes(o.pushes), seed,
-      balancer::FaultPlan(faults, balancer::seconds_to_ns(c.control.period_s)));
+      balancer::FaultPlan(faults, balancer::seconds_to_ns(c.control.period_s)),
+      o.held ? balancer::Held::kAlways : balancer::Held::kUntilDriven);
   balancer::CanBusConfig bc;
   bc.interface = iface;
   bc.bitrate_bps = dc.can_bitrate_bps;
@@ -345,10 +347,11 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::As5047pServer encoder(socket_path);
   TruthLog truth(o.truth_csv, !o.lockstep);
   log.info(
-      "robot on {} (VESC {} and {}, IMU SA {}), encoder on {}; held at {:.3f} rad until the motors "
-      "engage; sensor seed {}; {}",
+      "robot on {} (VESC {} and {}, IMU SA {}), encoder on {}; held at {:.3f} rad {}; sensor seed "
+      "{}; {}",
       iface, dc.left_controller_id, dc.right_controller_id, dc.imu_source_address, socket_path,
-      tilt0, seed, o.lockstep ? "lockstep with the controller (SYNC 0x080)" : "real time");
+      tilt0, o.held ? "for good (--held)" : "until the motors engage", seed,
+      o.lockstep ? "lockstep with the controller (SYNC 0x080)" : "real time");
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -429,6 +432,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--initial-tilt", o.initial_tilt,
                  "tilt (rad) the robot is held at until the motors engage");
+  app.add_flag("--held", o.held,
+               "hold the robot at its initial tilt for the whole run, whatever the motors do (on "
+               "a stand): a test on the wall clock that must not fall when the machine stalls");
   app.add_option("--push", o.pushes,
                  "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)");
   app.add_option("--fault", o.faults,

@@ -17,9 +17,11 @@ constexpr double kMotorTempC = 30.0;
 }  // namespace
 
 SimulatedRobot::SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad,
-                               std::vector<Push> pushes, std::uint64_t seed, FaultPlan faults)
+                               std::vector<Push> pushes, std::uint64_t seed, FaultPlan faults,
+                               Held held)
     : c_(c),
       faults_(std::move(faults)),
+      held_(held),
       model_(c.robot, c.simulation.backlash_model),
       sensors_(c.sensors, seed),
       vescs_{VescModel{c.devices.left_controller_id, c.simulation.vesc_firmware_timeout_s,
@@ -72,7 +74,7 @@ void SimulatedRobot::step() noexcept {
     }
   }
   volts = driven ? volts / 2.0 : 0.0;  // the planar model: both drives alike, their mean
-  if (released_at_s_ < 0.0 && driven > 0) released_at_s_ = t_s;
+  if (released_at_s_ < 0.0 && driven > 0 && held_ == Held::kUntilDriven) released_at_s_ = t_s;
   u_ = RobotInput{volts, 0.0, driven == 0};
   if (released_at_s_ >= 0.0 && !fell_) {
     const double since = t_s - released_at_s_;

@@ -21,10 +21,11 @@ struct DevicesConfig {
   double vesc_status5_hz = 10.0;
   double battery_min_V = 9.0;  ///< a driver's battery reading outside these is a fault
   double battery_max_V = 13.0;
-  double fet_temp_max_C = 80.0;  ///< a driver's FETs hotter than this (STATUS_4) is a fault
-  std::uint8_t host_id = 254;    ///< balancerd's own id: the sender of its requests to the VESCs
-  double fault_poll_hz = 10.0;   ///< each VESC asked for its fault code this often; no answer
-                                 ///< for 3 periods is a fault
+  double fet_temp_max_C = 80.0;   ///< a driver's FETs hotter than this (STATUS_4) is a fault
+  double fet_temp_min_C = -30.0;  ///< colder than this is a sensor gone wrong: a fault too
+  std::uint8_t host_id = 254;     ///< balancerd's own id: the sender of its requests to the VESCs
+  double fault_poll_hz = 10.0;    ///< each VESC asked for its fault code this often; no answer
+                                  ///< for 3 periods is a fault
   // IMU: SAE J1939 ARI + ACCS.
   std::uint8_t imu_source_address = 0x80;
   std::uint8_t imu_rate_priority = 3;

@@ -37,8 +37,11 @@ bool run_lockstep(SimTimeBus& bus, int fd, std::int64_t duration_ns, const std::
         gone = true;
         break;
       }
+      // A slice: a signal or `stop` ends the wait. A socket in error or hung up wakes poll at
+      // once, for as long as its link is down: then the slice is slept, never spun.
       pollfd p{fd, POLLIN, 0};
-      (void)::poll(&p, 1, 100);  // a slice: a signal or `stop` ends the wait
+      if (::poll(&p, 1, 100) > 0 && (p.revents & (POLLERR | POLLHUP | POLLNVAL)) != 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
       continue;
     }
     const std::int64_t t = bus.now_ns();

@@ -35,7 +35,9 @@ enum FaultCause : std::uint32_t {
   kFaultCanBusOff = 1u << 7,     ///< the CAN controller went bus-off: nothing reaches the motors
   kFaultLeftDriver = 1u << 8,    ///< the left driver reports a fault of its own (VESC fault code)
   kFaultRightDriver = 1u << 9,
-  kFaultLeftOverTemp = 1u << 10,  ///< the left driver's FETs beyond devices.motors.fet_temp_max_C
+  /// The left driver's FETs above devices.motors.fet_temp_max_C (or below fet_temp_min_C: a
+  /// broken sensor, which would hide the heat)
+  kFaultLeftOverTemp = 1u << 10,
   kFaultRightOverTemp = 1u << 11,
   kFaultLeftHealthStale = 1u << 12,  ///< no recent fault-code answer or temperatures from it
   kFaultRightHealthStale = 1u << 13,

@@ -4,7 +4,8 @@
 // World time is a whole number of periods (the device schedules do not drift with rounding), so a
 // run is the same for the same inputs whatever clock drives it: the wall clock, or a lockstep
 // with the controller. Until a motor is first driven the robot is held at its initial tilt, as a
-// person holding it would. The devices misbehave as the fault plan says (balancer-sim --fault).
+// person holding it would (or for good: a robot on a stand). The devices misbehave as the fault
+// plan says (balancer-sim --fault).
 
 #include <linux/can.h>
 
@@ -28,11 +29,16 @@ struct Push {
   double torque_Nm = 0.0;
 };
 
+/// How long the robot is held at its initial tilt: until a motor is first driven (released then,
+/// to balance), or for the whole run whatever the motors do (on a stand, its wheels blocked: a
+/// run on the wall clock that an emulator's stalls must not topple).
+enum class Held { kUntilDriven, kAlways };
+
 class SimulatedRobot {
  public:
   /// Set-up; throws what the model refuses.
   SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad, std::vector<Push> pushes,
-                 std::uint64_t seed, FaultPlan faults = {});
+                 std::uint64_t seed, FaultPlan faults = {}, Held held = Held::kUntilDriven);
 
   /// The most frames the devices send in one period: the IMU's two, each VESC's STATUS,
   /// STATUS_4, STATUS_5 and an answer, and one malformed frame of a fault.
@@ -60,6 +66,7 @@ class SimulatedRobot {
   [[nodiscard]] const RobotState& state() const noexcept { return s_; }
   [[nodiscard]] double applied_V() const noexcept { return applied_V_; }
   [[nodiscard]] const VescModel& vesc(int i) const noexcept { return vescs_[i]; }
+  /// When a motor was first driven and the robot let go; -1 while held.
   [[nodiscard]] double released_at_s() const noexcept { return released_at_s_; }
   [[nodiscard]] bool fell() const noexcept { return fell_; }
   /// Tilt peak to peak from 2 s after release (the truth, not an estimate).
@@ -75,6 +82,7 @@ class SimulatedRobot {
 
   const SimulationSetup& c_;
   FaultPlan faults_;
+  Held held_;
   std::uint64_t corrupt_sent_ = 0;
   RobotModel model_;
   SensorModel sensors_;
