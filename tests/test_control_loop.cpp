@@ -757,6 +757,37 @@ TEST(ControlLoop, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
   EXPECT_GT(g.can_rx_frames, 0u);
 }
 
+// Each driver's health in Diagnostics: how old its fault-code answer, temperatures and battery
+// reading are (-1: none yet), and the battery as each one reads it.
+TEST(ControlLoop, DiagnosticsCarryEachDriversHealthAndItsAge) {
+  Rig r(true);
+  r.answers = false;
+  for (int i = 0; i < 100; ++i) {
+    r.feed(true, {11.5, std::nan("")});
+    r.cycle();
+  }
+  DiagnosticsSample g;
+  ASSERT_TRUE(r.telemetry.diagnostics.pop(g));
+  EXPECT_EQ(g.left_fault_age_s, -1.0);
+  EXPECT_EQ(g.right_fault_age_s, -1.0);
+  EXPECT_DOUBLE_EQ(g.left_temp_age_s, 1e-3);
+  EXPECT_DOUBLE_EQ(g.right_temp_age_s, 1e-3);
+  EXPECT_DOUBLE_EQ(g.left_battery_v, 11.5);
+  EXPECT_DOUBLE_EQ(g.left_battery_age_s, 1e-3);
+  EXPECT_EQ(g.right_battery_age_s, -1.0);
+  r.answers = true;
+  for (int i = 0; i < 100; ++i) {
+    r.feed(i < 30);  // the IMU silent for the last 70 cycles: the drivers' ages stay fresh
+    r.cycle();
+  }
+  ASSERT_TRUE(r.telemetry.diagnostics.pop(g));
+  EXPECT_DOUBLE_EQ(g.left_fault_age_s, 1e-3);
+  EXPECT_DOUBLE_EQ(g.right_fault_age_s, 1e-3);
+  EXPECT_DOUBLE_EQ(g.right_battery_v, 12.0);
+  EXPECT_DOUBLE_EQ(g.right_battery_age_s, 1e-3);
+  EXPECT_DOUBLE_EQ(g.imu_age_s, 71e-3);
+}
+
 TEST(ControlLoop, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
   Rig r(true);
   r.warm_up();

@@ -228,13 +228,17 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   g.can_reopen_attempts = 7;
   g.can_discarded_at_start = 8;
   g.can_kernel_drops_at_start = 9;
+  g.right_temp_age_s = 0.25;
+  g.left_battery_v = 11.75;
+  g.right_battery_age_s = -1.0;
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
                                                    dds::kDiagnosticsTopic, dds::kDiagnosticsQos);
   EXPECT_TRUE(take_until(late, [](const auto& x) {
     return x.cycles == 1234 && x.bus_load == 0.5 && x.can_reopen_attempts == 7 &&
-           x.can_discarded_at_start == 8 && x.can_kernel_drops_at_start == 9;
+           x.can_discarded_at_start == 8 && x.can_kernel_drops_at_start == 9 &&
+           x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 && x.right_battery_age_s == -1.0;
   }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }

@@ -85,6 +85,14 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("can_reopen_attempts", d.can_reopen_attempts);
   f("can_discarded_at_start", d.can_discarded_at_start);
   f("can_kernel_drops_at_start", d.can_kernel_drops_at_start);
+  f("left_fault_age_s", d.left_fault_age_s);
+  f("right_fault_age_s", d.right_fault_age_s);
+  f("left_temp_age_s", d.left_temp_age_s);
+  f("right_temp_age_s", d.right_temp_age_s);
+  f("left_battery_v", d.left_battery_v);
+  f("right_battery_v", d.right_battery_v);
+  f("left_battery_age_s", d.left_battery_age_s);
+  f("right_battery_age_s", d.right_battery_age_s);
 }
 
 template <typename F>

@@ -57,3 +57,11 @@ uint64 kalman_gated_updates
 uint64 can_reopen_attempts
 uint64 can_discarded_at_start
 uint64 can_kernel_drops_at_start
+float64 left_fault_age_s
+float64 right_fault_age_s
+float64 left_temp_age_s
+float64 right_temp_age_s
+float64 left_battery_v
+float64 right_battery_v
+float64 left_battery_age_s
+float64 right_battery_age_s

@@ -412,6 +412,16 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.can_discarded_at_start = cc.discarded_at_start;
   g.can_kernel_drops_at_start = cc.kernel_drops_at_start;
   g.kalman_gated_updates = estimator_.gated_updates();
+  const MotorStatus& left = d_.left.status();
+  const MotorStatus& right = d_.right.status();
+  g.left_fault_age_s = age(left.last_fault_ns);
+  g.right_fault_age_s = age(right.last_fault_ns);
+  g.left_temp_age_s = age(left.last_temp_ns);
+  g.right_temp_age_s = age(right.last_temp_ns);
+  g.left_battery_v = left.input_V;
+  g.right_battery_v = right.input_V;
+  g.left_battery_age_s = age(left.last_input_V_ns);
+  g.right_battery_age_s = age(right.last_input_V_ns);
   t.diagnostics.push(g);
 }
 

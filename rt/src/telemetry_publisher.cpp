@@ -99,6 +99,14 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.can_discarded_at_start = g.can_discarded_at_start;
   d.can_kernel_drops_at_start = g.can_kernel_drops_at_start;
   d.kalman_gated_updates = g.kalman_gated_updates;
+  d.left_fault_age_s = g.left_fault_age_s;
+  d.right_fault_age_s = g.right_fault_age_s;
+  d.left_temp_age_s = g.left_temp_age_s;
+  d.right_temp_age_s = g.right_temp_age_s;
+  d.left_battery_v = g.left_battery_v;
+  d.right_battery_v = g.right_battery_v;
+  d.left_battery_age_s = g.left_battery_age_s;
+  d.right_battery_age_s = g.right_battery_age_s;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;
