@@ -1,5 +1,5 @@
 #pragma once
-// What the end-to-end tests on vcan share: child processes that die with the test, a raw-socket
+// What the end-to-end tests on vcan share: child processes (child_process.hpp), a raw-socket
 // record of the bus, and one run of balancer-sim and balancerd (in lockstep, or on the wall clock)
 // with its files.
 #include <gtest/gtest.h>
@@ -9,7 +9,6 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
-#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -28,6 +27,8 @@
 #include <utility>
 #include <vector>
 
+#include "child_process.hpp"
+
 namespace balancer::e2e {
 
 using namespace std::chrono_literals;
@@ -35,51 +36,14 @@ using namespace std::chrono_literals;
 inline const std::string kConfig = BALANCER_SOURCE_DIR "/config/paper-robot.yaml";
 inline const std::string kLockstepConfig = BALANCER_SOURCE_DIR "/config/lockstep.yaml";
 
-// A child that dies with the test (ctest's timeout kills the test, not what it started).
-inline pid_t spawn(const std::vector<std::string>& argv, const std::string& stdout_file) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGKILL);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    if (!stdout_file.empty()) {
-      if (!freopen(stdout_file.c_str(), "w", stdout)) _exit(126);
-    }
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-// The exit status, or -1 if the process had not ended within `limit` (then it is killed). The
-// limit only bounds a hung run: lockstep makes no result depend on how fast the machine is, and
-// the slowest run seen (22 s of world time under a CPU hog beside the emulator) took 182 s. It is
-// below ctest's TIMEOUT for the whole test (tests/CMakeLists.txt).
-inline int wait_exit(pid_t pid, std::chrono::seconds limit = 1200s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
-    if (std::chrono::steady_clock::now() > end) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(20ms);
-  }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using balancer::test::read_file;
+using balancer::test::spawn;
+using balancer::test::still_running;
+using balancer::test::wait_exit;
 
 inline nlohmann::json read_json(const std::string& file) {
   std::ifstream in(file);
   return nlohmann::json::parse(in);
-}
-
-inline std::string read_file(const std::string& file) {
-  std::ifstream in(file);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // A CSV file with a header: column name -> values (numbers; a quoted text column reads as NaN).

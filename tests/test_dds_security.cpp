@@ -4,7 +4,6 @@
 // arrives is read by the test's own reader; nothing here trusts balancer-echo's word for it.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,18 +17,16 @@
 #include <vector>
 
 #include "balancer/dds/dds.hpp"
+#include "child_process.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 namespace dds = balancer::dds;
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using balancer::test::read_file;
+using balancer::test::still_running;
+using balancer::test::wait_exit;
 
 // A keystore of the fleet (balancerd, operator, observer) and one of an attacker who made a CA
 // of their own with the same names, in a folder of this test process.
@@ -84,30 +81,7 @@ pid_t echo(std::vector<std::string> args, int domain, const std::string& out) {
         std::string(dds::kLoopbackConfig)}) {
     args.push_back(a);
   }
-  const pid_t pid = fork();
-  if (pid == 0) {
-    prctl(PR_SET_PDEATHSIG, SIGKILL);  // a test killed mid-way (a timeout) leaves no waiter
-    if (!freopen((out + ".out").c_str(), "w", stdout) ||
-        !freopen((out + ".err").c_str(), "w", stderr)) {
-      _exit(126);
-    }
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-bool still_running(pid_t pid) {
-  return waitpid(pid, nullptr, WNOHANG) == 0;
+  return balancer::test::spawn(args, out + ".out", out + ".err");
 }
 
 std::size_t take_all(dds::Reader<balancer_msg_dds__Command_>& r,

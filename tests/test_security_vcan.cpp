@@ -19,10 +19,6 @@ namespace {
 using namespace std::chrono_literals;
 using namespace balancer::e2e;
 
-bool still_running(pid_t pid) {
-  return waitpid(pid, nullptr, WNOHANG) == 0;
-}
-
 // balancer-echo --send arm as WHO (an enclave folder; "" for none), its stderr to ERR.
 pid_t send_arm(const std::string& enclave, const std::string& err) {
   std::vector<std::string> argv = {"sh", "-c", ""};
