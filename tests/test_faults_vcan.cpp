@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <memory>
 #include <optional>
 
 #include "balancer/dds/dds.hpp"
@@ -110,7 +111,9 @@ class FaultsDoc : public ::testing::Environment {
            "asserts in the source. The faults that balancerd learns of from a poll or a "
            "status frame (the VESC's fault code, STATUS_4's temperature, STATUS_5's voltage) "
            "begin at 2.000 s, a period in which both are due: their figures are the best "
-           "case, and the worst is one poll or status period (100 ms) later.\n\n"
+           "case, and the worst is one poll or status period (100 ms) later. The CAN interface "
+           "rows run on vcan1 on the wall clock (lockstep cannot play a bus that goes away), "
+           "their figures in the guest's milliseconds.\n\n"
            "| fault | injected | reaction on the bus | required | state at the end |\n"
            "| --- | --- | --- | --- | --- |\n";
     for (const Measured& m : measured()) {
@@ -591,15 +594,17 @@ long diagnostic(const std::string& dir, const std::string& field) {
   return -1;
 }
 
-// The CAN interface goes down under a balancing balancerd and comes back: the row above, at the
-// daemon's level, measured from the bus. On the wall clock (in lockstep a SYNC lost while the link
-// is down would stop the world for good), on vcan1, with the robot held on a stand (balancer-sim
-// --held: no stall of the emulator topples it) and balancerd's staleness limits at their widest;
-// a stall may still fault it, so an arm is sent again until it drives. The bus must show: driving
-// before the link went down; once it is back, stops every cycle and nothing else until the
-// operator's arm; then driving again. The link stays down until balancerd's Diagnostics count it
-// (a gate only, so that a stall cannot hide the whole outage from it; the facts are the bus's).
-TEST(Faults, TheCanInterfaceGoesDownUnderBalancerdAndOnlyAnArmDrivesAgain) {
+// The CAN interface goes down under a balancing balancerd and comes back, then is removed and
+// created again: the row above, at the daemon's level, measured from the bus. On the wall clock
+// (in lockstep a SYNC lost in the outage would stop the world for good), on vcan1, with the robot
+// held on a stand (balancer-sim --held: no stall of the emulator topples it) and balancerd's
+// staleness limits at their widest; a stall may still fault it, so an arm is sent again until it
+// drives. The bus must show, each time: driving before the outage; once the interface is back,
+// stops every cycle and nothing else until the operator's arm; then driving again. The interface
+// stays away until balancerd's Diagnostics count the outage (a gate only, so that a stall cannot
+// hide the whole outage from it; the facts are the bus's). A removed interface takes the test's
+// recorder with it: a new one records from its re-creation on.
+TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain) {
   RobotRun robot("fault-can-link", Clock::kWall, "vcan1");
   const std::string dir = robot.dir();
   const std::string overlay = dir + "/wall.yaml";
@@ -607,73 +612,107 @@ TEST(Faults, TheCanInterfaceGoesDownUnderBalancerdAndOnlyAnArmDrivesAgain) {
                             "    timeout_s: 0.1\n  encoder:\n    max_consecutive_failures: 100\n"
                             "rt:\n  fault_resume_s: 0.5\ntelemetry:\n  commands:\n"
                             "    enabled: true\n    start_armed: true\n";
-  BusRecorder bus("vcan1");
-  ASSERT_TRUE(bus.ok());
+  std::vector<std::unique_ptr<BusRecorder>> records;
+  records.push_back(std::make_unique<BusRecorder>("vcan1"));
+  ASSERT_TRUE(records.back()->ok());
   ASSERT_TRUE(robot.start_simulator(0.0, 1, {"--held"}));
   robot.start_balancerd({"--config", overlay, "--controller", "lqr"});
-  const int arms_before = arm_until_it_drives(bus, dir, false);
-  ASSERT_GE(arms_before, 0) << "balancerd never drove on the wall clock";
+  ASSERT_GE(arm_until_it_drives(*records.back(), dir, false), 0)
+      << "balancerd never drove on the wall clock";
 
-  const std::int64_t down_at = realtime_ns();
-  ASSERT_EQ(std::system("ip link set vcan1 down"), 0);
-  long downs = -1;
-  for (int i = 0; i < 100 && downs < 1; ++i) downs = diagnostic(dir, "can_link_downs");
-  ASSERT_EQ(downs, 1) << "balancerd's Diagnostics never counted the link down";
-  ASSERT_EQ(std::system("ip link set vcan1 up"), 0);
-  const std::int64_t up_at = realtime_ns();
-  // A second's worth of stop pairs on the bus after the link is back, however long that takes.
-  const std::size_t stops_before = bus.stops();
-  for (int i = 0; i < 30000 && bus.stops() < stops_before + 2000; ++i)
-    std::this_thread::sleep_for(10ms);
-  ASSERT_GE(bus.stops(), stops_before + 2000) << "no stops on the bus after the link came back";
-  const std::int64_t arm_at = realtime_ns();
-  const int arms_after = arm_until_it_drives(bus, dir, true);
-  ASSERT_GE(arms_after, 1) << "an arm after the link came back never made it drive";
+  struct Outage {
+    const char* name;
+    const char* how;
+    const char* back;
+    bool removed;
+    std::int64_t down_at = 0, up_at = 0, arm_at = 0;
+    int arms = 0;
+  };
+  std::array<Outage, 2> outages{{
+      {"down, then up", "ip link set vcan1 down", "ip link set vcan1 up", false},
+      {"removed, then created again", "ip link del vcan1",
+       "ip link add dev vcan1 type vcan && ip link set vcan1 up", true},
+  }};
+  long downs = 0;
+  for (Outage& o : outages) {
+    o.down_at = realtime_ns();
+    ASSERT_EQ(std::system(o.how), 0) << o.how;
+    ++downs;
+    long counted = -1;
+    for (int i = 0; i < 100 && counted < downs; ++i) counted = diagnostic(dir, "can_link_downs");
+    ASSERT_EQ(counted, downs) << o.name << ": balancerd's Diagnostics never counted the outage";
+    ASSERT_EQ(std::system(o.back), 0) << o.back;
+    o.up_at = realtime_ns();
+    if (o.removed) {
+      records.push_back(std::make_unique<BusRecorder>("vcan1"));
+      ASSERT_TRUE(records.back()->ok());
+    }
+    // A second's worth of stop pairs on the bus once it is back, however long that takes.
+    const BusRecorder& bus = *records.back();
+    const std::size_t stops_before = bus.stops();
+    for (int i = 0; i < 30000 && bus.stops() < stops_before + 2000; ++i)
+      std::this_thread::sleep_for(10ms);
+    ASSERT_GE(bus.stops(), stops_before + 2000) << o.name << ": no stops after it was back";
+    o.arm_at = realtime_ns();
+    o.arms = arm_until_it_drives(bus, dir, true);
+    ASSERT_GE(o.arms, 1) << o.name << ": an arm after it was back never made it drive";
+  }
 
   kill(robot.balancerd(), SIGTERM);
   EXPECT_EQ(robot.wait_balancerd(), 0);
   robot.stop_simulator();
   std::this_thread::sleep_for(200ms);
-  const auto duties = bus.stop();
-  EXPECT_EQ(bus.dropped(), 0u) << "the test's record of the bus is complete";
-  std::int64_t last_drive_before = 0, first_after_up = 0, first_drive_after_arm = 0;
-  std::size_t stops_between = 0, drives_between = 0;
-  for (const BusRecorder::Frame& x : bus.frames()) {
-    if (!BusRecorder::is_duty(x.f)) continue;
-    const bool drive = BusRecorder::raw_duty(x.f) != 0;
-    if (x.t_ns < down_at && drive) last_drive_before = x.t_ns;
-    if (x.t_ns > up_at && first_after_up == 0) first_after_up = x.t_ns;
-    if (x.t_ns > up_at && x.t_ns < arm_at) ++(drive ? drives_between : stops_between);
-    if (x.t_ns > arm_at && drive && first_drive_after_arm == 0) first_drive_after_arm = x.t_ns;
+  std::vector<BusRecorder::Frame> frames;  // the whole run: each record's frames in turn
+  for (const auto& r : records) {
+    (void)r->stop();
+    EXPECT_EQ(r->dropped(), 0u) << "the test's record of the bus is complete";
+    frames.insert(frames.end(), r->frames().begin(), r->frames().end());
   }
-  EXPECT_GT(last_drive_before, 0) << "driving before the link went down";
-  EXPECT_EQ(drives_between, 0u) << "after the link was back, no drive before the arm";
-  EXPECT_GE(stops_between, 2000u) << "stops every cycle after the link was back";
-  EXPECT_GT(first_drive_after_arm, 0) << "driving after the arm";
-  ASSERT_GE(duties.size(), 2u);
-  EXPECT_EQ(duties[duties.size() - 2].raw, 0) << "the exit stop to VESC 1";
-  EXPECT_EQ(duties[duties.size() - 1].raw, 0) << "the exit stop to VESC 2";
+  std::stable_sort(frames.begin(), frames.end(),
+                   [](const auto& x, const auto& y) { return x.t_ns < y.t_ns; });
   const auto r = read_json(dir + "/rt.json");
-  EXPECT_EQ(r["can"]["link_downs"], 1) << r["can"].dump();
-  EXPECT_EQ(r["can"]["reopens"], 1) << r["can"].dump();
   const auto ms = [](std::int64_t ns) { return std::to_string(ns / 1000000) + " ms"; };
-  const std::string figures = "the last drive " + ms(down_at - last_drive_before) +
-                              " before the link went down; after "
-                              "it was up, balancerd's first frame " +
-                              ms(first_after_up - up_at) + " later, then " +
-                              std::to_string(stops_between) + " stops and no drive in the " +
-                              ms(arm_at - up_at) + " until the arm; driving " +
-                              ms(first_drive_after_arm - arm_at) + " after the arm was sent (" +
-                              std::to_string(arms_after) +
-                              " sent; DDS discovery and the 1 s warm-up included); link_downs " +
-                              r["can"]["link_downs"].dump() + ", reopens " +
-                              r["can"]["reopens"].dump() + " (wall clock, the guest's)";
+  std::string figures;
+  for (const Outage& o : outages) {
+    std::int64_t last_drive_before = 0, first_after_up = 0, first_drive_after_arm = 0;
+    std::size_t stops_between = 0, drives_between = 0;
+    for (const BusRecorder::Frame& x : frames) {
+      if (!BusRecorder::is_duty(x.f)) continue;
+      const bool drive = BusRecorder::raw_duty(x.f) != 0;
+      if (x.t_ns < o.down_at && drive) last_drive_before = x.t_ns;
+      if (x.t_ns > o.up_at && first_after_up == 0) first_after_up = x.t_ns;
+      if (x.t_ns > o.up_at && x.t_ns < o.arm_at) ++(drive ? drives_between : stops_between);
+      if (x.t_ns > o.arm_at && drive && first_drive_after_arm == 0) first_drive_after_arm = x.t_ns;
+    }
+    EXPECT_GT(last_drive_before, 0) << o.name << ": driving before the outage";
+    EXPECT_EQ(drives_between, 0u) << o.name << ": once back, no drive before the arm";
+    EXPECT_GE(stops_between, 2000u) << o.name << ": stops every cycle once back";
+    EXPECT_GT(first_drive_after_arm, 0) << o.name << ": driving after the arm";
+    figures += std::string(o.name) + ": the last drive " + ms(o.down_at - last_drive_before) +
+               " before it; once back, balancerd's first frame " + ms(first_after_up - o.up_at) +
+               " later, then " + std::to_string(stops_between) + " stops and no drive in the " +
+               ms(o.arm_at - o.up_at) + " until the arm; driving " +
+               ms(first_drive_after_arm - o.arm_at) + " after the arm was sent (" +
+               std::to_string(o.arms) + " sent; DDS discovery and the 1 s warm-up included); ";
+  }
+  std::size_t last_duties = 0;  // the exit stops: the run's last duty to each VESC is zero
+  for (auto it = frames.rbegin(); it != frames.rend() && last_duties < 2; ++it) {
+    if (!BusRecorder::is_duty(it->f)) continue;
+    EXPECT_EQ(BusRecorder::raw_duty(it->f), 0) << "an exit stop";
+    ++last_duties;
+  }
+  EXPECT_EQ(last_duties, 2u);
+  EXPECT_EQ(r["can"]["link_downs"], 2) << r["can"].dump();
+  EXPECT_EQ(r["can"]["reopens"], 2) << r["can"].dump();
+  figures += "link_downs " + r["can"]["link_downs"].dump() + ", reopens " +
+             r["can"]["reopens"].dump() + " (wall clock, the guest's)";
   std::cerr << figures << "\n";
-  measured().push_back({"CAN interface down under a balancing balancerd, then up",
-                        "balancer-sim --held on vcan1; ip link set vcan1 down (until balancerd's "
-                        "Diagnostics count it), up; balancer-echo --send arm",
-                        figures, "FAULT; socket re-opened; stops until re-armed on request",
-                        "balancing after the arm; exit 0 on SIGTERM"});
+  measured().push_back(
+      {"CAN interface down, then up; removed and re-created, under a balancing balancerd",
+       "balancer-sim --held on vcan1; ip link set vcan1 down / up; ip link del vcan1 / add, up "
+       "(each until balancerd's Diagnostics count it); balancer-echo --send arm",
+       figures, "FAULT; socket re-opened; stops until re-armed on request",
+       "balancing after each arm; exit 0 on SIGTERM"});
 }
 
 }  // namespace
