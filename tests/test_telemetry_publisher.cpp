@@ -191,6 +191,33 @@ TEST_F(Publisher, UnsecuredCommandsAreWarnedAbout) {
   std::system(("rm -rf " + keys).c_str());
 }
 
+// Events are transient-local: a subscriber that comes later (balancer-echo events, an operator
+// looking at why the robot stopped) gets the last 64, in order, not only the newest.
+TEST_F(Publisher, ALateSubscriberGetsTheLast64Events) {
+  TelemetryPublisher pub(telemetry, config, *log);
+  const std::uint64_t first = pub.counters().events_written;  // STARTED, and so on
+  for (int i = 0; i < 80; ++i) {
+    pub.publish_event(LogRecord{i, LoopEvent::kOverrun, i, 0.0}, EventText{"overrun", true});
+  }
+  dds::Participant peer(config.domain_id);
+  dds::Reader<balancer_msg_dds__Event_> late(peer, &balancer_msg_dds__Event__desc,
+                                             dds::kEventsTopic, dds::kEventsQos);
+  std::vector<std::int64_t> values;
+  EXPECT_TRUE(take_until(
+      late,
+      [&](const auto& e) {
+        values.push_back(e.value);
+        return values.size() >= 64;
+      },
+      30s))
+      << values.size() << " of " << pub.counters().events_written - first;
+  std::this_thread::sleep_for(200ms);
+  balancer_msg_dds__Event_ more[8];
+  EXPECT_EQ(late.take(std::span(more)), 0u) << "the last 64, no more";
+  for (std::size_t i = 0; i < values.size(); ++i)
+    EXPECT_EQ(values[i], static_cast<std::int64_t>(16 + i));
+}
+
 TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   TelemetryPublisher pub(telemetry, config, *log);
   dds::Participant peer(config.domain_id);
@@ -228,9 +255,14 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   g.can_reopen_attempts = 7;
   g.can_discarded_at_start = 8;
   g.can_kernel_drops_at_start = 9;
+  g.left_fault_age_s = 0.125;
+  g.right_fault_age_s = -1.0;
+  g.left_temp_age_s = 0.375;
   g.right_temp_age_s = 0.25;
   g.left_battery_v = 11.75;
-  g.right_battery_age_s = -1.0;
+  g.right_battery_v = 11.5;
+  g.left_battery_age_s = 0.0625;
+  g.right_battery_age_s = 0.5;
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
@@ -238,7 +270,10 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   EXPECT_TRUE(take_until(late, [](const auto& x) {
     return x.cycles == 1234 && x.bus_load == 0.5 && x.can_reopen_attempts == 7 &&
            x.can_discarded_at_start == 8 && x.can_kernel_drops_at_start == 9 &&
-           x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 && x.right_battery_age_s == -1.0;
+           x.left_fault_age_s == 0.125 && x.right_fault_age_s == -1.0 &&
+           x.left_temp_age_s == 0.375 && x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 &&
+           x.right_battery_v == 11.5 && x.left_battery_age_s == 0.0625 &&
+           x.right_battery_age_s == 0.5;
   }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }

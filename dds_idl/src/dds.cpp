@@ -92,10 +92,14 @@ Endpoint::Endpoint(const Participant& p, const dds_topic_descriptor_t* type, con
                        DDS_MSECS(q.max_blocking_ms));
   dds_qset_durability(qos,
                       q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
-  if (q.depth > 0) {
-    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
-  } else {
-    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, DDS_LENGTH_UNLIMITED);
+  const dds_history_kind_t kind = q.depth > 0 ? DDS_HISTORY_KEEP_LAST : DDS_HISTORY_KEEP_ALL;
+  const int32_t depth = q.depth > 0 ? q.depth : DDS_LENGTH_UNLIMITED;
+  dds_qset_history(qos, kind, depth);
+  // What a transient-local writer keeps for readers that come later is its durability service's
+  // history, 1 sample unless set (measured: a late reader of 30 events got the last one only).
+  if (q.transient_local) {
+    dds_qset_durability_service(qos, 0, kind, depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED);
   }
   topic_ = dds_create_topic(p.handle(), type, topic, qos, nullptr);
   if (topic_ < 0) {
