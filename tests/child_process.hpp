@@ -35,13 +35,15 @@ inline pid_t spawn(const std::vector<std::string>& argv, const std::string& stdo
 }
 
 // The exit status (128 + the signal if one ended it), or -1 if the process had not ended within
-// `limit` (then it is killed). The limit only bounds a hung run: lockstep makes no result depend
-// on how fast the machine is, and the slowest run seen (22 s of world time under a CPU hog beside
-// the emulator) took 182 s. It is below ctest's TIMEOUT for the whole test (tests/CMakeLists.txt).
+// `limit` (then it is killed) or was not this process's child to wait for. The limit only bounds
+// a hung run: lockstep makes no result depend on how fast the machine is, and the slowest run
+// seen (22 s of world time under a CPU hog beside the emulator) took 182 s. Give a test whose
+// ctest TIMEOUT is shorter (tests/CMakeLists.txt) a limit of its own.
 inline int wait_exit(pid_t pid, std::chrono::seconds limit = std::chrono::seconds(1200)) {
   const auto end = std::chrono::steady_clock::now() + limit;
   int status = 0;
-  while (waitpid(pid, &status, WNOHANG) == 0) {
+  pid_t r = 0;
+  while ((r = waitpid(pid, &status, WNOHANG)) == 0) {
     if (std::chrono::steady_clock::now() > end) {
       kill(pid, SIGKILL);
       waitpid(pid, &status, 0);
@@ -49,11 +51,15 @@ inline int wait_exit(pid_t pid, std::chrono::seconds limit = std::chrono::second
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  if (r < 0) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
 }
 
+/// Whether the child has not ended yet; one that has is left to wait_exit, status and all.
 inline bool still_running(pid_t pid) {
-  return waitpid(pid, nullptr, WNOHANG) == 0;
+  siginfo_t info{};
+  return waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+         info.si_pid == 0;
 }
 
 inline std::string read_file(const std::string& file) {

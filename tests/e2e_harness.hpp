@@ -68,10 +68,10 @@ inline std::map<std::string, std::vector<double>> read_csv(const std::string& fi
 }
 
 // Every frame on a vcan (vcan0 unless told) with its kernel receive time, in bus order, from a raw
-// socket of the test
-// (not the project's code) that a thread drains as frames come, with a queue of 16 MB (seconds
-// of traffic) and its own drop count (SO_RXQ_OVFL), so that a complete record is checked, not
-// assumed. The duty commands to VESC 1 and 2 are what most tests look at.
+// socket of the test (not the project's code) that a thread drains as frames come, with a queue
+// of 16 MB (seconds of traffic) and its own drop count (SO_RXQ_OVFL), so that a complete record
+// is checked, not assumed. It may be bound to an interface that is still down. The duty commands to
+// VESC 1 and 2 are what most tests look at.
 class BusRecorder {
  public:
   explicit BusRecorder(const char* interface = "vcan0") {

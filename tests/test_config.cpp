@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 
 #include "balancer/config/config.hpp"
@@ -181,6 +182,28 @@ TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
             std::string::npos);
 }
 
+// An environment variable set for a test and given back as it was (or unset) at its end.
+class EnvironmentVariable {
+ public:
+  explicit EnvironmentVariable(std::string name) : name_(std::move(name)) {
+    if (const char* v = std::getenv(name_.c_str())) was_ = v;
+  }
+  ~EnvironmentVariable() {
+    if (was_) {
+      ::setenv(name_.c_str(), was_->c_str(), 1);
+    } else {
+      ::unsetenv(name_.c_str());
+    }
+  }
+  EnvironmentVariable(const EnvironmentVariable&) = delete;
+  EnvironmentVariable& operator=(const EnvironmentVariable&) = delete;
+  void set(const std::string& value) const { ::setenv(name_.c_str(), value.c_str(), 1); }
+
+ private:
+  std::string name_;
+  std::optional<std::string> was_;
+};
+
 // DDS Security is one choice with one identity: balancerd's enclave, and only with security: dds.
 TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
   const std::string ok = text_of(kRobotFile);
@@ -219,22 +242,36 @@ TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
   const std::string commented = ::testing::TempDir() + "config-commented-cyclone.xml";
   std::ofstream(commented) << "<CycloneDDS><!-- no <Security> here --><Domain/></CycloneDDS>\n";
   EXPECT_EQ(robot_error(replaced(ok, "../dds_idl/cyclonedds-loopback.xml", commented)), "no error");
+  const std::string lowercase = ::testing::TempDir() + "config-lowercase-cyclone.xml";
+  std::ofstream(lowercase) << "<cyclonedds><domain><security/></domain></cyclonedds>\n";
+  EXPECT_NE(robot_error(replaced(ok, "../dds_idl/cyclonedds-loopback.xml", lowercase))
+                .find("telemetry.cyclone_config: has a <Security> section of its own"),
+            std::string::npos)
+      << "Cyclone matches names whatever their case";
+
   // With cyclone_config "", Cyclone reads CYCLONEDDS_URI: its files and inline XML are checked.
+  const EnvironmentVariable env("CYCLONEDDS_URI");
   const std::string from_env = replaced(ok, "../dds_idl/cyclonedds-loopback.xml", "\"\"");
   const char* const kFromEnv = "telemetry.cyclone_config: is \"\", so Cyclone reads CYCLONEDDS_URI";
   for (const std::string& uri :
        {"file://" + commented + ",file://" + cyclone, commented + ", " + cyclone,
-        std::string("<CycloneDDS><Domain><Security/></Domain></CycloneDDS>")}) {
-    ::setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+        "file://" + commented + ",<Tracing/>,file://" + lowercase,
+        std::string("<CycloneDDS><Domain><Security/></Domain></CycloneDDS>"),
+        "file://" + commented + ",<Domain><Se><Authentication/></Se></Domain>"}) {
+    env.set(uri);
     EXPECT_NE(robot_error(from_env).find(kFromEnv), std::string::npos) << uri;
   }
-  for (const std::string& uri : {"file://" + commented, std::string("<CycloneDDS/>")}) {
-    ::setenv("CYCLONEDDS_URI", uri.c_str(), 1);
+  for (const std::string& uri : {"file://" + commented, std::string("<CycloneDDS/>"),
+                                 "<Domain><SharedMemory/></Domain>,file://" + commented}) {
+    env.set(uri);
     EXPECT_EQ(robot_error(from_env), "no error") << uri;
   }
-  ::setenv("CYCLONEDDS_URI", ("file://" + cyclone).c_str(), 1);
+  env.set("file://" + cyclone);
   EXPECT_EQ(robot_error(ok), "no error") << "a file named in the config replaces the variable";
-  ::unsetenv("CYCLONEDDS_URI");
+  EXPECT_EQ(
+      robot_error(replaced(from_env, "enabled: true\n  domain_id", "enabled: false\n  domain_id")),
+      "no error")
+      << "without telemetry Cyclone never reads it";
 }
 
 // Later files replace an earlier one's keys (config/lockstep.yaml over the robot's file).

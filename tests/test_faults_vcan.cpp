@@ -14,10 +14,10 @@
 #include <memory>
 #include <optional>
 
-#include "balancer/dds/dds.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "e2e_harness.hpp"
+#include "operator.hpp"
 #include "receive_for.hpp"
 
 namespace balancer::e2e {
@@ -540,122 +540,136 @@ TEST(Faults, CanInterfaceDownUpAndRecreatedTheSocketIsReopened) {
                         "link up (the daemon's FAULT and arm: the next row)"});
 }
 
-std::int64_t realtime_ns() {  // the clock of the bus's kernel receive stamps
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return ts.tv_sec * 1000000000LL + ts.tv_nsec;
-}
-
-// balancer-echo, as an operator on DDS (loopback): its exit status.
-int echo(const std::vector<std::string>& args, const std::string& err) {
-  std::string cmd = std::string("exec ") + BALANCER_ECHO_EXE + " --cyclone-config " +
-                    balancer::dds::kLoopbackConfig;
-  for (const std::string& a : args) cmd += " " + a;
-  return wait_exit(spawn({"sh", "-c", cmd + " 2>>" + err}, "/dev/null"), 300s);
-}
-
-// Until the bus shows balancerd driving (200 more non-zero duties): first without a command if
-// `arm_first` is false (armed at start), then with an arm, sent again after each 20 s without a
-// drive (an emulator's stall may fault the robot in its warm-up). Returns the arms sent, -1 if
-// it never drove.
-int arm_until_it_drives(const BusRecorder& bus, const std::string& dir, bool arm_first) {
-  const std::size_t before = bus.nonzero();
-  for (int arms = 0; arms <= 10; ++arms) {
-    if (arms > 0 || arm_first) {
-      EXPECT_EQ(echo({"--send", "arm", "--timeout", "120"}, dir + "/echo.err"), 0)
-          << read_file(dir + "/echo.err");
-    }
-    const int sent = arms + (arm_first ? 1 : 0);
-    for (int i = 0; i < 2000; ++i) {
-      if (bus.nonzero() >= before + 200) return sent;
-      std::this_thread::sleep_for(10ms);
-    }
+// vcan1 back, whatever happened: a test that stops half-way leaves it to the next one.
+struct Vcan1Restored {
+  Vcan1Restored() = default;
+  Vcan1Restored(const Vcan1Restored&) = delete;
+  Vcan1Restored& operator=(const Vcan1Restored&) = delete;
+  ~Vcan1Restored() {
+    (void)std::system("ip link add dev vcan1 type vcan 2>/dev/null; ip link set vcan1 up");
   }
-  return -1;
-}
+};
 
-// balancerd's own count of `field` in its Diagnostics (balancer-echo diagnostics, one sample), or
-// -1 without a sample.
-long diagnostic(const std::string& dir, const std::string& field) {
-  const std::string csv = dir + "/diagnostics.csv";
-  std::remove(csv.c_str());
-  if (echo({"diagnostics", "--count", "1", "--duration", "60", "--quiet", "--csv", csv},
-           dir + "/echo.err") != 0)
-    return -1;
-  std::ifstream in(csv);
-  std::string header, row;
-  if (!std::getline(in, header) || !std::getline(in, row)) return -1;
-  std::stringstream names(header), values(row);
-  for (std::string name, value;
-       std::getline(names, name, ',') && std::getline(values, value, ',');) {
-    if (name == field) return std::stol(value);
-  }
-  ADD_FAILURE() << "no column " << field << " in " << header;
-  return -1;
+// Event kinds and FaultCause bits as dds_idl/msg/Event.msg and rt/.../loop_state_machine.hpp
+// number them.
+constexpr int kEventBalancing = 1, kEventResumed = 2, kEventArmed = 12, kEventFault = 18,
+              kEventCanLink = 23;
+constexpr long kCauseCanLinkDown = 1L << 14;
+
+using Rows = std::vector<std::map<std::string, std::string>>;
+long number(const std::map<std::string, std::string>& row, const std::string& field) {
+  const auto it = row.find(field);
+  return it == row.end() ? -1 : std::stol(it->second);
 }
 
 // The CAN interface goes down under a balancing balancerd and comes back, then is removed and
 // created again: the row above, at the daemon's level, measured from the bus. On the wall clock
 // (in lockstep a SYNC lost in the outage would stop the world for good), on vcan1, with the robot
-// held on a stand (balancer-sim --held: no stall of the emulator topples it) and balancerd's
-// staleness limits at their widest; a stall may still fault it, so an arm is sent again until it
-// drives. The bus must show, each time: driving before the outage; once the interface is back,
-// stops every cycle and nothing else until the operator's arm; then driving again. The interface
-// stays away until balancerd's Diagnostics count the outage (a gate only, so that a stall cannot
-// hide the whole outage from it; the facts are the bus's). A removed interface takes the test's
-// recorder with it: a new one records from its re-creation on.
+// held on a stand (balancer-sim --held: no stall of the emulator topples it) and balancerd's IMU,
+// STATUS and encoder limits at their widest (its drivers' health at 3 s); a stall may still fault
+// it, so an arm is sent again until it drives, and once more just before the outage, so that it
+// is armed when the link goes. The bus must show, each time: driving before the outage; once the
+// interface
+// is back, stops every cycle and nothing else until the operator's arm; then driving again.
+// Nothing passes while the interface is away, so every frame stamped after the moment `ip link`
+// is told to bring it up came after it was up. The interface stays away until balancerd's
+// Diagnostics count the outage (a gate only, so that a stall cannot hide the whole outage from
+// it). A removed interface takes the test's recorder with it: a new one is bound to the re-created
+// interface before it is up. Beside the bus, balancerd's own events say why it stopped: a FAULT
+// naming the link, one that needs an arm (a stale-device fault alone would stop it too).
 TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain) {
+  const Vcan1Restored restore_vcan1;
+  const Deadline deadline(std::chrono::seconds(540));  // below its TIMEOUT of 600 s
   RobotRun robot("fault-can-link", Clock::kWall, "vcan1");
   const std::string dir = robot.dir();
   const std::string overlay = dir + "/wall.yaml";
-  std::ofstream(overlay) << "devices:\n  motors:\n    status_timeout_s: 0.5\n  imu:\n"
-                            "    timeout_s: 0.1\n  encoder:\n    max_consecutive_failures: 100\n"
-                            "rt:\n  fault_resume_s: 0.5\ntelemetry:\n  commands:\n"
-                            "    enabled: true\n    start_armed: true\n";
+  // The drivers' health is taken as stale after 3 s instead of 0.3 s: balancerd expects STATUS_4,
+  // STATUS_5 and fault-code answers at 1 Hz (the simulator sends them at 10 Hz).
+  std::ofstream(overlay)
+      << "devices:\n  motors:\n    status_timeout_s: 0.5\n"
+         "    status4_rate_hz: 1\n    status5_rate_hz: 1\n    fault_poll_hz: 1\n"
+         "  imu:\n    timeout_s: 0.1\n  encoder:\n    max_consecutive_failures: 100\n"
+         "rt:\n  fault_resume_s: 0.5\ntelemetry:\n  commands:\n"
+         "    enabled: true\n    start_armed: true\n";
   std::vector<std::unique_ptr<BusRecorder>> records;
   records.push_back(std::make_unique<BusRecorder>("vcan1"));
   ASSERT_TRUE(records.back()->ok());
   ASSERT_TRUE(robot.start_simulator(0.0, 1, {"--held"}));
   robot.start_balancerd({"--config", overlay, "--controller", "lqr"});
-  ASSERT_GE(arm_until_it_drives(*records.back(), dir, false), 0)
+  ASSERT_GE(arm_until_it_drives(*records.back(), dir, false, deadline), 0)
       << "balancerd never drove on the wall clock";
 
   struct Outage {
     const char* name;
-    const char* how;
-    const char* back;
-    bool removed;
+    const char* away;  ///< how it goes
+    const char* add;   ///< how it is there again, still down ("" if it never left)
+    const char* up;
     std::int64_t down_at = 0, up_at = 0, arm_at = 0;
     int arms = 0;
   };
   std::array<Outage, 2> outages{{
-      {"down, then up", "ip link set vcan1 down", "ip link set vcan1 up", false},
-      {"removed, then created again", "ip link del vcan1",
-       "ip link add dev vcan1 type vcan && ip link set vcan1 up", true},
+      {"down, then up", "ip link set vcan1 down", "", "ip link set vcan1 up"},
+      {"removed, then created again", "ip link del vcan1", "ip link add dev vcan1 type vcan",
+       "ip link set vcan1 up"},
   }};
   long downs = 0;
   for (Outage& o : outages) {
+    // Armed when the link goes (a stall may have faulted it since it drove): an arm puts it in
+    // waiting or warm-up, where no stale device faults it, or leaves it balancing.
+    while (!arm(dir, deadline) && !deadline.passed()) {
+    }
     o.down_at = realtime_ns();
-    ASSERT_EQ(std::system(o.how), 0) << o.how;
+    ASSERT_EQ(std::system(o.away), 0) << o.away;
     ++downs;
     long counted = -1;
-    for (int i = 0; i < 100 && counted < downs; ++i) counted = diagnostic(dir, "can_link_downs");
+    while (counted < downs && !deadline.passed()) {
+      const Rows d = samples("diagnostics", 1, dir, deadline);
+      if (!d.empty()) counted = number(d.back(), "can_link_downs");
+    }
     ASSERT_EQ(counted, downs) << o.name << ": balancerd's Diagnostics never counted the outage";
-    ASSERT_EQ(std::system(o.back), 0) << o.back;
-    o.up_at = realtime_ns();
-    if (o.removed) {
+    Rows before;  // its last 64
+    while (before.empty() && !deadline.passed()) before = samples("events", 0, dir, deadline);
+    std::size_t i = before.size();
+    while (i > 0 &&
+           !(number(before[i - 1], "kind") == kEventCanLink && number(before[i - 1], "value") == 0))
+      --i;
+    ASSERT_GT(i, 0u) << o.name << ": no CAN_LINK event of the outage among the last 64";
+    auto fault = std::find_if(before.begin() + static_cast<std::ptrdiff_t>(i), before.end(),
+                              [](const auto& e) { return number(e, "kind") == kEventFault; });
+    ASSERT_NE(fault, before.end()) << o.name << ": no FAULT after the link went down";
+    EXPECT_NE(number(*fault, "value") & kCauseCanLinkDown, 0) << fault->at("text");
+    EXPECT_EQ(fault->at("measure"), "0") << "a fault that needs an arm: " << fault->at("text");
+    if (o.add[0] != '\0') {
+      ASSERT_EQ(std::system(o.add), 0) << o.add;
       records.push_back(std::make_unique<BusRecorder>("vcan1"));
       ASSERT_TRUE(records.back()->ok());
     }
-    // A second's worth of stop pairs on the bus once it is back, however long that takes.
     const BusRecorder& bus = *records.back();
     const std::size_t stops_before = bus.stops();
-    for (int i = 0; i < 30000 && bus.stops() < stops_before + 2000; ++i)
+    o.up_at = realtime_ns();
+    ASSERT_EQ(std::system(o.up), 0) << o.up;
+    // 2000 stops (a second of cycles) once it is back, however long that takes.
+    while (bus.stops() < stops_before + 2000 && !deadline.passed())
       std::this_thread::sleep_for(10ms);
     ASSERT_GE(bus.stops(), stops_before + 2000) << o.name << ": no stops after it was back";
     o.arm_at = realtime_ns();
-    o.arms = arm_until_it_drives(bus, dir, true);
+    o.arms = arm_until_it_drives(bus, dir, true, deadline);
     ASSERT_GE(o.arms, 1) << o.name << ": an arm after it was back never made it drive";
+    Rows after;
+    while (after.empty() && !deadline.passed()) after = samples("events", 0, dir, deadline);
+    std::size_t back = after.size();
+    while (back > 0 && !(number(after[back - 1], "kind") == kEventCanLink &&
+                         number(after[back - 1], "value") == 1))
+      --back;
+    ASSERT_GT(back, 0u) << o.name << ": no CAN_LINK event of the return among the last 64";
+    bool armed = false;
+    for (std::size_t k = back; k < after.size() && !armed; ++k) {
+      const long kind = number(after[k], "kind");
+      armed = kind == kEventArmed && number(after[k], "value") == 1;
+      EXPECT_NE(kind, kEventBalancing) << o.name << ": balancing before the arm";
+      EXPECT_NE(kind, kEventResumed) << o.name << ": resumed before the arm";
+    }
+    EXPECT_TRUE(armed) << o.name << ": the arm is among the events after the return";
   }
 
   kill(robot.balancerd(), SIGTERM);
@@ -673,17 +687,19 @@ TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain)
   const auto r = read_json(dir + "/rt.json");
   const auto ms = [](std::int64_t ns) { return std::to_string(ns / 1000000) + " ms"; };
   std::string figures;
+  std::int64_t since = 0;  // the previous outage's arm
   for (const Outage& o : outages) {
     std::int64_t last_drive_before = 0, first_after_up = 0, first_drive_after_arm = 0;
     std::size_t stops_between = 0, drives_between = 0;
     for (const BusRecorder::Frame& x : frames) {
       if (!BusRecorder::is_duty(x.f)) continue;
       const bool drive = BusRecorder::raw_duty(x.f) != 0;
-      if (x.t_ns < o.down_at && drive) last_drive_before = x.t_ns;
+      if (x.t_ns > since && x.t_ns < o.down_at && drive) last_drive_before = x.t_ns;
       if (x.t_ns > o.up_at && first_after_up == 0) first_after_up = x.t_ns;
       if (x.t_ns > o.up_at && x.t_ns < o.arm_at) ++(drive ? drives_between : stops_between);
       if (x.t_ns > o.arm_at && drive && first_drive_after_arm == 0) first_drive_after_arm = x.t_ns;
     }
+    since = o.arm_at;
     EXPECT_GT(last_drive_before, 0) << o.name << ": driving before the outage";
     EXPECT_EQ(drives_between, 0u) << o.name << ": once back, no drive before the arm";
     EXPECT_GE(stops_between, 2000u) << o.name << ": stops every cycle once back";
@@ -704,8 +720,11 @@ TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain)
   EXPECT_EQ(last_duties, 2u);
   EXPECT_EQ(r["can"]["link_downs"], 2) << r["can"].dump();
   EXPECT_EQ(r["can"]["reopens"], 2) << r["can"].dump();
-  figures += "link_downs " + r["can"]["link_downs"].dump() + ", reopens " +
-             r["can"]["reopens"].dump() + " (wall clock, the guest's)";
+  figures +=
+      "each outage's FAULT named the link and needed an arm (balancerd's events); "
+      "link_downs " +
+      r["can"]["link_downs"].dump() + ", reopens " + r["can"]["reopens"].dump() +
+      " (wall clock, the guest's)";
   std::cerr << figures << "\n";
   measured().push_back(
       {"CAN interface down, then up; removed and re-created, under a balancing balancerd",

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -212,15 +213,23 @@ RtConfig read_rt(Section s, const Problems& problems) {
   return r;
 }
 
-// Whether Cyclone XML configures DDS Security itself (Security, or its old name DDSSecurity),
-// outside its comments.
+// Whether Cyclone XML configures DDS Security itself, outside its comments: an element Security
+// (or its old name DDSSecurity), which Cyclone matches whatever its case, and in XML given
+// inline by any unique beginning of its name ("<Se").
 bool xml_names_dds_security(std::string text) {
   for (auto at = text.find("<!--"); at != std::string::npos; at = text.find("<!--", at)) {
     const auto end = text.find("-->", at);
     text.erase(at, end == std::string::npos ? std::string::npos : end + 3 - at);
   }
-  return text.find("<Security") != std::string::npos ||
-         text.find("<DDSSecurity") != std::string::npos;
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (auto at = text.find('<'); at != std::string::npos; at = text.find('<', at + 1)) {
+    std::size_t end = at + 1;
+    while (end < text.size() && std::isalnum(static_cast<unsigned char>(text[end]))) ++end;
+    const std::string name = text.substr(at + 1, end - at - 1);
+    if (name == "ddssecurity" || (name.size() >= 2 && std::string("security").rfind(name, 0) == 0))
+      return true;
+  }
+  return false;
 }
 
 std::string file_text(const std::string& path) {
@@ -228,16 +237,20 @@ std::string file_text(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// The same of what CYCLONEDDS_URI gives Cyclone: XML inline, or files (file:// or a plain path),
-// separated by commas.
+// The same of what CYCLONEDDS_URI gives Cyclone: a comma-separated list whose items are XML
+// inline (from a '<' on) or files (file://PATH or a plain PATH), in any mix.
 bool uri_names_dds_security(const std::string& uri) {
-  if (uri.find('<') != std::string::npos) return xml_names_dds_security(uri);
   std::stringstream items(uri);
   for (std::string item; std::getline(items, item, ',');) {
     item.erase(0, item.find_first_not_of(" \t\n"));
     item.erase(item.find_last_not_of(" \t\n") + 1);
+    if (item.empty()) continue;
+    if (item.front() == '<') {
+      if (xml_names_dds_security(item)) return true;
+      continue;
+    }
     if (item.rfind("file://", 0) == 0) item.erase(0, 7);
-    if (!item.empty() && xml_names_dds_security(file_text(item))) return true;
+    if (xml_names_dds_security(file_text(item))) return true;
   }
   return false;
 }
@@ -268,7 +281,7 @@ TelemetryConfig read_telemetry(Section s, double period_s, const RtConfig& rt,
                "telemetry.enclave, so leave it out of this file");
   }
   const char* uri = std::getenv("CYCLONEDDS_URI");
-  if (t.cyclone_config.empty() && uri != nullptr && uri_names_dds_security(uri)) {
+  if (t.enabled && t.cyclone_config.empty() && uri != nullptr && uri_names_dds_security(uri)) {
     s.fail_key("cyclone_config",
                "is \"\", so Cyclone reads CYCLONEDDS_URI, which has a <Security> section: DDS "
                "Security is telemetry.security and telemetry.enclave, so leave it out of there");

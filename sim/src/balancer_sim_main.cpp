@@ -142,7 +142,7 @@ struct Bench {
   balancer::As5047pServer& encoder;
   balancer::SimulatedRobot& world;
   balancer::BusLoadMeter& load;
-  std::deque<can_frame> held{};  // commands for a VESC that already has its command this period
+  std::deque<can_frame> deferred{};  // commands for a VESC that already has its command this period
 
   /// Gives the world every frame received, in order. With one_each (a locked lockstep period),
   /// a VESC takes one command per period: a second one (balancerd's exit stops right after its
@@ -152,20 +152,20 @@ struct Bench {
     for (std::size_t n; (n = bus.receive(rx)) > 0;) {
       for (std::size_t i = 0; i < n; ++i) {
         load.add(rx[i].frame);
-        held.push_back(rx[i].frame);
+        deferred.push_back(rx[i].frame);
       }
       if (n < rx.size()) break;
     }
     unsigned answered = 0;
     std::deque<can_frame> later;  // each VESC's own frames keep their order
-    for (const can_frame& f : held) {
+    for (const can_frame& f : deferred) {
       if (one_each && (world.addressed(f) & (already | answered)) != 0) {
         later.push_back(f);
       } else {
         answered |= world.on_frame(f);
       }
     }
-    held.swap(later);
+    deferred.swap(later);
     return answered;
   }
   void send(const can_frame& f) {
@@ -432,11 +432,13 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--initial-tilt", o.initial_tilt,
                  "tilt (rad) the robot is held at until the motors engage");
-  app.add_flag("--held", o.held,
-               "hold the robot at its initial tilt for the whole run, whatever the motors do (on "
-               "a stand): a test on the wall clock that must not fall when the machine stalls");
+  CLI::Option* held = app.add_flag(
+      "--held", o.held,
+      "hold the robot at its initial tilt for the whole run, whatever the motors do (on a stand): "
+      "a test on the wall clock that must not fall when the machine stalls");
   app.add_option("--push", o.pushes,
-                 "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)");
+                 "T:N, a 50 ms push of N Nm on the body T s after release (repeatable)")
+      ->excludes(held);  // a held robot is never released, so no push would come
   app.add_option("--fault", o.faults,
                  "KIND[:ARG]@T[+DURATION]: a device misbehaves from T s of world time, for "
                  "DURATION s (default: to the end); repeatable. Kinds:\n" +
