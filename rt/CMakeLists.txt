@@ -2,6 +2,8 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 # The rt and telemetry sections' structs alone, for the robot file's loader (config/), which the
 # loop's library itself links.
@@ -31,6 +33,12 @@ add_library(balancer::telemetry ALIAS balancer_telemetry)
 target_link_libraries(balancer_telemetry PUBLIC balancer::rt balancer::dds PRIVATE spdlog::spdlog
   balancer::warnings)
 
+# balancerd under systemd: sd_notify (READY, STATUS, the loop's watchdog) and the journal.
+add_library(balancer_service src/service_notifier.cpp)
+add_library(balancer::service ALIAS balancer_service)
+target_link_libraries(balancer_service PUBLIC balancer::rt spdlog::spdlog Threads::Threads
+  PRIVATE PkgConfig::SYSTEMD balancer::warnings)
+
 add_executable(balancerd src/balancerd_main.cpp)
-target_link_libraries(balancerd PRIVATE balancer::telemetry spdlog::spdlog CLI11::CLI11
+target_link_libraries(balancerd PRIVATE balancer::telemetry balancer::service spdlog::spdlog CLI11::CLI11
   nlohmann_json::nlohmann_json balancer::warnings)

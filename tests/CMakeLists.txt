@@ -29,9 +29,10 @@ add_executable(balancer_unit_tests
   test_exit_latch.cpp
   test_control_loop.cpp
   test_lockstep.cpp
-  test_fault_plan.cpp)
+  test_fault_plan.cpp
+  test_service_notifier.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::rt balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
+  balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
   balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"

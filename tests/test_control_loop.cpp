@@ -362,9 +362,12 @@ TEST(ControlLoop, EachDriverIsAskedForItsFaultCodeAndItsOwnFaultLatches) {
   r.run(200);
   EXPECT_EQ(r.loop->state(), LoopState::kBalancing) << "cold, but within the sensor's range";
   r.fet_C[1] = -30.5;
-  r.run(200);  // STATUS_4 comes at 10 Hz
+  r.feed(true);
+  r.cycle();
   EXPECT_EQ(r.loop->state(), LoopState::kFault);
-  EXPECT_EQ(r.loop->stats().fault_causes & kFaultRightOverTemp, kFaultRightOverTemp);
+  EXPECT_EQ(r.loop->stats().fault_causes,
+            kFaultRightDriver | kFaultLeftOverTemp | kFaultRightTempSensor)
+      << "named as the sensor, not as heat";
 }
 
 TEST(ControlLoop, ADriverThatNeverAnswersItsFaultCodeIsStale) {

@@ -1,5 +1,4 @@
 // balancerd: the 1 kHz balancing controller on the robot's CAN bus and SPI encoder.
-#include <spdlog/sinks/stdout_color_sinks.h>  // stderr_color_mt
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -27,6 +26,7 @@
 #include "balancer/rt/exit_latch.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/service_notifier.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"
 
@@ -188,9 +188,13 @@ int run(const Options& o, spdlog::logger& log) {
   }
   auto ring = std::make_unique<balancer::LogRing>();
   std::optional<balancer::LogThread> log_thread(std::in_place, *ring, log, sink);
+  auto heartbeat = std::make_unique<balancer::LoopHeartbeat>();
   auto loop = std::make_unique<balancer::ControlLoop>(
       c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
-      c.telemetry.enabled ? telemetry.get() : nullptr, timing.get());
+      c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
+  // Before the loop's thread becomes real-time: the notifier keeps the default policy and every
+  // CPU, so that a loop starved on its own CPU cannot take the watchdog's keep-alive with it.
+  std::optional<balancer::ServiceNotifier> notifier(std::in_place, *heartbeat, log);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -246,6 +250,7 @@ int run(const Options& o, spdlog::logger& log) {
   }
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
+  notifier.reset();    // STOPPING=1: the motors have their stops
   log_thread.reset();  // the last records, also to the event topic
   if (publisher) publisher->stop();
 
@@ -381,7 +386,8 @@ int main(int argc, char** argv) {
     std::cerr << "balancerd: --config is required (or --check-config)\n";
     return 2;
   }
-  auto log = spdlog::stderr_color_mt("balancerd");  // stdout carries the JSON summary
+  // The journal under systemd, else stderr: stdout carries the JSON summary.
+  auto log = balancer::make_daemon_logger("balancerd");
   try {
     return run(o, *log);
   } catch (const std::exception& e) {

@@ -29,7 +29,7 @@ bool stale(std::int64_t stamp_ns, std::int64_t now_ns, std::int64_t timeout_ns) 
 }  // namespace
 
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
-                         Telemetry* telemetry, const CyclicStats* timing)
+                         Telemetry* telemetry, const CyclicStats* timing, LoopHeartbeat* heartbeat)
     : c_(c),
       d_(d),
       controllers_(controllers.by_kind),
@@ -37,6 +37,7 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       log_(log),
       telemetry_(telemetry),
       timing_(timing),
+      heartbeat_(heartbeat),
       estimator_(c.estimation),
       sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
                     c.rt.fall_tilt_rad, c.rt.start_tilt_rad, c.rt.resume_tilt_rad,
@@ -142,6 +143,7 @@ std::uint32_t ControlLoop::driver_faults(std::int64_t mono_ns) noexcept {
   const MotorDriver* motors[2] = {&d_.left, &d_.right};
   const std::uint32_t fault_bits[2] = {kFaultLeftDriver, kFaultRightDriver};
   const std::uint32_t heat_bits[2] = {kFaultLeftOverTemp, kFaultRightOverTemp};
+  const std::uint32_t cold_bits[2] = {kFaultLeftTempSensor, kFaultRightTempSensor};
   std::uint32_t faults = 0;
   for (int i = 0; i < 2; ++i) {
     const MotorStatus& m = motors[i]->status();
@@ -150,10 +152,9 @@ std::uint32_t ControlLoop::driver_faults(std::int64_t mono_ns) noexcept {
       if (m.fault_code != 0) log(mono_ns, LoopEvent::kDriverFault, i, m.fault_code);
     }
     if (m.fault_code != 0) faults |= fault_bits[i];
-    // A reading that is not a number is not a temperature within the limits.
-    if (m.last_temp_ns != 0 &&
-        !(m.fet_temp_C <= c_.devices.fet_temp_max_C && m.fet_temp_C >= c_.devices.fet_temp_min_C))
-      faults |= heat_bits[i];
+    // A reading that is not a number is not a temperature below the limit.
+    if (m.last_temp_ns != 0 && !(m.fet_temp_C <= c_.devices.fet_temp_max_C)) faults |= heat_bits[i];
+    if (m.last_temp_ns != 0 && m.fet_temp_C < c_.devices.fet_temp_min_C) faults |= cold_bits[i];
   }
   return faults;
 }
@@ -181,6 +182,20 @@ void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
   apply_commands(mono_ns);
   control(mono_ns);
   if (telemetry_ != nullptr) publish(mono_ns, rx_now_ns_);
+  if (heartbeat_ != nullptr) {
+    heartbeat_->state.store(static_cast<std::uint8_t>(sm_.state()), std::memory_order_relaxed);
+    heartbeat_->devices_heard.store(every_device_heard(), std::memory_order_relaxed);
+    heartbeat_->cycles.store(stats_.cycles, std::memory_order_relaxed);
+  }
+}
+
+bool ControlLoop::every_device_heard() const noexcept {
+  const auto heard = [](const MotorStatus& m) {
+    return m.last_status_ns != 0 && m.last_temp_ns != 0 && m.last_input_V_ns != 0 &&
+           m.last_fault_ns != 0;
+  };
+  return d_.imu.rate_time_ns() != 0 && d_.imu.accel_time_ns() != 0 && have_angle_ &&
+         heard(d_.left.status()) && heard(d_.right.status());
 }
 
 void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {

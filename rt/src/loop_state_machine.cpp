@@ -17,15 +17,17 @@ std::span<const FaultCauseName> fault_cause_names() noexcept {
       {kFaultCanBusOff, "can_bus_off", "CAN bus-off"},
       {kFaultLeftDriver, "left_driver_fault", "left driver reports a fault"},
       {kFaultRightDriver, "right_driver_fault", "right driver reports a fault"},
-      {kFaultLeftOverTemp, "left_over_temperature",
-       "left driver over temperature (or its sensor implausibly cold)"},
-      {kFaultRightOverTemp, "right_over_temperature",
-       "right driver over temperature (or its sensor implausibly cold)"},
+      {kFaultLeftOverTemp, "left_over_temperature", "left driver over temperature"},
+      {kFaultRightOverTemp, "right_over_temperature", "right driver over temperature"},
       {kFaultLeftHealthStale, "left_health_stale",
        "left driver's fault code or temperatures not heard"},
       {kFaultRightHealthStale, "right_health_stale",
        "right driver's fault code or temperatures not heard"},
       {kFaultCanLinkDown, "can_link_down", "the CAN interface is down or gone"},
+      {kFaultLeftTempSensor, "left_temperature_sensor",
+       "left driver's FET temperature implausibly cold (a broken sensor)"},
+      {kFaultRightTempSensor, "right_temperature_sensor",
+       "right driver's FET temperature implausibly cold (a broken sensor)"},
   };
   return kNames;
 }

@@ -15,6 +15,7 @@
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/events.hpp"
+#include "balancer/rt/heartbeat.hpp"
 #include "balancer/rt/latency_histogram.hpp"
 #include "balancer/rt/loop_state_machine.hpp"
 #include "balancer/rt/telemetry.hpp"
@@ -58,8 +59,10 @@ class ControlLoop {
   /// Set-up; throws std::invalid_argument if a controller is missing. The controllers and the
   /// estimator are used as they are in the lab. With `telemetry` the loop publishes its state and
   /// diagnostics (timing from `timing`, if given) and takes commands; without, it never looks.
+  /// With `heartbeat` it shows each cycle there (balancerd's notifier tells systemd).
   ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
-              Telemetry* telemetry = nullptr, const CyclicStats* timing = nullptr);
+              Telemetry* telemetry = nullptr, const CyclicStats* timing = nullptr,
+              LoopHeartbeat* heartbeat = nullptr);
 
   /// Realtime, noexcept, allocation-free; sends exactly one command to each motor (a stop in
   /// every state but balancing). mono_ns: the loop's clock at the start of the cycle
@@ -95,6 +98,9 @@ class ControlLoop {
   /// Both drivers are asked for their fault code at fault_poll_hz, from the first cycle on.
   void poll_driver_faults() noexcept;
   void send_stop() noexcept;
+  /// The IMU (both PGNs), each driver (STATUS, STATUS_4, STATUS_5, a fault-code answer) and the
+  /// encoder (a valid angle), each at least once since start.
+  [[nodiscard]] bool every_device_heard() const noexcept;
   /// A NaN or infinity in the estimate or the command: a fault only an arm clears, and stops.
   void stop_non_finite(std::int64_t mono_ns) noexcept;
 
@@ -105,6 +111,7 @@ class ControlLoop {
   LogRing& log_;
   Telemetry* telemetry_;
   const CyclicStats* timing_;
+  LoopHeartbeat* heartbeat_;
   StateEstimator estimator_;
   EstimatedState estimate_;
   LoopStateMachine sm_;

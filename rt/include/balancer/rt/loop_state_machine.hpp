@@ -35,13 +35,15 @@ enum FaultCause : std::uint32_t {
   kFaultCanBusOff = 1u << 7,     ///< the CAN controller went bus-off: nothing reaches the motors
   kFaultLeftDriver = 1u << 8,    ///< the left driver reports a fault of its own (VESC fault code)
   kFaultRightDriver = 1u << 9,
-  /// The left driver's FETs above devices.motors.fet_temp_max_C (or below fet_temp_min_C: a
-  /// broken sensor, which would hide the heat)
-  kFaultLeftOverTemp = 1u << 10,
+  kFaultLeftOverTemp = 1u << 10,  ///< the left driver's FETs above devices.motors.fet_temp_max_C
   kFaultRightOverTemp = 1u << 11,
   kFaultLeftHealthStale = 1u << 12,  ///< no recent fault-code answer or temperatures from it
   kFaultRightHealthStale = 1u << 13,
   kFaultCanLinkDown = 1u << 14,  ///< the CAN interface went down or away (needs an arm)
+  /// The left driver's FET temperature below fet_temp_min_C: a broken sensor, which would hide
+  /// real heat
+  kFaultLeftTempSensor = 1u << 15,
+  kFaultRightTempSensor = 1u << 16,
 };
 /// Each cause's name: id for files (the exit summary), text for people (the log and events).
 struct FaultCauseName {
