@@ -55,7 +55,8 @@ target_compile_definitions(balancer_sim_tests PRIVATE
 add_dependencies(balancer_sim_tests balancer-lab balancerd)
 
 include(GoogleTest)
-gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit)
+# A hang ends in 10 minutes with its name, not at CI's limit (the sanitizer builds run these too).
+gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit TIMEOUT 600)
 gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
 
 # Tests that need a CAN bus (vcan0): label "vcan", run by scripts/test through scripts/with-vcan.

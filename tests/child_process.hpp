@@ -23,6 +23,10 @@ inline pid_t spawn(const std::vector<std::string>& argv, const std::string& stdo
   const pid_t pid = fork();
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    // A test run under systemd (a CI unit) must not lend the programs it starts its service
+    // manager or journal.
+    for (const char* v : {"NOTIFY_SOCKET", "WATCHDOG_USEC", "WATCHDOG_PID", "JOURNAL_STREAM"})
+      ::unsetenv(v);
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);

@@ -13,6 +13,7 @@
 #include "balancer/config/config.hpp"
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
+#include "environment_variable.hpp"
 
 namespace balancer {
 namespace {
@@ -182,27 +183,7 @@ TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
             std::string::npos);
 }
 
-// An environment variable set for a test and given back as it was (or unset) at its end.
-class EnvironmentVariable {
- public:
-  explicit EnvironmentVariable(std::string name) : name_(std::move(name)) {
-    if (const char* v = std::getenv(name_.c_str())) was_ = v;
-  }
-  ~EnvironmentVariable() {
-    if (was_) {
-      ::setenv(name_.c_str(), was_->c_str(), 1);
-    } else {
-      ::unsetenv(name_.c_str());
-    }
-  }
-  EnvironmentVariable(const EnvironmentVariable&) = delete;
-  EnvironmentVariable& operator=(const EnvironmentVariable&) = delete;
-  void set(const std::string& value) const { ::setenv(name_.c_str(), value.c_str(), 1); }
-
- private:
-  std::string name_;
-  std::optional<std::string> was_;
-};
+using test::EnvironmentVariable;
 
 // DDS Security is one choice with one identity: balancerd's enclave, and only with security: dds.
 TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {

@@ -56,6 +56,7 @@ struct Rig {
   LogRing log;
   Telemetry telemetry;
   CyclicStats timing;
+  LoopHeartbeat heartbeat;
   std::unique_ptr<ControlLoop> loop;
   std::int64_t now = 1000 * kMs;  // both the loop's clock and the bus's
 
@@ -71,8 +72,9 @@ struct Rig {
       lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
     }
     lc.active = ControllerKind::kWeighted;
-    loop = std::make_unique<ControlLoop>(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
-                                         with_telemetry ? &telemetry : nullptr, &timing);
+    loop =
+        std::make_unique<ControlLoop>(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
+                                      with_telemetry ? &telemetry : nullptr, &timing, &heartbeat);
     bus.set_now(now);
   }
   // What each VESC reports: its fault code (answered every cycle unless `answers` is off: the
@@ -672,6 +674,42 @@ TEST(ControlLoop, EveryCycleSendsExactlyOneCommandToEachMotorInEveryState) {
   for (const LoopState s : {LoopState::kWaiting, LoopState::kWarmup, LoopState::kBalancing,
                             LoopState::kFault, LoopState::kDisarmed, LoopState::kEstop}) {
     EXPECT_GT(cycles_in[static_cast<std::size_t>(s)], 0) << to_string(s) << " was not visited";
+  }
+}
+
+// What the loop shows systemd's notifier each cycle: its cycles, its state, and whether every
+// device has been heard from at least once. Each left out in turn keeps that false (the encoder's
+// chip here always answers; a silent one is the encoder-stale tests' concern).
+TEST(ControlLoop, TheHeartbeatSaysWhenEveryDeviceHasBeenHeardFrom) {
+  const double none = std::nan("");
+  struct Case {
+    const char* missing;
+    bool imu;
+    std::array<double, 2> volts;
+    bool answers;
+  };
+  for (const Case k :
+       {Case{"IMU", false, {12.0, 12.0}, true}, Case{"left STATUS_5", true, {none, 12.0}, true},
+        Case{"right STATUS_5", true, {12.0, none}, true},
+        Case{"fault-code answers", true, {12.0, 12.0}, false}}) {
+    Rig r(true);
+    r.answers = k.answers;
+    for (int i = 0; i < 300; ++i) {
+      r.feed(k.imu, k.volts);
+      r.cycle();
+    }
+    EXPECT_FALSE(r.heartbeat.devices_heard) << "without " << k.missing;
+    EXPECT_EQ(r.heartbeat.cycles, 300u);
+    EXPECT_EQ(r.heartbeat.state, static_cast<std::uint8_t>(LoopState::kWaiting));
+  }
+  for (const bool with_telemetry : {true, false}) {
+    Rig r(with_telemetry);
+    r.loop->disarm_after_abnormal_exit(r.now);
+    r.feed(true);
+    r.cycle();
+    EXPECT_TRUE(r.heartbeat.devices_heard) << "disarmed after an abnormal exit too";
+    EXPECT_EQ(r.heartbeat.state, static_cast<std::uint8_t>(LoopState::kDisarmed));
+    EXPECT_EQ(r.heartbeat.cycles, 1u);
   }
 }
 

@@ -17,8 +17,10 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "balancer/rt/service_notifier.hpp"
+#include "environment_variable.hpp"
 
 namespace balancer {
 namespace {
@@ -35,10 +37,20 @@ TEST(ServiceNotices, ReadyOnceEveryDeviceIsHeardWatchdogOnlyWhileTheLoopRuns) {
   EXPECT_EQ(n.look(20, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n")
       << "ready once";
   EXPECT_EQ(n.look(20, LoopState::kBalancing, true),
-            "STATUS=loop stalled: no cycle since the last look\n")
+            "STATUS=loop stalled: fewer than 1 cycle(s) since the last look\n")
       << "no keep-alive without a cycle";
   EXPECT_EQ(n.look(20, LoopState::kBalancing, true), "");
   EXPECT_EQ(n.look(21, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n");
+}
+
+// A loop that runs, but far too slowly (starved by a busier thread on its CPU), is no progress.
+TEST(ServiceNotices, ALoopThatRunsTooFewCyclesIsStalled) {
+  ServiceNotices n(50);  // half of a 100 ms look at 1 kHz
+  EXPECT_EQ(n.look(100, LoopState::kBalancing, true),
+            "WATCHDOG=1\nREADY=1\nSTATUS=loop balancing\n");
+  EXPECT_EQ(n.look(149, LoopState::kBalancing, true),
+            "STATUS=loop stalled: fewer than 50 cycle(s) since the last look\n");
+  EXPECT_EQ(n.look(199, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n");
 }
 
 // systemd's end of $NOTIFY_SOCKET: a datagram socket bound at a path.
@@ -50,7 +62,8 @@ class NotifySocket {
     sockaddr_un a{};
     a.sun_family = AF_UNIX;
     std::strncpy(a.sun_path, path_.c_str(), sizeof a.sun_path - 1);
-    ok_ = fd_ >= 0 && bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    ok_ = path_.size() < sizeof a.sun_path && fd_ >= 0 &&
+          bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
   }
   ~NotifySocket() {
     if (fd_ >= 0) close(fd_);
@@ -58,88 +71,115 @@ class NotifySocket {
   }
   [[nodiscard]] bool ok() const { return ok_; }
   [[nodiscard]] const std::string& path() const { return path_; }
-  /// The next datagram within `ms`, or "" if none came.
+  /// The next datagram within `ms`, or "" if none came. Each is kept in heard().
   std::string next(int ms) {
     pollfd p{fd_, POLLIN, 0};
     if (poll(&p, 1, ms) != 1) return "";
     char buf[4096];
     const ssize_t n = recv(fd_, buf, sizeof buf, 0);
-    return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
+    const std::string d = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "";
+    heard_.push_back(d);
+    return d;
   }
-  /// Datagrams until one contains `what` (true), or none came for 30 s (false).
-  bool until(const std::string& what, int* watchdogs = nullptr) {
-    for (std::string d; !(d = next(30000)).empty();) {
-      if (watchdogs != nullptr && d.find("WATCHDOG=1") != std::string::npos) ++*watchdogs;
-      if (d.find(what) != std::string::npos) return true;
+  /// Datagrams until one from the `from`th heard on contains `what`: its index, or -1 if none
+  /// did within 30 s in all (however many others came meanwhile).
+  long until(const std::string& what, std::size_t from = 0) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    for (std::size_t i = from;; ++i) {
+      while (i >= heard_.size()) {
+        if (std::chrono::steady_clock::now() > end) return -1;
+        (void)next(100);
+      }
+      if (heard_[i].find(what) != std::string::npos) return static_cast<long>(i);
     }
-    return false;
   }
+  [[nodiscard]] const std::vector<std::string>& heard() const { return heard_; }
 
  private:
   std::string path_;
   int fd_ = -1;
   bool ok_ = false;
+  std::vector<std::string> heard_;
 };
 
+// The loop's cycles are moved by hand, so that what the notifier sees does not depend on how fast
+// this machine runs: one jump of 1000 cycles is progress for the next look, whenever it comes,
+// and no jump is a stall.
 TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopStalls) {
   NotifySocket systemd;
   ASSERT_TRUE(systemd.ok());
-  ::setenv("NOTIFY_SOCKET", systemd.path().c_str(), 1);
-  ::setenv("WATCHDOG_USEC", "20000", 1);
-  ::setenv("WATCHDOG_PID", std::to_string(getpid()).c_str(), 1);
-  auto log = spdlog::null_logger_mt("notifier-test");
+  const test::EnvironmentVariable socket("NOTIFY_SOCKET"), usec("WATCHDOG_USEC"),
+      pid("WATCHDOG_PID");
+  socket.set(systemd.path());
+  usec.set("20000");
+  pid.set(std::to_string(getpid()));
+  const auto log = std::make_shared<spdlog::logger>(
+      "notifier-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
   heartbeat.state = static_cast<std::uint8_t>(LoopState::kBalancing);
   heartbeat.devices_heard = true;
-  std::atomic<bool> running{true};
-  std::thread loop([&] {  // a loop that runs: a cycle a millisecond
-    while (running) {
-      heartbeat.cycles.fetch_add(1);
-      std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    }
-  });
-  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log);
+  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log, 1000000, -1);
   EXPECT_TRUE(notifier->active());
   EXPECT_EQ(notifier->watchdog_usec(), 20000u);
-  int watchdogs = 0;
-  EXPECT_TRUE(systemd.until("READY=1", &watchdogs));
-  EXPECT_TRUE(systemd.until("STATUS=loop balancing", &watchdogs));
-  running = false;  // the loop stalls
-  loop.join();
-  EXPECT_TRUE(systemd.until("STATUS=loop stalled"));
-  // From the look that saw the stall on, no keep-alive: the cycle count does not move.
-  for (std::string d; !(d = systemd.next(200)).empty();)
-    EXPECT_EQ(d.find("WATCHDOG=1"), std::string::npos) << d;
+  EXPECT_EQ(notifier->look_every(), std::chrono::milliseconds(10)) << "half the watchdog period";
+  EXPECT_EQ(notifier->progress_cycles(), 5u) << "half of the 10 cycles of 1 ms in a look";
+
+  const long starting = systemd.until("STATUS=starting: the loop has not run yet");
+  EXPECT_GE(starting, 0);
+  heartbeat.cycles += 1000;
+  const long ready = systemd.until("READY=1");
+  ASSERT_GE(ready, 0);
+  EXPECT_EQ(systemd.heard()[static_cast<std::size_t>(ready)],
+            "WATCHDOG=1\nREADY=1\nSTATUS=loop balancing\n");
+  for (long i = 0; i < ready; ++i) {
+    EXPECT_EQ(systemd.heard()[static_cast<std::size_t>(i)].find("WATCHDOG=1"), std::string::npos)
+        << "no keep-alive before the loop ran";
+  }
+  const long stalled = systemd.until("STATUS=loop stalled", static_cast<std::size_t>(ready) + 1);
+  ASSERT_EQ(stalled, ready + 1) << "the next look saw no cycle";
+  // Nothing more comes while the cycles stand still: 200 ms of quiet ends the wait (a slow
+  // machine only makes it longer), and none of it is a keep-alive.
+  while (!systemd.next(200).empty()) {
+  }
+  for (std::size_t i = static_cast<std::size_t>(stalled); i < systemd.heard().size(); ++i)
+    EXPECT_EQ(systemd.heard()[i].find("WATCHDOG=1"), std::string::npos) << systemd.heard()[i];
+  const std::size_t quiet = systemd.heard().size();
+  heartbeat.cycles += 1000;
+  const long again = systemd.until("WATCHDOG=1", quiet);
+  ASSERT_GE(again, 0);
+  EXPECT_EQ(systemd.heard()[static_cast<std::size_t>(again)], "WATCHDOG=1\nSTATUS=loop balancing\n")
+      << "running again; READY=1 was said once";
+  const std::size_t before_stop = systemd.heard().size();
   notifier.reset();
-  EXPECT_TRUE(systemd.until("STOPPING=1"));
-  EXPECT_GE(watchdogs, 1);
-  ::unsetenv("NOTIFY_SOCKET");
-  ::unsetenv("WATCHDOG_USEC");
-  ::unsetenv("WATCHDOG_PID");
-  spdlog::drop("notifier-test");
+  EXPECT_GE(systemd.until("STOPPING=1", before_stop), static_cast<long>(before_stop));
 }
 
 TEST(ServiceNotifier, OutsideSystemdNothingRuns) {
-  ::unsetenv("NOTIFY_SOCKET");
-  auto log = spdlog::null_logger_mt("notifier-off-test");
+  const test::EnvironmentVariable socket("NOTIFY_SOCKET");
+  socket.unset();
+  const auto log = std::make_shared<spdlog::logger>(
+      "notifier-off-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
-  const ServiceNotifier notifier(heartbeat, *log);
+  const ServiceNotifier notifier(heartbeat, *log, 1000000, -1);
   EXPECT_FALSE(notifier.active());
-  spdlog::drop("notifier-off-test");
 }
 
 TEST(DaemonLogger, TheJournalOnlyWhenJournalStreamNamesStderr) {
   struct stat st {};
   ASSERT_EQ(fstat(2, &st), 0);
-  const std::string mine = std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
-  ::setenv("JOURNAL_STREAM", mine.c_str(), 1);
+  const test::EnvironmentVariable stream("JOURNAL_STREAM");
+  const std::string dev = std::to_string(st.st_dev);
+  stream.set(dev + ":" + std::to_string(st.st_ino));
   EXPECT_TRUE(stderr_is_the_journal());
-  ::setenv("JOURNAL_STREAM",
-           (std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino + 1)).c_str(), 1);
+  stream.set(dev + ":" + std::to_string(st.st_ino + 1));
   EXPECT_FALSE(stderr_is_the_journal()) << "a child whose stderr was redirected elsewhere";
-  ::setenv("JOURNAL_STREAM", "not a stream", 1);
-  EXPECT_FALSE(stderr_is_the_journal());
-  ::unsetenv("JOURNAL_STREAM");
+  for (const std::string& bad :
+       {std::string("not a stream"), std::string("-1:5"), std::string(" 1:2"),
+        dev + ":" + std::to_string(st.st_ino) + "x"}) {
+    stream.set(bad);
+    EXPECT_FALSE(stderr_is_the_journal()) << bad;
+  }
+  stream.unset();
   EXPECT_FALSE(stderr_is_the_journal());
 }
 

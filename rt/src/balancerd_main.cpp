@@ -192,9 +192,10 @@ int run(const Options& o, spdlog::logger& log) {
   auto loop = std::make_unique<balancer::ControlLoop>(
       c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
       c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
-  // Before the loop's thread becomes real-time: the notifier keeps the default policy and every
-  // CPU, so that a loop starved on its own CPU cannot take the watchdog's keep-alive with it.
-  std::optional<balancer::ServiceNotifier> notifier(std::in_place, *heartbeat, log);
+  // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
+  // keep-alive stops (its cycles do not move), and the stall is still reported.
+  std::optional<balancer::ServiceNotifier> notifier(std::in_place, *heartbeat, log,
+                                                    simulated ? 0 : period_ns, c.rt.cpu);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -1,18 +1,20 @@
 #include "balancer/rt/service_notifier.hpp"
 
+#include <pthread.h>
+#include <sched.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/sinks/systemd_sink.h>
 #include <sys/stat.h>
 #include <systemd/sd-daemon.h>
 
-#include <chrono>
-#include <cstdio>
+#include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 
 namespace balancer {
 
 std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool devices_heard) {
-  const bool progress = cycles > last_cycles_;
+  const bool progress = cycles >= last_cycles_ + progress_cycles_;
   last_cycles_ = cycles;
   ran_ = ran_ || progress;
   std::string out;
@@ -25,7 +27,8 @@ std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool dev
   if (!ran_) {
     status = "starting: the loop has not run yet";
   } else if (!progress) {
-    status = "loop stalled: no cycle since the last look";
+    status = "loop stalled: fewer than " + std::to_string(progress_cycles_) +
+             " cycle(s) since the last look";
   } else if (!ready_) {
     status = "starting: not every device heard from yet (IMU, both motor drivers, encoder)";
   } else {
@@ -38,17 +41,29 @@ std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool dev
   return out;
 }
 
-ServiceNotifier::ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log)
-    : heartbeat_(heartbeat), log_(log) {
+ServiceNotifier::ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
+                                 std::int64_t control_period_ns, int loop_cpu)
+    : heartbeat_(heartbeat), log_(log), loop_cpu_(loop_cpu) {
   const char* socket = std::getenv("NOTIFY_SOCKET");
   if (socket == nullptr || *socket == '\0') return;
   std::uint64_t usec = 0;
   const int r = sd_watchdog_enabled(0, &usec);
   if (r < 0) log_.warn("systemd: WATCHDOG_USEC or WATCHDOG_PID unreadable (error {})", -r);
   watchdog_usec_ = r > 0 ? usec : 0;
+  const std::uint64_t half = watchdog_usec_ > 0 ? watchdog_usec_ / 2 : 100000;
+  every_ = std::chrono::microseconds(std::clamp<std::uint64_t>(half, 1000, 100000));
+  if (control_period_ns > 0) {
+    progress_cycles_ = std::max<std::uint64_t>(
+        1, static_cast<std::uint64_t>(every_.count() * 1000 / control_period_ns / 2));
+  }
   if (watchdog_usec_ > 0) {
-    log_.info("systemd: WATCHDOG=1 every {} ms while the loop runs (WatchdogSec {} ms)",
-              watchdog_usec_ / 2000, watchdog_usec_ / 1000);
+    log_.info(
+        "systemd: WATCHDOG=1 every {} ms while the loop runs at least {} cycles in it "
+        "(WatchdogSec {} ms)",
+        every_.count() / 1000.0, progress_cycles_, watchdog_usec_ / 1000.0);
+    if (watchdog_usec_ < 20000)
+      log_.warn("systemd: WatchdogSec is {} ms, a few control periods only",
+                watchdog_usec_ / 1000.0);
   } else {
     log_.info("systemd: notifications on, no watchdog (WatchdogSec= unset)");
   }
@@ -63,27 +78,44 @@ ServiceNotifier::~ServiceNotifier() {
   }
   wake_.notify_all();
   thread_.join();
-  (void)sd_notify(0, "STOPPING=1\nSTATUS=stopping: zero duty");
+  (void)sd_notify(0, "STOPPING=1\nSTATUS=stopping");
+  if (failures_ > 1) log_.warn("systemd: {} sd_notify calls failed in all", failures_);
 }
 
 void ServiceNotifier::run() {
-  const auto every = std::chrono::microseconds(watchdog_usec_ > 0 ? watchdog_usec_ / 2 : 500000);
-  ServiceNotices notices;
+  // Whatever the process was started with (a unit's CPUSchedulingPolicy=, CPUAffinity=): an
+  // ordinary thread, on any CPU but the loop's where there is one.
+  pthread_setname_np(pthread_self(), "balancerd-sd");
+  const sched_param ordinary{};
+  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &ordinary);
+  cpu_set_t cpus;
+  if (loop_cpu_ >= 0 && sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) > 1 &&
+      CPU_ISSET(loop_cpu_, &cpus)) {
+    CPU_CLR(loop_cpu_, &cpus);
+    (void)sched_setaffinity(0, sizeof cpus, &cpus);
+  }
+  ServiceNotices notices(progress_cycles_);
   std::unique_lock<std::mutex> lock(mutex_);
-  while (!wake_.wait_for(lock, every, [this] { return stop_; })) {
+  while (!wake_.wait_for(lock, every_, [this] { return stop_; })) {
     const std::string n =
         notices.look(heartbeat_.cycles.load(std::memory_order_relaxed),
                      static_cast<LoopState>(heartbeat_.state.load(std::memory_order_relaxed)),
                      heartbeat_.devices_heard.load(std::memory_order_relaxed));
-    if (!n.empty() && sd_notify(0, n.c_str()) < 0) log_.warn("systemd: sd_notify failed");
+    if (n.empty() || sd_notify(0, n.c_str()) >= 0) continue;
+    if (failures_++ == 0) log_.warn("systemd: sd_notify failed (later failures are counted)");
   }
 }
 
 bool stderr_is_the_journal() noexcept {
   const char* stream = std::getenv("JOURNAL_STREAM");
-  if (stream == nullptr) return false;
-  unsigned long long dev = 0, ino = 0;
-  if (std::sscanf(stream, "%llu:%llu", &dev, &ino) != 2) return false;
+  if (stream == nullptr || *stream < '0' || *stream > '9') return false;
+  char* colon = nullptr;
+  errno = 0;
+  const unsigned long long dev = std::strtoull(stream, &colon, 10);
+  if (errno != 0 || *colon != ':' || colon[1] < '0' || colon[1] > '9') return false;
+  char* end = nullptr;
+  const unsigned long long ino = std::strtoull(colon + 1, &end, 10);
+  if (errno != 0 || *end != '\0') return false;
   struct stat st {};
   if (fstat(2, &st) != 0) return false;
   return static_cast<unsigned long long>(st.st_dev) == dev &&

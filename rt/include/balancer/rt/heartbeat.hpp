@@ -8,6 +8,9 @@
 
 namespace balancer {
 
+// Plain stores on the RT path: no lock inside the atomics on any target.
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free);
+
 struct LoopHeartbeat {
   std::atomic<std::uint64_t> cycles{0};
   std::atomic<std::uint8_t> state{0};      ///< LoopState

@@ -1,13 +1,16 @@
 #pragma once
 // balancerd under systemd (Type=notify, WatchdogSec=): READY=1 once every device has been heard
 // from and the loop runs, STATUS= with the loop's state, and WATCHDOG=1 only while the RT loop
-// makes progress, so that a stalled loop stops the keep-alive and systemd restarts the service
-// (which comes up disarmed: rt.latch_file). Told over $NOTIFY_SOCKET with libsystemd's sd_notify,
-// from a thread of its own that is not real-time and not on the loop's CPU. Outside systemd
-// ($NOTIFY_SOCKET unset) nothing runs.
+// makes progress (at least half the cycles it should have run since the last look), so that a
+// stalled or starved loop stops the keep-alive and systemd restarts the service (which comes up
+// disarmed: rt.latch_file). Told over $NOTIFY_SOCKET with libsystemd's sd_notify, from a thread of
+// its own (SCHED_OTHER, off the loop's CPU where there is another), so that the RT thread never
+// makes the call and a stall can still be reported. Outside systemd ($NOTIFY_SOCKET unset) nothing
+// runs.
 
 #include <spdlog/logger.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
@@ -23,12 +26,15 @@ namespace balancer {
 /// What to tell the service manager after each look at the loop (pure; the notifier's rules).
 class ServiceNotices {
  public:
+  /// progress_cycles: the cycles since the last look that count as a loop that runs.
+  explicit ServiceNotices(std::uint64_t progress_cycles = 1) : progress_cycles_(progress_cycles) {}
   /// The notification for this look ("" for none), sd_notify's newline-separated assignments:
-  /// WATCHDOG=1 if the loop ran a cycle since the last look; READY=1 once, the first time it runs
-  /// with every device heard from; STATUS= when what it shows has changed.
+  /// WATCHDOG=1 if the loop made progress since the last look; READY=1 once, the first time it
+  /// does with every device heard from; STATUS= when what it shows has changed.
   std::string look(std::uint64_t cycles, LoopState state, bool devices_heard);
 
  private:
+  std::uint64_t progress_cycles_;
   std::uint64_t last_cycles_ = 0;
   bool ran_ = false;
   bool ready_ = false;
@@ -38,8 +44,11 @@ class ServiceNotices {
 class ServiceNotifier {
  public:
   /// Set-up: starts the notifier thread if systemd asked for notifications ($NOTIFY_SOCKET). It
-  /// looks at the heartbeat every half watchdog period ($WATCHDOG_USEC), else every 500 ms.
-  ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log);
+  /// looks at the heartbeat every half watchdog period ($WATCHDOG_USEC), at most every 100 ms.
+  /// control_period_ns: the loop's period on the wall clock (0: simulated time, where any cycle
+  /// is progress); loop_cpu: the CPU the loop runs on (-1: none).
+  ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
+                  std::int64_t control_period_ns, int loop_cpu);
   ~ServiceNotifier();  ///< STOPPING=1, and the thread ends
   ServiceNotifier(const ServiceNotifier&) = delete;
   ServiceNotifier& operator=(const ServiceNotifier&) = delete;
@@ -47,13 +56,20 @@ class ServiceNotifier {
   [[nodiscard]] bool active() const noexcept { return thread_.joinable(); }
   /// The watchdog period systemd asked for, in microseconds (0: none).
   [[nodiscard]] std::uint64_t watchdog_usec() const noexcept { return watchdog_usec_; }
+  [[nodiscard]] std::chrono::microseconds look_every() const noexcept { return every_; }
+  /// The cycles between two looks that count as progress.
+  [[nodiscard]] std::uint64_t progress_cycles() const noexcept { return progress_cycles_; }
 
  private:
   void run();
 
   const LoopHeartbeat& heartbeat_;
   spdlog::logger& log_;
+  int loop_cpu_;
   std::uint64_t watchdog_usec_ = 0;
+  std::chrono::microseconds every_{100000};
+  std::uint64_t progress_cycles_ = 1;
+  std::uint64_t failures_ = 0;  ///< sd_notify calls that failed (the first is logged)
   std::mutex mutex_;
   std::condition_variable wake_;
   bool stop_ = false;
