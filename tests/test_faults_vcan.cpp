@@ -561,6 +561,14 @@ long number(const std::map<std::string, std::string>& row, const std::string& fi
   const auto it = row.find(field);
   return it == row.end() ? -1 : std::stol(it->second);
 }
+// The index just after the last event of this kind and value (0 if there is none).
+std::size_t after_last(const Rows& events, long kind, long value) {
+  std::size_t i = events.size();
+  while (i > 0 &&
+         !(number(events[i - 1], "kind") == kind && number(events[i - 1], "value") == value))
+    --i;
+  return i;
+}
 
 // The CAN interface goes down under a balancing balancerd and comes back, then is removed and
 // created again: the row above, at the daemon's level, measured from the bus. On the wall clock
@@ -569,10 +577,9 @@ long number(const std::map<std::string, std::string>& row, const std::string& fi
 // STATUS and encoder limits at their widest (its drivers' health at 3 s); a stall may still fault
 // it, so an arm is sent again until it drives, and once more just before the outage, so that it
 // is armed when the link goes. The bus must show, each time: driving before the outage; once the
-// interface
-// is back, stops every cycle and nothing else until the operator's arm; then driving again.
-// Nothing passes while the interface is away, so every frame stamped after the moment `ip link`
-// is told to bring it up came after it was up. The interface stays away until balancerd's
+// interface is back, stops every cycle and nothing else until the operator's arm; then driving
+// again. Nothing passes while the interface is away, so every frame stamped after the moment `ip
+// link` is told to bring it up came after it was up. The interface stays away until balancerd's
 // Diagnostics count the outage (a gate only, so that a stall cannot hide the whole outage from
 // it). A removed interface takes the test's recorder with it: a new one is bound to the re-created
 // interface before it is up. Beside the bus, balancerd's own events say why it stopped: a FAULT
@@ -629,10 +636,7 @@ TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain)
     ASSERT_EQ(counted, downs) << o.name << ": balancerd's Diagnostics never counted the outage";
     Rows before;  // its last 64
     while (before.empty() && !deadline.passed()) before = samples("events", 0, dir, deadline);
-    std::size_t i = before.size();
-    while (i > 0 &&
-           !(number(before[i - 1], "kind") == kEventCanLink && number(before[i - 1], "value") == 0))
-      --i;
+    const std::size_t i = after_last(before, kEventCanLink, 0);  // the link went
     ASSERT_GT(i, 0u) << o.name << ": no CAN_LINK event of the outage among the last 64";
     auto fault = std::find_if(before.begin() + static_cast<std::ptrdiff_t>(i), before.end(),
                               [](const auto& e) { return number(e, "kind") == kEventFault; });
@@ -657,10 +661,7 @@ TEST(Faults, TheCanInterfaceGoesDownOrAwayUnderBalancerdAndOnlyAnArmDrivesAgain)
     ASSERT_GE(o.arms, 1) << o.name << ": an arm after it was back never made it drive";
     Rows after;
     while (after.empty() && !deadline.passed()) after = samples("events", 0, dir, deadline);
-    std::size_t back = after.size();
-    while (back > 0 && !(number(after[back - 1], "kind") == kEventCanLink &&
-                         number(after[back - 1], "value") == 1))
-      --back;
+    const std::size_t back = after_last(after, kEventCanLink, 1);  // it was back
     ASSERT_GT(back, 0u) << o.name << ": no CAN_LINK event of the return among the last 64";
     bool armed = false;
     for (std::size_t k = back; k < after.size() && !armed; ++k) {
