@@ -6,6 +6,7 @@ add_library(balancer_drivers
   src/can_bus.cpp
   src/in_memory_can_bus.cpp
   src/socketcan_bus.cpp
+  src/can_link_info.cpp
   src/vesc_motor.cpp
   src/j1939_imu_driver.cpp)
 add_library(balancer::drivers ALIAS balancer_drivers)

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "balancer/control/controllers.hpp"
+#include "balancer/drivers/can_link_info.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
@@ -131,6 +132,14 @@ int run(const Options& o, spdlog::logger& log) {
     bus_config.filters.insert(bus_config.filters.end(), f.begin(), f.end());
   }
   if (simulated) bus_config.filters.push_back(balancer::sim_sync::kFilter);
+  // A bus at another bitrate than the devices' is not broken but silent: every device would
+  // look gone. A missing interface is refused here, as the socket below would refuse it too.
+  const balancer::CanLinkInfo link = balancer::read_can_link_info(dc.can_interface);
+  if (const auto problem =
+          balancer::can_bitrate_problem(dc.can_interface, link, dc.can_bitrate_bps)) {
+    throw std::runtime_error(*problem);
+  }
+  log.info("{}", balancer::can_link_summary(dc.can_interface, link));
   balancer::SocketCanBus bus(bus_config);
   // From here on a crash (std::terminate, SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT) first puts
   // both motors' stop frames on the bus.
