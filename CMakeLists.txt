@@ -44,6 +44,14 @@ if(BALANCER_FUZZ)
   add_link_options(-fsanitize=fuzzer-no-link,address,undefined,float-cast-overflow)
 endif()
 
+# Debian's hardening for what is shipped (lintian checks it): fortified libc calls, and every
+# symbol bound at load (-z now), so that no lazy binding happens in the 1 kHz loop's first cycles.
+# Not with the sanitizers, which bring their own interceptors.
+if(NOT BALANCER_SANITIZE AND NOT BALANCER_TSAN AND NOT BALANCER_FUZZ)
+  add_compile_definitions($<$<NOT:$<CONFIG:Debug>>:_FORTIFY_SOURCE=2>)
+  add_link_options(-Wl,-z,relro,-z,now)
+endif()
+
 # Warnings are a per-target property, never a global flag.
 add_library(balancer_warnings INTERFACE)
 target_compile_options(balancer_warnings INTERFACE -Wall -Wextra -Wpedantic
@@ -63,6 +71,7 @@ add_subdirectory(lab)
 add_subdirectory(dds_idl)
 add_subdirectory(rt)
 add_subdirectory(tools)
+add_subdirectory(packaging)  # what the .deb packages hold (scripts/package)
 
 if(BALANCER_BUILD_TESTS)
   enable_testing()

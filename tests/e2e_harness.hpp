@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -200,7 +201,9 @@ class RobotRun {
         sock_(dir_ + "/encoder.sock"),
         can_(std::move(interface)),
         clock_(clock) {
-    std::system(("rm -rf " + dir_ + " " + keep_ + " && mkdir -p " + dir_).c_str());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::remove_all(keep_);
+    std::filesystem::create_directories(dir_);
   }
   ~RobotRun() {
     for (const pid_t p : {rt_, sim_}) {
@@ -209,7 +212,11 @@ class RobotRun {
         waitpid(p, nullptr, 0);
       }
     }
-    std::system(("rm -f " + sock_ + "; cp -r " + dir_ + " " + keep_ + "; rm -rf " + dir_).c_str());
+    // What the run left, kept in the build folder for a look after a failure (never throws).
+    std::error_code ignored;
+    std::filesystem::remove(sock_, ignored);
+    std::filesystem::copy(dir_, keep_, std::filesystem::copy_options::recursive, ignored);
+    std::filesystem::remove_all(dir_, ignored);
   }
   [[nodiscard]] const std::string& dir() const { return dir_; }
 

@@ -546,7 +546,8 @@ struct Vcan1Restored {
   Vcan1Restored(const Vcan1Restored&) = delete;
   Vcan1Restored& operator=(const Vcan1Restored&) = delete;
   ~Vcan1Restored() {
-    (void)std::system("ip link add dev vcan1 type vcan 2>/dev/null; ip link set vcan1 up");
+    if (std::system("ip link add dev vcan1 type vcan 2>/dev/null; ip link set vcan1 up") != 0)
+      std::fprintf(stderr, "could not restore vcan1: the next tests on it will fail\n");
   }
 };
 

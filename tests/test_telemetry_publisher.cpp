@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <regex>
@@ -188,7 +189,7 @@ TEST_F(Publisher, UnsecuredCommandsAreWarnedAbout) {
     EXPECT_EQ(warned, c.warned) << "commands " << c.commands << ", secured " << c.secured << ": "
                                 << lines.str();
   }
-  std::system(("rm -rf " + keys).c_str());
+  std::filesystem::remove_all(keys);
 }
 
 // Events are transient-local: a subscriber that comes later (balancer-echo events, an operator
