@@ -52,7 +52,8 @@ target_compile_definitions(balancer_sim_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>"
-  BALANCERD_EXE="$<TARGET_FILE:balancerd>")
+  BALANCERD_EXE="$<TARGET_FILE:balancerd>"
+  BALANCER_ETC_DIR="${PROJECT_BINARY_DIR}/packaging/etc/balancer")
 add_dependencies(balancer_sim_tests balancer-lab balancerd)
 
 include(GoogleTest)

@@ -4,9 +4,12 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace {
 
@@ -84,7 +87,7 @@ TEST(BalancerdCli, EachMistakeIsOneLineNamingItsKeyAndNoDeviceIsOpened) {
 // so before it is started.
 TEST(BalancerdCli, AnEnclaveThatLacksAFileFailsTheCheck) {
   const std::string keys = ::testing::TempDir() + "check-keys";
-  std::system(("rm -rf " + keys).c_str());
+  std::filesystem::remove_all(keys);
   ASSERT_EQ(std::system((BALANCER_SOURCE_DIR "/scripts/make-keystore " + keys +
                          " balancerd:daemon >/dev/null")
                             .c_str()),
@@ -108,3 +111,41 @@ TEST(BalancerdCli, AFileThatIsNotThereIsNamed) {
 }
 
 }  // namespace
+
+// /etc/balancer/robot.yaml as the package installs it (packaging/CMakeLists.txt makes it): the
+// paper robot, line for line, but for a header and three lines: DDS from the cyclonedds.xml
+// installed beside it, commands on, and a service that comes up disarmed. And it checks ok.
+TEST(BalancerdCli, TheInstalledRobotFileIsThePaperRobotComingUpDisarmed) {
+  const std::string installed = BALANCER_ETC_DIR "/robot.yaml";
+  const Output o = run("--check-config " + installed);
+  EXPECT_EQ(o.status, 0) << o.err;
+  EXPECT_TRUE(std::filesystem::exists(BALANCER_ETC_DIR "/cyclonedds.xml"));
+
+  const auto lines = [](const std::string& text) {
+    std::vector<std::string> v;
+    std::istringstream in(text);
+    for (std::string l; std::getline(in, l);) v.push_back(l);
+    return v;
+  };
+  std::stringstream text;
+  text << std::ifstream(installed).rdbuf();
+  const std::vector<std::string> paper = lines(robot_text());
+  const std::vector<std::string> etc = lines(text.str());
+  ASSERT_GE(etc.size(), paper.size() + 3) << "a header of at least 3 lines";
+  const std::size_t header = etc.size() - paper.size();
+  EXPECT_EQ(etc[0].rfind("# /etc/balancer/robot.yaml", 0), 0U) << etc[0];
+  for (std::size_t i = 0; i < header; ++i) EXPECT_EQ(etc[i].front(), '#') << etc[i];
+  std::vector<std::pair<std::string, std::string>> changed;
+  for (std::size_t i = 0; i < paper.size(); ++i) {
+    if (paper[i] != etc[header + i]) changed.emplace_back(paper[i], etc[header + i]);
+  }
+  ASSERT_EQ(changed.size(), 3U);
+  EXPECT_EQ(changed[0].first.rfind("  cyclone_config: ../dds_idl/cyclonedds-loopback.xml ", 0), 0U)
+      << changed[0].first;
+  EXPECT_EQ(changed[0].second.rfind("  cyclone_config: cyclonedds.xml ", 0), 0U)
+      << changed[0].second;
+  EXPECT_EQ(changed[1].first.rfind("    enabled: false ", 0), 0U) << changed[1].first;
+  EXPECT_EQ(changed[1].second.rfind("    enabled: true ", 0), 0U) << changed[1].second;
+  EXPECT_EQ(changed[2].first.rfind("    start_armed: true ", 0), 0U) << changed[2].first;
+  EXPECT_EQ(changed[2].second.rfind("    start_armed: false ", 0), 0U) << changed[2].second;
+}

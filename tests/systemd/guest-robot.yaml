@@ -1,0 +1,18 @@
+# The guest's overlay on the installed /etc/balancer/robot.yaml (tests/systemd/guest-checks):
+# the robot starts armed, so that a run that drives can be told from one that came back disarmed,
+# and the staleness limits are at their widest, as the emulator stalls for up to seconds.
+devices:
+  motors:
+    status_timeout_s: 0.5
+    status4_rate_hz: 1
+    status5_rate_hz: 1
+    fault_poll_hz: 1
+  imu:
+    timeout_s: 0.1
+  encoder:
+    max_consecutive_failures: 100
+rt:
+  fault_resume_s: 0.5
+telemetry:
+  commands:
+    start_armed: true
