@@ -4,7 +4,7 @@
 # simulator and the lab add (power stage, sensor models, the run, the VESC firmware) is in
 # simulation.yaml beside it. Every key is required and every number has a range.
 
-robot:
+robot:                           # the paper's nomenclature, the controllers' and estimators' model
   body_mass_kg: 2.150            # mp
   com_height_m: 0.06             # lg, pivot (axle) to centre of gravity
   body_inertia_kgm2: 0.211527    # Jp, taken about the centre of gravity: eq. 1 adds mp*lg^2 to it.
@@ -34,22 +34,22 @@ robot:
   shaft_damping_Nm_s_per_rad: 0.0175 # cs per drive, wheel side: damping ratio ~0.05 (assumed,
                                      # a lightly damped plastic gear train)
   imu_height_m: 0.10             # assumed mounting height of the IMU above the axle
-  gravity_mps2: 9.81
+  gravity_mps2: 9.81             # g
 
-estimation:
+estimation:                      # the tilt and wheel estimates the controllers get (sec. IV.D)
   tilt_filter: kalman            # kalman | complementary
-  kalman:
-    gyro_noise_rad_s: 0.0066
-    bias_random_walk_rad_s2: 0.0001
+  kalman:                        # tilt and gyro bias from the gyro (predict) and the accelerometer
+    gyro_noise_rad_s: 0.0066     # the gyro's white noise: one sample's standard deviation
+    bias_random_walk_rad_s2: 0.0001  # the gyro bias's drift, standard deviation per sqrt(s)
     accel_tilt_noise_rad: 0.05   # covers the accelerometer's motion-induced error too
-    initial_bias_std_rad_s: 0.05
+    initial_bias_std_rad_s: 0.05 # the bias is unknown at start to about this
     accel_gate_mps2: 0.5         # skip the correction while | |f| - g | > 0.5 m/s^2 (body accelerating)
-  complementary_time_constant_s: 0.5
+  complementary_time_constant_s: 0.5  # tilt_filter: complementary: gyro above 1/(2*pi*0.5 s) = 0.3 Hz
   encoder_bandwidth_rad_s: 150.0 # tracking observer, 24 Hz
   motion_compensation_filter_s: 0.01  # remove the IMU's own acceleration (0 = off)
   backlash_reversal_hysteresis_rad: 0.0246  # 2 encoder steps back from the furthest angle = reversal
 
-control:
+control:                         # the laws and their gains (the LQR is designed from robot:)
   period_s: 0.001                # 1 kHz
   voltage_limit_V: 12.0          # umax of eq. 10 and the limit of every law
   lqr:                           # Bryson's rule: 1/max^2 for tilt, rate, wheel, wheel rate, volts
@@ -62,13 +62,13 @@ control:
     kp_V_per_rad: 380.0          # about the LQR tilt gain (383), so the comparison is of
     ki_V_per_rad_s: 100.0        # structure, not of aggressiveness; the integral removes the
     kd_V_s_per_rad: 150.0        # tilt offset; kd about the LQR tilt-rate gain (154)
-    derivative_filter_s: 0.005
+    derivative_filter_s: 0.005   # first-order filter on the derivative term (5 ms)
     wheel_rate_gain_V_s_per_rad: 7.0  # + 7 V per rad/s of wheel speed (the LQR has 7.3)
-  backlash:
+  backlash:                      # the P-controller while the gear crosses its gap
     u_max_V: 12.0                # eq. 10; theta_b_max = 2*alpha = robot.backlash_gap_motor_rad
-  weighting:
+  weighting:                     # the tilt-dependent mix of the two laws
     hb_rad: 0.17                 # eq. 11
-    mb_rad: 0.6
+    mb_rad: 0.6                  # eq. 11: the weight is 1 for |tilt| <= hb, 0 from mb, linear between
 
 # balancerd and balancer-sim: the devices on the robot's bus and SPI.
 # Bus budget at 1 Mbit/s, worst-case stuffing (docs/bus-budget.md): 2 duty commands at 1 kHz
@@ -77,10 +77,11 @@ control:
 # polls (request and answer, 10 Hz per VESC) 1.0 %: 60.5 % in all.
 devices:
   can_interface: can0            # vcan0 in tests (balancerd --can)
-  can_bitrate_bps: 1000000
+  can_bitrate_bps: 1000000       # must be can_interface's: balancerd reads it (netlink) and refuses
+                                 # another (docs/deploy.md); vcan has none
   motors:
-    protocol: vesc
-    left_controller_id: 1
+    protocol: vesc               # VESC CAN (the only one): duty commands, STATUS frames
+    left_controller_id: 1        # each VESC's controller id (VESC Tool: App Settings, General)
     right_controller_id: 2
     left_sign: 1                 # +duty drives the robot forward
     right_sign: -1               # mirrored on the other side
@@ -107,22 +108,22 @@ devices:
     timeout_s: 0.004             # no ARI for 4 ms: stale, stop the motors (stops on the bus within 5 ms)
     forward_sign: 1              # longitudinal (Y) points forward
     up_sign: 1                   # vertical (Z) points up the body
-    pitch_rate_sign: 1
+    pitch_rate_sign: 1           # tilt rate = sign * the IMU's pitch rate
   encoder:                       # AS5047P on the left motor's shaft
     spi: spidev                  # spidev | socket (balancer-sim; balancerd --spi-socket)
-    spidev_device: /dev/spidev0.0
-    spi_speed_hz: 4000000
-    spi_bits_per_word: 8
-    socket_path: /run/balancer/encoder.sock
-    sign: 1
-    max_consecutive_failures: 3
+    spidev_device: /dev/spidev0.0  # with spi: spidev (group balancer by the package's udev rule)
+    spi_speed_hz: 4000000        # the AS5047P takes up to 10 MHz
+    spi_bits_per_word: 8         # 16-bit frames as two bytes (SPI mode 1)
+    socket_path: /run/balancer/encoder.sock  # with spi: socket: balancer-sim's encoder
+    sign: 1                      # motor angle (the model's, motor side) = sign * encoder angle
+    max_consecutive_failures: 3  # this many bad replies (parity, EF, stuck) in a row: stale
 
-rt:
+rt:                              # balancerd's loop: priority, CPU, memory, states and limits
   scheduling: fifo               # fifo on the robot; other on a development machine (no RT)
-  priority: 80
+  priority: 80                   # SCHED_FIFO priority (1..99; the unit allows up to 95)
   cpu: 1                         # -1: no affinity
-  lock_memory: true
-  stack_prefault_bytes: 524288
+  lock_memory: true              # mlockall and no heap trimming: no page fault in the loop
+  stack_prefault_bytes: 524288   # the loop's stack touched at start (512 KiB)
   controller: weighted           # lqr | pid | switching | weighted
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
@@ -139,12 +140,14 @@ rt:
                                  # off long after it was armed. 0: never
   latch_file: /run/balancer/abnormal-exit  # left by a run that did not end cleanly: the next
                                  # start is disarmed until armed (or balancerd --clear-latch)
+  watchdog_progress: 0.5         # under systemd's WatchdogSec=: the keep-alive only while the loop
+                                 # runs at least half its cycles (a starved loop is restarted)
   clock: wall                    # wall on a robot; simulation only for a lockstep run against
                                  # balancer-sim --lockstep (config/lockstep.yaml and --sim-time)
 
 telemetry:                       # DDS (Cyclone): rt/balancer/state, diagnostics, events, command
-  enabled: true
-  domain_id: 0
+  enabled: true                  # false: no DDS at all (no telemetry, no commands)
+  domain_id: 0                   # the DDS domain (ROS_DOMAIN_ID)
   cyclone_config: ../dds_idl/cyclonedds-loopback.xml  # relative to this file; "" = CYCLONEDDS_URI.
                                  # Loopback only: tests and the demo. On a robot, the fleet's file.
   security: plain                # dds: DDS Security on every topic (authentication, access control,
@@ -153,8 +156,8 @@ telemetry:                       # DDS (Cyclone): rt/balancer/state, diagnostics
   enclave: ""                    # with security: dds: balancerd's enclave folder (made by
                                  # scripts/make-keystore; relative to this file)
   state_decimation: 1            # publish every Nth cycle's state (1: 1 kHz)
-  diagnostics_rate_hz: 10
+  diagnostics_rate_hz: 10        # rt/balancer/diagnostics: counters, ages, health
   publisher_priority: 10         # SCHED_FIFO 10 (below the loop's 80): other programs cannot starve it
-  commands:
+  commands:                      # rt/balancer/command, validated
     enabled: false               # accept rt/balancer/command (arm, disarm, estop, controller)
     start_armed: true            # false: stay disarmed until an arm command

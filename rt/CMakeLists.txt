@@ -19,7 +19,8 @@ add_library(balancer_rt
   src/emergency_stop.cpp
   src/exit_latch.cpp
   src/events.cpp
-  src/realtime_setup.cpp)
+  src/realtime_setup.cpp
+  src/loop_thread.cpp)
 add_library(balancer::rt ALIAS balancer_rt)
 target_include_directories(balancer_rt PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -110,11 +110,24 @@ TEST(BalancerdCli, AFileThatIsNotThereIsNamed) {
   EXPECT_EQ(o.err, "/nonexistent/robot.yaml: cannot open the configuration file\n");
 }
 
-}  // namespace
+// The daemon itself, given a file with mistakes: EX_CONFIG (78), which the unit does not restart
+// on (RestartPreventExitStatus=78), and every mistake on its own line of the log.
+TEST(BalancerdCli, TheDaemonExitsWithExConfigOnAMistakeNamingTheKey) {
+  std::string t = replaced(robot_text(), "gear_ratio: 18", "gear_ration: 18");
+  t = replaced(t, "  priority: 80 ", "  priority: 200 ");
+  const std::string bad = write_beside_shipped("daemon-bad.yaml", t);
+  const Output o = run("--config " + bad);
+  EXPECT_EQ(o.status, 78);
+  EXPECT_EQ(o.out, "");
+  EXPECT_NE(o.err.find(bad + ": robot.gear_ratio: missing\n"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find(bad + ": rt.priority: must be within 1..99, got 200\n"), std::string::npos)
+      << o.err;
+}
 
 // /etc/balancer/robot.yaml as the package installs it (packaging/CMakeLists.txt makes it): the
-// paper robot, line for line, but for a header and three lines: DDS from the cyclonedds.xml
-// installed beside it, commands on, and a service that comes up disarmed. And it checks ok.
+// paper robot, line for line, but for a header and four lines: DDS from the cyclonedds.xml
+// installed beside it, commands on, a service that comes up disarmed, and the latch where a power
+// cut leaves it. And it checks ok.
 TEST(BalancerdCli, TheInstalledRobotFileIsThePaperRobotComingUpDisarmed) {
   const std::string installed = BALANCER_ETC_DIR "/robot.yaml";
   const Output o = run("--check-config " + installed);
@@ -139,13 +152,19 @@ TEST(BalancerdCli, TheInstalledRobotFileIsThePaperRobotComingUpDisarmed) {
   for (std::size_t i = 0; i < paper.size(); ++i) {
     if (paper[i] != etc[header + i]) changed.emplace_back(paper[i], etc[header + i]);
   }
-  ASSERT_EQ(changed.size(), 3U);
-  EXPECT_EQ(changed[0].first.rfind("  cyclone_config: ../dds_idl/cyclonedds-loopback.xml ", 0), 0U)
-      << changed[0].first;
-  EXPECT_EQ(changed[0].second.rfind("  cyclone_config: cyclonedds.xml ", 0), 0U)
-      << changed[0].second;
-  EXPECT_EQ(changed[1].first.rfind("    enabled: false ", 0), 0U) << changed[1].first;
-  EXPECT_EQ(changed[1].second.rfind("    enabled: true ", 0), 0U) << changed[1].second;
-  EXPECT_EQ(changed[2].first.rfind("    start_armed: true ", 0), 0U) << changed[2].first;
-  EXPECT_EQ(changed[2].second.rfind("    start_armed: false ", 0), 0U) << changed[2].second;
+  // Each change, as the start of the paper's line and of the installed one (comments follow).
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"  latch_file: /run/balancer/abnormal-exit ",
+       "  latch_file: /var/lib/balancer/abnormal-exit "},
+      {"  cyclone_config: ../dds_idl/cyclonedds-loopback.xml ",
+       "  cyclone_config: cyclonedds.xml "},
+      {"    enabled: false ", "    enabled: true "},
+      {"    start_armed: true ", "    start_armed: false "}};
+  ASSERT_EQ(changed.size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(changed[i].first.rfind(expected[i].first, 0), 0U) << changed[i].first;
+    EXPECT_EQ(changed[i].second.rfind(expected[i].second, 0), 0U) << changed[i].second;
+  }
 }
+
+}  // namespace

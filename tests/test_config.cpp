@@ -81,7 +81,7 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
                 .find("robot.body_mass_kg: missing"),
             std::string::npos);
   EXPECT_NE(
-      robot_error(replaced(ok, "  gravity_mps2: 9.81\n", "  gravity_mps2: 9.81\n  colour: red\n"))
+      robot_error(replaced(ok, "  gravity_mps2: 9.81 ", "  colour: red\n  gravity_mps2: 9.81 "))
           .find("robot.colour: unknown key"),
       std::string::npos);
   EXPECT_NE(robot_error(replaced(ok, "gear_ratio: 18", "gear_ratio: eighteen"))
@@ -175,7 +175,8 @@ TEST(Config, TelemetrySettingsThatCannotWorkAreRefused) {
   EXPECT_NE(robot_error(replaced(ok, "state_decimation: 1", "state_decimation: 0"))
                 .find("telemetry.state_decimation: must be within 1..1000"),
             std::string::npos);
-  EXPECT_NE(robot_error(replaced(ok, "  enabled: true\n  domain_id", "  enabled: yes\n  domain_id"))
+  EXPECT_NE(robot_error(replaced(ok, "  enabled: true                  # false: no DDS",
+                                 "  enabled: yes                   # false: no DDS"))
                 .find("telemetry.enabled: must be true or false"),
             std::string::npos);
   EXPECT_NE(robot_error(replaced(ok, "cyclonedds-loopback.xml", "no-such.xml"))
@@ -249,9 +250,9 @@ TEST(Config, DdsSecurityTakesAnEnclaveFolderAndNothingElse) {
   }
   env.set("file://" + cyclone);
   EXPECT_EQ(robot_error(ok), "no error") << "a file named in the config replaces the variable";
-  EXPECT_EQ(
-      robot_error(replaced(from_env, "enabled: true\n  domain_id", "enabled: false\n  domain_id")),
-      "no error")
+  EXPECT_EQ(robot_error(replaced(from_env, "enabled: true                  # false: no DDS",
+                                 "enabled: false                 # false: no DDS")),
+            "no error")
       << "without telemetry Cyclone never reads it";
 }
 

@@ -677,28 +677,32 @@ TEST(ControlLoop, EveryCycleSendsExactlyOneCommandToEachMotorInEveryState) {
   }
 }
 
-// What the loop shows systemd's notifier each cycle: its cycles, its state, and whether every
-// device has been heard from at least once. Each left out in turn keeps that false (the encoder's
-// chip here always answers; a silent one is the encoder-stale tests' concern).
-TEST(ControlLoop, TheHeartbeatSaysWhenEveryDeviceHasBeenHeardFrom) {
+// What the loop shows systemd's notifier each cycle: its cycles, its state, and what it has not
+// heard from yet. Each left out in turn is named, and only it (the encoder's chip here always
+// answers; a silent one is the encoder-stale tests' concern).
+TEST(ControlLoop, TheHeartbeatSaysWhatHasNotBeenHeardFrom) {
   const double none = std::nan("");
   struct Case {
-    const char* missing;
+    std::uint32_t missing;
     bool imu;
     std::array<double, 2> volts;
     bool answers;
   };
+  using namespace unheard;
   for (const Case k :
-       {Case{"IMU", false, {12.0, 12.0}, true}, Case{"left STATUS_5", true, {none, 12.0}, true},
-        Case{"right STATUS_5", true, {12.0, none}, true},
-        Case{"fault-code answers", true, {12.0, 12.0}, false}}) {
+       {Case{kImuRate | kImuAccel, false, {12.0, 12.0}, true},
+        Case{kLeftInput, true, {none, 12.0}, true}, Case{kRightInput, true, {12.0, none}, true},
+        Case{kLeftFault | kRightFault, true, {12.0, 12.0}, false}}) {
     Rig r(true);
     r.answers = k.answers;
-    for (int i = 0; i < 300; ++i) {
+    r.cycle();
+    EXPECT_EQ(r.heartbeat.unheard & ~kEncoder, kEveryDevice & ~kEncoder)
+        << "nothing on the bus heard before its first frame";
+    for (int i = 1; i < 300; ++i) {
       r.feed(k.imu, k.volts);
       r.cycle();
     }
-    EXPECT_FALSE(r.heartbeat.devices_heard) << "without " << k.missing;
+    EXPECT_EQ(r.heartbeat.unheard, k.missing) << std::hex << r.heartbeat.unheard;
     EXPECT_EQ(r.heartbeat.cycles, 300u);
     EXPECT_EQ(r.heartbeat.state, static_cast<std::uint8_t>(LoopState::kWaiting));
   }
@@ -707,7 +711,7 @@ TEST(ControlLoop, TheHeartbeatSaysWhenEveryDeviceHasBeenHeardFrom) {
     r.loop->disarm_after_abnormal_exit(r.now);
     r.feed(true);
     r.cycle();
-    EXPECT_TRUE(r.heartbeat.devices_heard) << "disarmed after an abnormal exit too";
+    EXPECT_EQ(r.heartbeat.unheard, 0u) << "disarmed after an abnormal exit too";
     EXPECT_EQ(r.heartbeat.state, static_cast<std::uint8_t>(LoopState::kDisarmed));
     EXPECT_EQ(r.heartbeat.cycles, 1u);
   }

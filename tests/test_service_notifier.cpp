@@ -27,30 +27,47 @@ namespace {
 
 TEST(ServiceNotices, ReadyOnceEveryDeviceIsHeardWatchdogOnlyWhileTheLoopRuns) {
   ServiceNotices n;
-  EXPECT_EQ(n.look(0, LoopState::kWaiting, false), "STATUS=starting: the loop has not run yet\n");
-  EXPECT_EQ(n.look(5, LoopState::kWaiting, false),
-            "WATCHDOG=1\nSTATUS=starting: not every device heard from yet (IMU, both motor "
-            "drivers, encoder)\n");
-  EXPECT_EQ(n.look(9, LoopState::kWaiting, false), "WATCHDOG=1\n") << "nothing else changed";
-  EXPECT_EQ(n.look(10, LoopState::kDisarmed, true), "WATCHDOG=1\nREADY=1\nSTATUS=loop disarmed\n")
+  const std::uint32_t all = unheard::kEveryDevice;
+  EXPECT_EQ(n.look(0, LoopState::kWaiting, all), "STATUS=starting: the loop has not run yet\n");
+  EXPECT_EQ(n.look(5, LoopState::kWaiting, unheard::kImuAccel | unheard::kRightTemp),
+            "WATCHDOG=1\nSTATUS=starting: waiting to hear from IMU ACCS, right VESC STATUS_4\n");
+  EXPECT_EQ(n.look(9, LoopState::kWaiting, unheard::kImuAccel | unheard::kRightTemp),
+            "WATCHDOG=1\n")
+      << "nothing else changed";
+  EXPECT_EQ(n.look(10, LoopState::kWaiting, unheard::kRightTemp),
+            "WATCHDOG=1\nSTATUS=starting: waiting to hear from right VESC STATUS_4\n");
+  EXPECT_EQ(n.look(11, LoopState::kDisarmed, 0), "WATCHDOG=1\nREADY=1\nSTATUS=loop disarmed\n")
       << "ready also when it starts disarmed (after an abnormal exit)";
-  EXPECT_EQ(n.look(20, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n")
+  EXPECT_EQ(n.look(20, LoopState::kBalancing, 0), "WATCHDOG=1\nSTATUS=loop balancing\n")
       << "ready once";
-  EXPECT_EQ(n.look(20, LoopState::kBalancing, true),
+  EXPECT_EQ(n.look(20, LoopState::kBalancing, 0),
             "STATUS=loop stalled: fewer than 1 cycle(s) since the last look\n")
       << "no keep-alive without a cycle";
-  EXPECT_EQ(n.look(20, LoopState::kBalancing, true), "");
-  EXPECT_EQ(n.look(21, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n");
+  EXPECT_EQ(n.look(20, LoopState::kBalancing, 0), "");
+  EXPECT_EQ(n.look(21, LoopState::kBalancing, 0), "WATCHDOG=1\nSTATUS=loop balancing\n");
+}
+
+// Every bit has its own name, in the order of the bits, and no name is left for none.
+TEST(ServiceNotices, EveryUnheardDeviceIsNamed) {
+  EXPECT_EQ(unheard_names(0), "");
+  EXPECT_EQ(unheard_names(unheard::kEveryDevice),
+            "IMU ARI, IMU ACCS, encoder angle, left VESC STATUS, left VESC STATUS_4, "
+            "left VESC STATUS_5, left VESC fault code, right VESC STATUS, right VESC STATUS_4, "
+            "right VESC STATUS_5, right VESC fault code");
+  for (std::uint32_t bit = 1; bit <= unheard::kEveryDevice; bit <<= 1) {
+    const std::string name = unheard_names(bit);
+    EXPECT_FALSE(name.empty()) << bit;
+    EXPECT_EQ(name.find(','), std::string::npos) << name;
+  }
 }
 
 // A loop that runs, but far too slowly (starved by a busier thread on its CPU), is no progress.
 TEST(ServiceNotices, ALoopThatRunsTooFewCyclesIsStalled) {
   ServiceNotices n(50);  // half of a 100 ms look at 1 kHz
-  EXPECT_EQ(n.look(100, LoopState::kBalancing, true),
-            "WATCHDOG=1\nREADY=1\nSTATUS=loop balancing\n");
-  EXPECT_EQ(n.look(149, LoopState::kBalancing, true),
+  EXPECT_EQ(n.look(100, LoopState::kBalancing, 0), "WATCHDOG=1\nREADY=1\nSTATUS=loop balancing\n");
+  EXPECT_EQ(n.look(149, LoopState::kBalancing, 0),
             "STATUS=loop stalled: fewer than 50 cycle(s) since the last look\n");
-  EXPECT_EQ(n.look(199, LoopState::kBalancing, true), "WATCHDOG=1\nSTATUS=loop balancing\n");
+  EXPECT_EQ(n.look(199, LoopState::kBalancing, 0), "WATCHDOG=1\nSTATUS=loop balancing\n");
 }
 
 // systemd's end of $NOTIFY_SOCKET: a datagram socket bound at a path.
@@ -117,8 +134,8 @@ TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopSt
       "notifier-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
   heartbeat.state = static_cast<std::uint8_t>(LoopState::kBalancing);
-  heartbeat.devices_heard = true;
-  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log, 1000000, -1);
+  heartbeat.unheard = 0;
+  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log, 1000000, 0.5, -1);
   EXPECT_TRUE(notifier->active());
   EXPECT_EQ(notifier->watchdog_usec(), 20000u);
   EXPECT_EQ(notifier->look_every(), std::chrono::milliseconds(10)) << "half the watchdog period";
@@ -154,13 +171,33 @@ TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopSt
   EXPECT_GE(systemd.until("STOPPING=1", before_stop), static_cast<long>(before_stop));
 }
 
+// rt.watchdog_progress: the share of a look's cycles that keeps the keep-alive going (a 20 ms
+// watchdog is a look every 10 ms, 10 cycles of 1 ms), never less than one cycle.
+TEST(ServiceNotifier, TheProgressItWantsIsTheConfiguredShareOfALooksCycles) {
+  NotifySocket systemd;
+  ASSERT_TRUE(systemd.ok());
+  const test::EnvironmentVariable socket("NOTIFY_SOCKET"), usec("WATCHDOG_USEC"),
+      pid("WATCHDOG_PID");
+  socket.set(systemd.path());
+  usec.set("20000");
+  pid.set(std::to_string(getpid()));
+  const auto log = std::make_shared<spdlog::logger>(
+      "notifier-share-test", std::make_shared<spdlog::sinks::null_sink_mt>());
+  const LoopHeartbeat heartbeat;
+  for (const auto& [share, cycles] :
+       {std::pair{0.5, 5u}, std::pair{1.0, 10u}, std::pair{0.3, 3u}, std::pair{0.001, 1u}}) {
+    const ServiceNotifier n(heartbeat, *log, 1000000, share, -1);
+    EXPECT_EQ(n.progress_cycles(), cycles) << share;
+  }
+}
+
 TEST(ServiceNotifier, OutsideSystemdNothingRuns) {
   const test::EnvironmentVariable socket("NOTIFY_SOCKET");
   socket.unset();
   const auto log = std::make_shared<spdlog::logger>(
       "notifier-off-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
-  const ServiceNotifier notifier(heartbeat, *log, 1000000, -1);
+  const ServiceNotifier notifier(heartbeat, *log, 1000000, 0.5, -1);
   EXPECT_FALSE(notifier.active());
 }
 

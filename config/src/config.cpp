@@ -208,6 +208,7 @@ RtConfig read_rt(Section s, const Problems& problems) {
   if (problems.none() && r.resume_tilt_rad >= r.fall_tilt_rad)
     s.fail_key("resume_tilt_rad", "must be below fall_tilt_rad");
   r.latch_file = absolute_path(s, "latch_file", 4096);
+  r.watchdog_progress = s.number("watchdog_progress", 0.001, 1.0);
   r.clock = s.choice("clock", {"wall", "simulation"});
   s.finish();
   return r;

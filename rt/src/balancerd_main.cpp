@@ -26,6 +26,7 @@
 #include "balancer/rt/emergency_stop.hpp"
 #include "balancer/rt/exit_latch.hpp"
 #include "balancer/rt/lockstep.hpp"
+#include "balancer/rt/loop_thread.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/service_notifier.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
@@ -33,10 +34,8 @@
 
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void on_signal(int) {
-  g_stop.store(true);
-}
+constexpr int kExitConfig = 78;   // EX_CONFIG (sysexits.h): a mistake in the robot's file
+std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM (run_loop_thread), read by the loop
 
 nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
   return {{"p50", h.percentile_us(0.5)},
@@ -203,16 +202,9 @@ int run(const Options& o, spdlog::logger& log) {
       c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
   // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
   // keep-alive stops (its cycles do not move), and the stall is still reported.
-  std::optional<balancer::ServiceNotifier> notifier(std::in_place, *heartbeat, log,
-                                                    simulated ? 0 : period_ns, c.rt.cpu);
+  std::optional<balancer::ServiceNotifier> notifier(
+      std::in_place, *heartbeat, log, simulated ? 0 : period_ns, c.rt.watchdog_progress, c.rt.cpu);
 
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-
-  balancer::enter_realtime(c.rt, "balancerd-rt",
-                           [&](const std::string& s) { log.info("rt: {}", s); });
   if (o.wait_for_subscriber_s > 0.0) {
     log.info("waiting up to {} s for a subscriber of {}", o.wait_for_subscriber_s,
              balancer::dds::kStateTopic);
@@ -236,28 +228,46 @@ int run(const Options& o, spdlog::logger& log) {
   const std::int64_t wall_start = balancer::clock_ns(CLOCK_MONOTONIC);
   const std::int64_t duration_ns = balancer::seconds_to_ns(o.duration_s);
   std::uint64_t telemetry_waits = 0;
-  if (simulated) {
-    log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",
-             balancer::sim_sync::kId, dc.can_interface);
-    // Telemetry is lossless here: the loop waits while the state ring is half full (simulated
-    // time does not pass meanwhile); the robot's loop never waits, it overwrites the oldest.
-    const bool watch_ring = c.telemetry.enabled;
-    const bool gone = balancer::run_lockstep(
-        *sim_bus, bus.fd(), duration_ns, g_stop, *timing, telemetry_waits,
-        [&](std::int64_t t) { loop->cycle(t); },
-        [&] {
-          return !watch_ring ||
-                 telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2;
-        },
-        [&] { return simulator->connected(); });
-    if (gone) log.info("the simulator closed its encoder socket: the simulated run is over");
-    loop->stop(sim_bus->now_ns());  // always: zero duty on the bus before exit
-  } else {
-    balancer::run_cyclic(
-        period_ns, duration_ns, g_stop, *timing, [&](std::int64_t mono) { loop->cycle(mono); },
-        [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
-    loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
-  }
+  // The loop on a thread of its own; this one takes the signals. A loop that has not ended 0.5 s
+  // after SIGTERM is stalled (starved on its CPU): this thread puts the stops on the bus.
+  const auto the_loop = [&] {
+    try {
+      balancer::enter_realtime(c.rt, "balancerd-rt",
+                               [&](const std::string& s) { log.info("rt: {}", s); });
+    } catch (...) {
+      // Refused before any command: the latch is as this run found it.
+      if (!latch.was_left()) latch.release();
+      throw;
+    }
+    if (simulated) {
+      log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",
+               balancer::sim_sync::kId, dc.can_interface);
+      // Telemetry is lossless here: the loop waits while the state ring is half full (simulated
+      // time does not pass meanwhile); the robot's loop never waits, it overwrites the oldest.
+      const bool watch_ring = c.telemetry.enabled;
+      const bool gone = balancer::run_lockstep(
+          *sim_bus, bus.fd(), duration_ns, g_stop, *timing, telemetry_waits,
+          [&](std::int64_t t) { loop->cycle(t); },
+          [&] {
+            return !watch_ring ||
+                   telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2;
+          },
+          [&] { return simulator->connected(); });
+      if (gone) log.info("the simulator closed its encoder socket: the simulated run is over");
+      loop->stop(sim_bus->now_ns());  // always: zero duty on the bus before exit
+    } else {
+      balancer::run_cyclic(
+          period_ns, duration_ns, g_stop, *timing, [&](std::int64_t mono) { loop->cycle(mono); },
+          [&](std::int64_t mono, std::int64_t missed) { loop->note_overrun(mono, missed); });
+      loop->stop(balancer::clock_ns(CLOCK_MONOTONIC));  // always: zero duty on the bus before exit
+    }
+  };
+  balancer::run_loop_thread(g_stop, the_loop, std::chrono::milliseconds(500), [&] {
+    balancer::send_emergency_stops();
+    log.warn(
+        "the loop has not ended 0.5 s after the stop signal (stalled): stops sent from "
+        "the main thread");
+  });
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
   notifier.reset();    // STOPPING=1: the motors have their stops
@@ -359,6 +369,7 @@ int run(const Options& o, spdlog::logger& log) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  balancer::block_stop_signals();  // before any thread: SIGINT/SIGTERM go to run_loop_thread()
   CLI::App app{"balancerd: real-time balancing controller (SocketCAN motors and IMU, SPI encoder)"};
   Options o;
   auto* config =
@@ -400,6 +411,11 @@ int main(int argc, char** argv) {
   auto log = balancer::make_daemon_logger("balancerd");
   try {
     return run(o, *log);
+  } catch (const balancer::ConfigError& e) {
+    // EX_CONFIG: the unit does not restart on it (RestartPreventExitStatus=78); the file needs a
+    // person, and systemctl status shows the lines.
+    for (const std::string& p : e.problems()) log->error("{}", p);
+    return kExitConfig;
   } catch (const std::exception& e) {
     log->error("{}", e.what());
     return 1;

@@ -184,18 +184,22 @@ void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
   if (telemetry_ != nullptr) publish(mono_ns, rx_now_ns_);
   if (heartbeat_ != nullptr) {
     heartbeat_->state.store(static_cast<std::uint8_t>(sm_.state()), std::memory_order_relaxed);
-    heartbeat_->devices_heard.store(every_device_heard(), std::memory_order_relaxed);
+    heartbeat_->unheard.store(unheard_devices(), std::memory_order_relaxed);
     heartbeat_->cycles.store(stats_.cycles, std::memory_order_relaxed);
   }
 }
 
-bool ControlLoop::every_device_heard() const noexcept {
-  const auto heard = [](const MotorStatus& m) {
-    return m.last_status_ns != 0 && m.last_temp_ns != 0 && m.last_input_V_ns != 0 &&
-           m.last_fault_ns != 0;
+std::uint32_t ControlLoop::unheard_devices() const noexcept {
+  const auto driver = [](const MotorStatus& m, std::uint32_t status, std::uint32_t temp,
+                         std::uint32_t input, std::uint32_t fault) {
+    return (m.last_status_ns == 0 ? status : 0u) | (m.last_temp_ns == 0 ? temp : 0u) |
+           (m.last_input_V_ns == 0 ? input : 0u) | (m.last_fault_ns == 0 ? fault : 0u);
   };
-  return d_.imu.rate_time_ns() != 0 && d_.imu.accel_time_ns() != 0 && have_angle_ &&
-         heard(d_.left.status()) && heard(d_.right.status());
+  using namespace unheard;
+  return (d_.imu.rate_time_ns() == 0 ? kImuRate : 0u) |
+         (d_.imu.accel_time_ns() == 0 ? kImuAccel : 0u) | (have_angle_ ? 0u : kEncoder) |
+         driver(d_.left.status(), kLeftStatus, kLeftTemp, kLeftInput, kLeftFault) |
+         driver(d_.right.status(), kRightStatus, kRightTemp, kRightInput, kRightFault);
 }
 
 void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {

@@ -13,24 +13,24 @@ namespace {
 int g_fd = -1;
 can_frame g_stop[2];
 
-void send_stops() noexcept {
-  if (g_fd < 0) return;
-  for (const can_frame& f : g_stop) (void)::send(g_fd, &f, sizeof f, MSG_DONTWAIT);
-}
-
 extern "C" void on_fatal_signal(int sig) {
-  send_stops();
+  send_emergency_stops();
   ::signal(sig, SIG_DFL);  // then die of the same signal, with its core dump
   ::raise(sig);
 }
 
 [[noreturn]] void on_terminate() noexcept {
-  send_stops();
+  send_emergency_stops();
   ::signal(SIGABRT, SIG_DFL);
   std::abort();
 }
 
 }  // namespace
+
+void send_emergency_stops() noexcept {
+  if (g_fd < 0) return;
+  for (const can_frame& f : g_stop) (void)::send(g_fd, &f, sizeof f, MSG_DONTWAIT);
+}
 
 void arm_emergency_stop(int can_fd, const can_frame& left_stop,
                         const can_frame& right_stop) noexcept {

@@ -10,16 +10,38 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdlib>
+#include <utility>
 
 namespace balancer {
 
-std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool devices_heard) {
+std::string unheard_names(std::uint32_t bits) {
+  using namespace unheard;
+  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
+      {kImuRate, "IMU ARI"},
+      {kImuAccel, "IMU ACCS"},
+      {kEncoder, "encoder angle"},
+      {kLeftStatus, "left VESC STATUS"},
+      {kLeftTemp, "left VESC STATUS_4"},
+      {kLeftInput, "left VESC STATUS_5"},
+      {kLeftFault, "left VESC fault code"},
+      {kRightStatus, "right VESC STATUS"},
+      {kRightTemp, "right VESC STATUS_4"},
+      {kRightInput, "right VESC STATUS_5"},
+      {kRightFault, "right VESC fault code"}};
+  std::string names;
+  for (const auto& [bit, name] : kNames) {
+    if ((bits & bit) != 0) names += (names.empty() ? "" : ", ") + std::string(name);
+  }
+  return names;
+}
+
+std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, std::uint32_t unheard) {
   const bool progress = cycles >= last_cycles_ + progress_cycles_;
   last_cycles_ = cycles;
   ran_ = ran_ || progress;
   std::string out;
   if (progress) out += "WATCHDOG=1\n";
-  if (progress && devices_heard && !ready_) {
+  if (progress && unheard == 0 && !ready_) {
     ready_ = true;
     out += "READY=1\n";
   }
@@ -30,7 +52,7 @@ std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool dev
     status = "loop stalled: fewer than " + std::to_string(progress_cycles_) +
              " cycle(s) since the last look";
   } else if (!ready_) {
-    status = "starting: not every device heard from yet (IMU, both motor drivers, encoder)";
+    status = "starting: waiting to hear from " + unheard_names(unheard);
   } else {
     status = std::string("loop ") + to_string(state);
   }
@@ -42,7 +64,7 @@ std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, bool dev
 }
 
 ServiceNotifier::ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
-                                 std::int64_t control_period_ns, int loop_cpu)
+                                 std::int64_t control_period_ns, double progress, int loop_cpu)
     : heartbeat_(heartbeat), log_(log), loop_cpu_(loop_cpu) {
   const char* socket = std::getenv("NOTIFY_SOCKET");
   if (socket == nullptr || *socket == '\0') return;
@@ -53,8 +75,10 @@ ServiceNotifier::ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger&
   const std::uint64_t half = watchdog_usec_ > 0 ? watchdog_usec_ / 2 : 100000;
   every_ = std::chrono::microseconds(std::clamp<std::uint64_t>(half, 1000, 100000));
   if (control_period_ns > 0) {
-    progress_cycles_ = std::max<std::uint64_t>(
-        1, static_cast<std::uint64_t>(every_.count() * 1000 / control_period_ns / 2));
+    const double cycles_per_look =
+        static_cast<double>(every_.count()) * 1000.0 / static_cast<double>(control_period_ns);
+    progress_cycles_ =
+        std::max<std::uint64_t>(1, static_cast<std::uint64_t>(cycles_per_look * progress));
   }
   if (watchdog_usec_ > 0) {
     log_.info(
@@ -100,7 +124,7 @@ void ServiceNotifier::run() {
     const std::string n =
         notices.look(heartbeat_.cycles.load(std::memory_order_relaxed),
                      static_cast<LoopState>(heartbeat_.state.load(std::memory_order_relaxed)),
-                     heartbeat_.devices_heard.load(std::memory_order_relaxed));
+                     heartbeat_.unheard.load(std::memory_order_relaxed));
     if (n.empty() || sd_notify(0, n.c_str()) >= 0) continue;
     if (failures_++ == 0) log_.warn("systemd: sd_notify failed (later failures are counted)");
   }

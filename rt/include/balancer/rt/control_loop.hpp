@@ -98,9 +98,9 @@ class ControlLoop {
   /// Both drivers are asked for their fault code at fault_poll_hz, from the first cycle on.
   void poll_driver_faults() noexcept;
   void send_stop() noexcept;
-  /// The IMU (both PGNs), each driver (STATUS, STATUS_4, STATUS_5, a fault-code answer) and the
-  /// encoder (a valid angle), each at least once since start.
-  [[nodiscard]] bool every_device_heard() const noexcept;
+  /// unheard:: bits of what has not been heard from once since start: the IMU's two PGNs, each
+  /// driver's STATUS, STATUS_4, STATUS_5 and fault-code answer, a valid encoder angle.
+  [[nodiscard]] std::uint32_t unheard_devices() const noexcept;
   /// A NaN or infinity in the estimate or the command: a fault only an arm clears, and stops.
   void stop_non_finite(std::int64_t mono_ns) noexcept;
 

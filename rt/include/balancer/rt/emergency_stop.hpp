@@ -11,4 +11,7 @@ namespace balancer {
 void arm_emergency_stop(int can_fd, const can_frame& left_stop,
                         const can_frame& right_stop) noexcept;
 
+/// The same two stop frames, now (async-signal-safe; nothing before arm_emergency_stop()).
+void send_emergency_stops() noexcept;
+
 }  // namespace balancer

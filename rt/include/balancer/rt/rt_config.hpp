@@ -26,6 +26,9 @@ struct RtConfig {
   double arm_timeout_s = 30.0;
   /// Left by a run that did not end cleanly (crash, signal, watchdog): the next start is disarmed.
   std::string latch_file = "/run/balancer/abnormal-exit";
+  /// Under systemd's WatchdogSec=: the share of its cycles the loop must have run since the last
+  /// look for the keep-alive (WATCHDOG=1); fewer is a stalled or starved loop.
+  double watchdog_progress = 0.5;
   /// wall: CLOCK_MONOTONIC deadlines (a robot). simulation: one cycle per SYNC of balancer-sim
   /// --lockstep, on its simulated time; balancerd also needs --sim-time for it.
   std::string clock = "wall";

@@ -30,8 +30,9 @@ class ServiceNotices {
   explicit ServiceNotices(std::uint64_t progress_cycles = 1) : progress_cycles_(progress_cycles) {}
   /// The notification for this look ("" for none), sd_notify's newline-separated assignments:
   /// WATCHDOG=1 if the loop made progress since the last look; READY=1 once, the first time it
-  /// does with every device heard from; STATUS= when what it shows has changed.
-  std::string look(std::uint64_t cycles, LoopState state, bool devices_heard);
+  /// does with every device heard from (unheard: LoopHeartbeat's bits, 0); STATUS= when what it
+  /// shows has changed (before READY, what it still waits to hear from).
+  std::string look(std::uint64_t cycles, LoopState state, std::uint32_t unheard);
 
  private:
   std::uint64_t progress_cycles_;
@@ -41,14 +42,18 @@ class ServiceNotices {
   std::string status_;
 };
 
+/// The devices named by unheard:: bits, e.g. "IMU ACCS, left VESC STATUS_4" ("" for none).
+std::string unheard_names(std::uint32_t bits);
+
 class ServiceNotifier {
  public:
   /// Set-up: starts the notifier thread if systemd asked for notifications ($NOTIFY_SOCKET). It
   /// looks at the heartbeat every half watchdog period ($WATCHDOG_USEC), at most every 100 ms.
   /// control_period_ns: the loop's period on the wall clock (0: simulated time, where any cycle
-  /// is progress); loop_cpu: the CPU the loop runs on (-1: none).
+  /// is progress); progress: the share of a look's cycles that counts as progress
+  /// (rt.watchdog_progress); loop_cpu: the CPU the loop runs on (-1: none).
   ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
-                  std::int64_t control_period_ns, int loop_cpu);
+                  std::int64_t control_period_ns, double progress, int loop_cpu);
   ~ServiceNotifier();  ///< STOPPING=1, and the thread ends
   ServiceNotifier(const ServiceNotifier&) = delete;
   ServiceNotifier& operator=(const ServiceNotifier&) = delete;
