@@ -11,12 +11,12 @@ add_library(balancer_lab
   src/servo_commands.cpp
   src/servo_report.cpp
   src/servo_results.cpp
-  src/ball_screw_study.cpp)
+  src/ball_screw_study.cpp
+  src/data_file.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_compile_definitions(balancer_lab PRIVATE
-  BALANCER_BALL_SCREW_CONFIG="${PROJECT_SOURCE_DIR}/config/ball-screw.yaml")
+target_compile_definitions(balancer_lab PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(balancer_lab
   PUBLIC balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11
@@ -24,5 +24,3 @@ target_link_libraries(balancer_lab
 
 add_executable(balancer-lab src/main.cpp)
 target_link_libraries(balancer-lab PRIVATE balancer::lab CLI11::CLI11 balancer::warnings)
-target_compile_definitions(balancer-lab PRIVATE
-  BALANCER_DEFAULT_CONFIG="${PROJECT_SOURCE_DIR}/config/paper-robot.yaml")

@@ -8,6 +8,7 @@
 
 #include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
+#include "balancer/lab/data_file.hpp"
 #include "balancer/lab/metrics.hpp"
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
       "balancer-lab: offline experiments on the balancing robot's models and controllers, and on "
       "servo loops with backlash"};
   app.require_subcommand(1);
-  std::string config_path = BALANCER_DEFAULT_CONFIG;
+  std::string config_path = balancer::data_file("config/paper-robot.yaml");
   std::string sim_config_path;  // "": simulation.yaml beside the robot's file
   const char* sim_config_help = "simulation YAML file (default: simulation.yaml beside --config)";
 

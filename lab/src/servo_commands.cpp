@@ -10,6 +10,7 @@
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/frequency_analysis.hpp"
 #include "balancer/lab/ball_screw_study.hpp"
+#include "balancer/lab/data_file.hpp"
 #include "balancer/lab/servo.hpp"
 #include "balancer/lab/servo_report.hpp"
 
@@ -298,7 +299,7 @@ std::vector<CLI::App*> add_servo_commands(CLI::App& app) {
     });
   }
   {
-    auto file = std::make_shared<std::string>(BALANCER_BALL_SCREW_CONFIG);
+    auto file = std::make_shared<std::string>(data_file("config/ball-screw.yaml"));
     auto backlash = std::make_shared<double>(-1.0);
     auto s = std::make_shared<BallScrewSetup>();
     auto plot = std::make_shared<std::string>();

@@ -7,6 +7,7 @@
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/frequency_analysis.hpp"
 #include "balancer/lab/ball_screw_study.hpp"
+#include "balancer/lab/data_file.hpp"
 #include "balancer/lab/servo.hpp"
 #include "balancer/lab/servo_report.hpp"
 
@@ -174,7 +175,7 @@ void load_section(std::ostringstream& md) {
 }
 
 void ball_screw_section(std::ostringstream& md, const std::filesystem::path& figures) {
-  const BallScrewParams p = load_ball_screw(BALANCER_BALL_SCREW_CONFIG);
+  const BallScrewParams p = load_ball_screw(data_file("config/ball-screw.yaml"));
   const BallScrewSetup setup;
   const BallScrewStudy st = ball_screw_study(p, setup);
   md << "### The ball-screw table\n\n"
