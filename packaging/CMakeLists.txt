@@ -4,21 +4,26 @@
 #                   types (IDL and ROS 2 .msg), the example configurations and the docs
 #   balancer-tools  balancer-sim, balancer-lab, balancer-echo, balancer-make-keystore and the
 #                   DDS Security governance template it signs
-# Paths are Debian 12's: binaries in /usr/bin, units in /lib/systemd (pkg-config systemd's
-# systemdsystemunitdir), configuration in /etc/balancer (conffiles).
+# Paths are Debian 12's: binaries in /usr/bin, units in /lib/systemd (what pkg-config systemd
+# says there: systemdsystemunitdir), configuration in /etc/balancer (conffiles).
 include(GNUInstallDirs)
 
 set(share share/balancer)
 set(doc share/doc/balancer)
 
 # /etc/balancer/robot.yaml: config/paper-robot.yaml with what a robot needs instead of a test:
-# DDS on the robot's own loopback from a file beside it that the fleet edits, and a service that
-# comes up disarmed and takes the operator's arm. Each change must apply, else the build stops.
+# DDS on the robot's own loopback from a file beside it that the fleet edits, a service that
+# comes up disarmed and takes the operator's arm, and the abnormal-exit latch in the service's
+# StateDirectory, where a power cut does not clear it. Each change must apply, else the build
+# stops; an edit of the paper robot configures again.
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             ${PROJECT_SOURCE_DIR}/config/paper-robot.yaml)
 file(READ ${PROJECT_SOURCE_DIR}/config/paper-robot.yaml robot)
 foreach(change
     "  cyclone_config: ../dds_idl/cyclonedds-loopback.xml|  cyclone_config: cyclonedds.xml"
     "    enabled: false               # accept rt/balancer/command|    enabled: true                # accept rt/balancer/command"
-    "    start_armed: true |    start_armed: false")
+    "    start_armed: true |    start_armed: false"
+    "  latch_file: /run/balancer/abnormal-exit|  latch_file: /var/lib/balancer/abnormal-exit")
   string(REPLACE "|" ";" pair "${change}")
   list(GET pair 0 from)
   list(GET pair 1 to)
@@ -32,10 +37,13 @@ endforeach()
 set(etc_dir ${CMAKE_CURRENT_BINARY_DIR}/etc/balancer)
 file(WRITE ${etc_dir}/robot.yaml
   "# /etc/balancer/robot.yaml, read by balancerd.service: balancer ${PROJECT_VERSION}'s paper robot\n"
-  "# (config/paper-robot.yaml) with three changes for a robot: DDS from cyclonedds.xml beside this\n"
-  "# file (the robot's loopback until the fleet edits it), telemetry.commands.enabled: true and\n"
-  "# start_armed: false (the service comes up disarmed; arm with balancer-echo --send arm).\n"
-  "# Every key is explained below; check an edit with balancerd --check-config THIS_FILE.\n"
+  "# (config/paper-robot.yaml) with four changes for a robot: DDS from cyclonedds.xml beside this\n"
+  "# file (the robot's loopback until the fleet edits it), telemetry.commands.enabled: true,\n"
+  "# start_armed: false (the service comes up disarmed; arm with balancer-echo --send arm) and\n"
+  "# rt.latch_file in /var/lib/balancer (a power cut leaves it: the next boot is disarmed).\n"
+  "# Every key is explained beside it; check an edit with balancerd --check-config THIS_FILE.\n"
+  "# Paths to the papers (../shared/seeds) and scripts/ are the source tree's; installed, the\n"
+  "# keystore script is balancer-make-keystore.\n"
   "${robot}")
 configure_file(${PROJECT_SOURCE_DIR}/dds_idl/cyclonedds-loopback.xml ${etc_dir}/cyclonedds.xml
                COPYONLY)
@@ -48,6 +56,8 @@ install(FILES ${PROJECT_SOURCE_DIR}/systemd/80-balancer-can0.network
         DESTINATION /lib/systemd/network COMPONENT balancer)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/60-balancer.rules DESTINATION /lib/udev/rules.d
         COMPONENT balancer)
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/80-balancer.preset
+        DESTINATION /lib/systemd/system-preset COMPONENT balancer)
 install(FILES ${etc_dir}/robot.yaml ${etc_dir}/cyclonedds.xml DESTINATION /etc/balancer
         COMPONENT balancer)
 install(FILES ${PROJECT_SOURCE_DIR}/dds_idl/balancer.idl

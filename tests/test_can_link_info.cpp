@@ -8,6 +8,7 @@
 #include <linux/rtnetlink.h>
 #include <sys/socket.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
@@ -155,6 +156,30 @@ TEST(CanLinkInfo, EveryTruncationOfAValidMessageThrows) {
   }
 }
 
+// Cut, and the header made to agree (nlmsg_len = what is left): then the attributes themselves
+// are short, and the nests' lengths run past the end. Refused, or read without the cut part: a
+// bitrate only when the whole bit timing (and its nests) is left, and then the message's.
+TEST(CanLinkInfo, ATruncationWhoseHeaderAgreesIsRefusedByItsAttributes) {
+  const std::vector<std::uint8_t> whole = can_link(500000);
+  const std::size_t timing_end = bit_timing_attribute(whole) + RTA_LENGTH(sizeof(can_bittiming));
+  int refused = 0;
+  for (std::size_t n = sizeof(nlmsghdr); n < whole.size(); ++n) {
+    std::vector<std::uint8_t> cut(whole.begin(), whole.begin() + static_cast<long>(n));
+    const auto len = static_cast<std::uint32_t>(n);
+    std::memcpy(cut.data() + offsetof(nlmsghdr, nlmsg_len), &len, sizeof len);
+    try {
+      const CanLinkInfo r = parse_can_link_info(cut);
+      if (r.bitrate_bps) {
+        EXPECT_GT(n, timing_end) << "a bitrate from a cut bit timing";
+        EXPECT_EQ(*r.bitrate_bps, 500000u) << n << " bytes";
+      }
+    } catch (const std::runtime_error&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 0) << "the attribute walk refused none";
+}
+
 // The header's length fits, an attribute inside does not: its length runs past its nest.
 TEST(CanLinkInfo, AnAttributeLongerThanItsMessageThrowsNamingIt) {
   std::vector<std::uint8_t> m = can_link(500000);
@@ -197,6 +222,8 @@ TEST(CanLinkInfo, AnotherMessageTypeThrows) {
 
 // Every byte of a valid message set to 0xFF in turn and to 0x00 in turn: refused or read, never
 // read past the buffer (meant for the sanitizer builds).
+// Read in bounds is the sanitizers' check (scripts/test runs the unit tests under ASan and
+// UBSan); here: whatever a corrupt byte makes of the message, a bitrate comes only with kind can.
 TEST(CanLinkInfo, AnyOneCorruptByteIsRefusedOrReadInBounds) {
   const std::vector<std::uint8_t> whole = can_link(500000);
   for (const std::uint8_t value : {std::uint8_t{0xFF}, std::uint8_t{0x00}}) {
@@ -204,7 +231,10 @@ TEST(CanLinkInfo, AnyOneCorruptByteIsRefusedOrReadInBounds) {
       std::vector<std::uint8_t> m = whole;
       m[i] = value;
       try {
-        (void)parse_can_link_info(m);
+        const CanLinkInfo r = parse_can_link_info(m);
+        if (r.bitrate_bps) {
+          EXPECT_EQ(r.kind, "can") << "byte " << i;
+        }
       } catch (const std::runtime_error&) {
       }
     }

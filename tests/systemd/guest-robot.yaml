@@ -1,6 +1,7 @@
 # The guest's overlay on the installed /etc/balancer/robot.yaml (tests/systemd/guest-checks):
 # the robot starts armed, so that a run that drives can be told from one that came back disarmed,
-# and the staleness limits are at their widest, as the emulator stalls for up to seconds.
+# and the staleness limits and the watchdog's progress are at their widest, as the emulator stalls
+# for up to seconds.
 devices:
   motors:
     status_timeout_s: 0.5
@@ -13,6 +14,8 @@ devices:
     max_consecutive_failures: 100
 rt:
   fault_resume_s: 0.5
+  watchdog_progress: 0.01        # the emulated loop runs 400-800 cycles a second: any cycle in a
+                                 # look keeps it alive; the hog's stall has none
 telemetry:
   commands:
     start_armed: true
