@@ -14,8 +14,8 @@ devices:
     max_consecutive_failures: 100
 rt:
   fault_resume_s: 0.5
-  watchdog_progress: 0.01        # the emulated loop runs 400-800 cycles a second: any cycle in a
-                                 # look keeps it alive; the hog's stall has none
+  watchdog_progress: 0.01        # the emulated loop misses up to ~13 % of its cycles and stalls
+                                 # for seconds: any cycle in a look keeps it alive; the hog's has none
 telemetry:
   commands:
     start_armed: true
