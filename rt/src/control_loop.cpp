@@ -9,6 +9,7 @@
 #include "balancer/drivers/nanoseconds.hpp"
 #include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
+#include "balancer/rt/emergency_stop.hpp"
 
 namespace balancer {
 namespace {
@@ -335,9 +336,13 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   }
   out_ = out;
   duty_ = duty;
-  const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty[0]));
-  const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty[1]));
-  stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
+  {
+    const DriveGate gate;  // closed by a fatal signal's handler: its stops are the last frames
+    if (!gate.open()) return;
+    const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty[0]));
+    const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty[1]));
+    stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
+  }
   stats_.sensor_to_command.record_ns(d_.bus.now_ns() - d_.imu.rate_time_ns());
   ++stats_.balancing_cycles;
   if (mono_ns - balancing_start_ns_ >= seconds_to_ns(1.0)) {

@@ -2,6 +2,9 @@
 
 #include <signal.h>
 #include <sys/socket.h>
+#include <time.h>
+
+#include <atomic>
 
 #include <cstdlib>
 #include <exception>
@@ -12,20 +15,50 @@ namespace {
 
 int g_fd = -1;
 can_frame g_stop[2];
+// Dekker's handshake between the loop (busy, then closed?) and a handler (closed, then busy?):
+// sequentially consistent, so that one of the two always sees the other's store.
+std::atomic<bool> g_closed{false};
+std::atomic<bool> g_busy{false};
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+// The handler's side: close, let a drive in flight finish (bounded: a loop starved in the middle
+// of a send is not waited for; the process dies before it runs again), then the stops.
+void close_the_gate_and_stop() noexcept {
+  g_closed.store(true);
+  timespec start{};
+  clock_gettime(CLOCK_MONOTONIC, &start);
+  for (;;) {
+    if (!g_busy.load()) break;
+    timespec now{};
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    if ((now.tv_sec - start.tv_sec) * 1000000000L + (now.tv_nsec - start.tv_nsec) > 100000000L)
+      break;
+  }
+  send_emergency_stops();
+}
 
 extern "C" void on_fatal_signal(int sig) {
-  send_emergency_stops();
+  close_the_gate_and_stop();
   ::signal(sig, SIG_DFL);  // then die of the same signal, with its core dump
   ::raise(sig);
 }
 
 [[noreturn]] void on_terminate() noexcept {
-  send_emergency_stops();
+  close_the_gate_and_stop();
   ::signal(SIGABRT, SIG_DFL);
   std::abort();
 }
 
 }  // namespace
+
+DriveGate::DriveGate() noexcept {
+  g_busy.store(true);
+  open_ = !g_closed.load();
+}
+
+DriveGate::~DriveGate() {
+  g_busy.store(false);
+}
 
 void send_emergency_stops() noexcept {
   if (g_fd < 0) return;
