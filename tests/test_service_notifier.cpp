@@ -119,17 +119,26 @@ class NotifySocket {
   std::vector<std::string> heard_;
 };
 
+// systemd as this process's service manager: its socket, and a watchdog of 20 ms for this pid,
+// in the environment until the end of the scope.
+struct UnderSystemd {
+  UnderSystemd() {
+    socket.set(systemd.path());
+    usec.set("20000");
+    pid.set(std::to_string(getpid()));
+  }
+  NotifySocket systemd;
+  const test::EnvironmentVariable socket{"NOTIFY_SOCKET"}, usec{"WATCHDOG_USEC"},
+      pid{"WATCHDOG_PID"};
+};
+
 // The loop's cycles are moved by hand, so that what the notifier sees does not depend on how fast
 // this machine runs: one jump of 1000 cycles is progress for the next look, whenever it comes,
 // and no jump is a stall.
 TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopStalls) {
-  NotifySocket systemd;
+  UnderSystemd under;
+  NotifySocket& systemd = under.systemd;
   ASSERT_TRUE(systemd.ok());
-  const test::EnvironmentVariable socket("NOTIFY_SOCKET"), usec("WATCHDOG_USEC"),
-      pid("WATCHDOG_PID");
-  socket.set(systemd.path());
-  usec.set("20000");
-  pid.set(std::to_string(getpid()));
   const auto log = std::make_shared<spdlog::logger>(
       "notifier-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
@@ -174,13 +183,9 @@ TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopSt
 // rt.watchdog_progress: the share of a look's cycles that keeps the keep-alive going (a 20 ms
 // watchdog is a look every 10 ms, 10 cycles of 1 ms), never less than one cycle.
 TEST(ServiceNotifier, TheProgressItWantsIsTheConfiguredShareOfALooksCycles) {
-  NotifySocket systemd;
+  UnderSystemd under;
+  NotifySocket& systemd = under.systemd;
   ASSERT_TRUE(systemd.ok());
-  const test::EnvironmentVariable socket("NOTIFY_SOCKET"), usec("WATCHDOG_USEC"),
-      pid("WATCHDOG_PID");
-  socket.set(systemd.path());
-  usec.set("20000");
-  pid.set(std::to_string(getpid()));
   const auto log = std::make_shared<spdlog::logger>(
       "notifier-share-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   const LoopHeartbeat heartbeat;
