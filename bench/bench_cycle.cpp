@@ -27,7 +27,7 @@ void BM_EstimateAndControl(benchmark::State& st, balancer::ControllerKind kind) 
     m.accel_z_mps2 = 9.8;
     m.gyro_rad_s = 0.1 * std::cos(0.01 * k);
     m.motor_angle_rad = 0.5 * std::sin(0.2 * k);  // reversals: backlash mode comes and goes
-    benchmark::DoNotOptimize(controller->step(balancer::control_input(estimator.update(m))));
+    benchmark::DoNotOptimize(controller->step(balancer::control_input(estimator.update(m, true))));
     ++k;
   }
 }

@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
           m.accel_x_mps2 = 0.2 * std::sin(0.01 * k);
           m.gyro_rad_s = 0.1 * std::cos(0.01 * k);
           m.motor_angle_rad = 0.5 * std::sin(0.2 * k++);
-          sink += controller->step(balancer::control_input(estimator.update(m))).voltage_V;
+          sink += controller->step(balancer::control_input(estimator.update(m, true))).voltage_V;
         },
         [](std::int64_t, std::int64_t) {});
     const auto& w = stats->wake;

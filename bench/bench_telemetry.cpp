@@ -100,7 +100,7 @@ int main(int argc, char** argv) {
           m.accel_z_mps2 = 9.8;
           m.gyro_rad_s = 0.1 * std::cos(0.01 * k);
           m.motor_angle_rad = 0.5 * std::sin(0.2 * k);
-          const balancer::EstimatedState e = estimator.update(m);
+          const balancer::EstimatedState e = estimator.update(m, true);
           const balancer::ControlOutput out = controller->step(balancer::control_input(e));
           sink += out.voltage_V;
           if (mode > 0) {

@@ -48,6 +48,12 @@ estimation:                      # the tilt and wheel estimates the controllers 
   encoder_bandwidth_rad_s: 150.0 # tracking observer, 24 Hz
   motion_compensation_filter_s: 0.01  # remove the IMU's own acceleration (0 = off)
   backlash_reversal_hysteresis_rad: 0.0246  # 2 encoder steps back from the furthest angle = reversal
+  load_observer:                 # load-lqr's tilt and wheel, from the load side of the gear: the axle
+                                 # momentum of body + wheels + rotors, which the motor's free swing in
+                                 # the gap cannot move (estimation/load_observer.hpp)
+    momentum_bandwidth_rad_s: 1.0  # the momentum follows the encoder's value this fast (0.16 Hz):
+                                 # slow, so the rotor's 30 Hz motion stays out of the wheel speed
+    wheel_bandwidth_rad_s: 2.0   # the wheel angle follows the encoder's this fast
 
 control:                         # the laws and their gains (the LQR is designed from robot:)
   period_s: 0.001                # 1 kHz
@@ -124,7 +130,7 @@ rt:                              # balancerd's loop: priority, CPU, memory, stat
   cpu: 1                         # -1: no affinity
   lock_memory: true              # mlockall and no heap trimming: no page fault in the loop
   stack_prefault_bytes: 524288   # the loop's stack touched at start (512 KiB)
-  controller: weighted           # lqr | pid | switching | weighted
+  controller: weighted           # lqr | pid | switching | weighted | load-lqr
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance
   fault_resume_s: 0.1            # stale for at most this while balancing: resume when fresh again

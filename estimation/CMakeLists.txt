@@ -1,6 +1,7 @@
 add_library(balancer_estimation
   src/tilt_filters.cpp
   src/backlash_estimator.cpp
+  src/load_observer.cpp
   src/state_estimator.cpp)
 add_library(balancer::estimation ALIAS balancer_estimation)
 target_include_directories(balancer_estimation PUBLIC

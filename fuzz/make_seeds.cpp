@@ -164,7 +164,7 @@ void command_seeds() {
   write("command", "arm", command(0, ""));
   write("command", "disarm", command(1, ""));
   write("command", "estop", command(2, ""));
-  for (const char* name : {"lqr", "pid", "switching", "weighted"}) {
+  for (const char* name : {"lqr", "pid", "switching", "weighted", "load-lqr"}) {
     write("command", std::string("select-") + name, command(3, name));
   }
   write("command", "select-unknown", command(3, "fast"));

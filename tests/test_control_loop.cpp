@@ -52,7 +52,7 @@ struct Rig {
   std::uint16_t counts = 1000;  // the encoder's angle within the turn
   test::ChipSpi spi{[this] { return counts; }};
   As5047pEncoder encoder{spi};
-  std::array<std::unique_ptr<Controller>, 4> controllers;
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
   LogRing log;
   Telemetry telemetry;
   CyclicStats timing;
@@ -513,6 +513,7 @@ TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   const std::uint64_t before = r.loop->estimator().gated_updates();
+  const std::uint64_t load_before = r.loop->estimator().load_gated_updates();
   const std::uint8_t sa = r.c.devices.imu_source_address;
   for (int i = 0; i < 20; ++i) {
     ASSERT_TRUE(r.bus.deliver(j1939::encode_angular_rate(3, sa, {}), r.now));
@@ -521,11 +522,14 @@ TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
     r.cycle();
   }
   EXPECT_EQ(r.loop->estimator().gated_updates() - before, 20u) << "|f| = 13 m/s^2: each cycle";
+  EXPECT_EQ(r.loop->estimator().load_gated_updates() - load_before, 20u) << "and the load side's";
   r.run(100);
   DiagnosticsSample g, last;
   while (r.telemetry.diagnostics.pop(g)) last = g;
   EXPECT_EQ(last.kalman_gated_updates, r.loop->estimator().gated_updates());
   EXPECT_GE(last.kalman_gated_updates, 20u);
+  EXPECT_EQ(last.load_kalman_gated_updates, r.loop->estimator().load_gated_updates());
+  EXPECT_GE(last.load_kalman_gated_updates, 20u);
 }
 
 // However short: an interface that bounced for one cycle (a controller reset, a cable) is
@@ -981,7 +985,8 @@ TEST(ControlLoop, AnExceptionInTheLoopStillStopsTheMotors) {
     Rig r(false, true, wire[1]);
     ThrowingController throwing;
     ControlLoop loop(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
-                     LoopControllers{{&throwing, &throwing, &throwing, &throwing}}, r.log);
+                     LoopControllers{{&throwing, &throwing, &throwing, &throwing, &throwing}},
+                     r.log);
     arm_emergency_stop(wire[1], r.left.stop_command(), r.right.stop_command());
     r.loop.reset();
     for (int i = 0; i < 1000; ++i) {

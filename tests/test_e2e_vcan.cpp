@@ -62,6 +62,43 @@ TEST(EndToEnd, WeightedSwitchingBalancesTheSimulatedRobotFor20s) {
   EXPECT_EQ(first_drive, 2 * 1002u) << "zero duty until balancing begins";
 }
 
+// This project's backlash controller, the same binaries, on the bus: balancer-sim's sandwich
+// plant, where the paper's LQR drives near bang-bang duty (docs/results.md), balanced with a
+// smooth one. Measured from the duty frames the test's own socket recorded.
+TEST(EndToEnd, LoadLqrBalancesWithASmoothDutyOnTheBus) {
+  RobotRun robot("e2e-load-lqr");
+  DutyRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(12.0, 1, {"--push", "3:0.3", "--push", "7:-0.3"}))
+      << "balancer-sim did not create its socket";
+  robot.start_balancerd({"--controller", "load-lqr", "--duration", "12"});
+  EXPECT_EQ(robot.wait_balancerd(), 0);
+  EXPECT_EQ(robot.wait_simulator(), 0);
+  std::this_thread::sleep_for(200ms);
+  const auto duties = bus.stop();
+  const auto r = read_json(robot.dir() + "/rt.json");
+  const auto s = read_json(robot.dir() + "/sim.json");
+  EXPECT_EQ(r["state"], "balancing") << r.dump(2);
+  EXPECT_EQ(r["controller"], "load-lqr");
+  EXPECT_FALSE(s["fell"].get<bool>()) << s.dump(2);
+  EXPECT_EQ(bus.dropped(), 0u);
+  expect_a_command_pair_per_cycle(duties, 12000);
+  const auto truth = read_csv(robot.dir() + "/truth.csv");
+  double worst = 0.0;
+  for (const double tilt : truth.at("tilt_rad")) worst = std::max(worst, std::abs(tilt));
+  EXPECT_LT(worst, 0.12) << "from 0.05 rad, through two pushes of 0.3 Nm";
+  // The duty of the last 8 s (both motors, the pushes included): rms below 0.25 of full scale. The
+  // paper's LQR's is 0.97 on this plant (Lockstep.LoadLqrBalancesWithoutTheLimitCycle measures
+  // both).
+  ASSERT_GE(duties.size(), 2 * 12000u);
+  double sum = 0.0;
+  const std::size_t from = duties.size() - 2 * 8000;
+  for (std::size_t i = from; i < duties.size(); ++i) sum += std::pow(duties[i].raw / 1e5, 2);
+  const double rms = std::sqrt(sum / static_cast<double>(duties.size() - from));
+  std::cerr << "duty rms over the last 8 s: " << rms << '\n';
+  EXPECT_LT(rms, 0.25);
+}
+
 // Telemetry through DDS while the robot balances: balancer-echo records the whole run (it was
 // there before the first cycle), commands switch the controller live, a malformed one is
 // rejected with an event, and an e-stop stops the motors on the bus. PID then LQR: this test is

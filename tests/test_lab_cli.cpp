@@ -76,9 +76,9 @@ TEST(LabCli, CompareJsonHasOneRunPerController) {
   const Output o = run("compare --duration 4 --json");
   ASSERT_EQ(o.status, 0) << o.text;
   const auto j = nlohmann::json::parse(o.text);
-  ASSERT_EQ(j.at("runs").size(), 4u);
-  const char* names[] = {"lqr", "pid", "switching", "weighted"};
-  for (int i = 0; i < 4; ++i) {
+  ASSERT_EQ(j.at("runs").size(), 5u);
+  const char* names[] = {"lqr", "pid", "switching", "weighted", "load-lqr"};
+  for (int i = 0; i < 5; ++i) {
     const auto& r = j["runs"][i];
     EXPECT_EQ(r.at("controller").get<std::string>(), names[i]);
     for (const char* key : {"fell", "tilt_p2p_rad", "tilt_rms_rad", "rate_rms_rad_s",

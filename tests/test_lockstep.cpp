@@ -9,8 +9,11 @@
 #include <atomic>
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <thread>
 
 #include "chip_spi.hpp"
@@ -23,6 +26,7 @@
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
+#include "balancer/rt/telemetry.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/simulated_robot.hpp"
@@ -226,7 +230,8 @@ struct LockstepRun {
   std::uint64_t balancing_cycles = 0;
   bool fell = false;
   double max_abs_tilt = 0.0;
-  std::vector<bool> stopped;  ///< per period: both commands were zero duty
+  std::vector<bool> stopped;      ///< per period: both commands were zero duty
+  std::vector<double> left_duty;  ///< per period: the left motor's duty, as on the wire
   std::uint32_t fault_causes = 0;
   std::uint64_t rejected_frames = 0, imu_rejected = 0, unknown_frames = 0;
 };
@@ -240,9 +245,15 @@ std::string text(const can_frame& f) {
 
 // What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
 // frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
+// A select-controller command, as DDS would bring it, taken at the start of a period.
+struct Switch {
+  std::uint64_t period = 0;
+  ControllerKind to = ControllerKind::kLqr;
+};
+
 LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller,
-                         const std::vector<std::string>& faults = {},
-                         std::vector<Push> pushes = {}) {
+                         const std::vector<std::string>& faults = {}, std::vector<Push> pushes = {},
+                         std::optional<Switch> command = {}) {
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   std::vector<Fault> plan;
   for (const std::string& f : faults) plan.push_back(parse_fault(f));
@@ -259,7 +270,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   test::ChipSpi spi([&world] { return world.encoder_counts(); },
                     [&world] { return world.encoder_line(); });
   As5047pEncoder encoder(spi);
-  std::array<std::unique_ptr<Controller>, 4> controllers;
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
   LoopControllers lc;
   for (const ControllerKind k : kAllControllers) {
     controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
@@ -267,7 +278,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   }
   lc.active = controller;
   LogRing log;
-  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log);
+  const auto telemetry = std::make_unique<Telemetry>();
+  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
+                   command ? telemetry.get() : nullptr);
   LockstepRun r;
   const auto periods = static_cast<std::uint64_t>(std::llround(seconds / c.control.period_s));
   for (std::uint64_t n = 0; n <= periods; ++n) {
@@ -279,6 +292,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
       r.truth.insert(r.truth.end(),
                      {world.state().tilt_rad, world.state().wheel_rad, world.state().motor_rad});
       r.max_abs_tilt = std::max(r.max_abs_tilt, std::abs(world.state().tilt_rad));
+    }
+    if (command && command->period == n) {
+      EXPECT_TRUE(telemetry->commands.push({CommandKind::kSelectController, command->to}));
     }
     EXPECT_TRUE(wire.deliver(sim_sync::encode(n), 0));
     EXPECT_TRUE(bus.next_period());
@@ -292,6 +308,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
       if (!duty) continue;  // a fault-code request
       r.duty_frames.push_back(text(f));
       stops += *duty == 0.0 ? 1 : 0;
+      if ((f.can_id & 0xFFu) == c.devices.left_controller_id) r.left_duty.push_back(*duty);
     }
     EXPECT_EQ(answered, 3u) << "period " << n << ": one command to each motor";
     r.stopped.push_back(stops == 2);
@@ -327,6 +344,43 @@ TEST(Lockstep, TwoRunsWithTheSameSeedAreIdenticalAndAnotherSeedIsNot) {
   EXPECT_EQ(std::memcmp(a.truth.data(), b.truth.data(), a.truth.size() * sizeof(double)), 0);
   EXPECT_NE(a.duty_frames, other.duty_frames) << "the sensor noise differs with the seed";
   EXPECT_NE(a.truth, other.truth);
+}
+
+double rms(const std::vector<double>& v, std::size_t from, std::size_t to) {
+  double sum = 0.0;
+  for (std::size_t i = from; i < to; ++i) sum += v[i] * v[i];
+  return std::sqrt(sum / static_cast<double>(to - from));
+}
+
+// The daemon's loop with the load-side controller, seen on the wire: it balances the sandwich
+// plant without the paper's LQR's limit cycle, whose duty is near bang-bang (docs/results.md:
+// 11.6 V rms of 12 V).
+TEST(Lockstep, LoadLqrBalancesWithoutTheLimitCycle) {
+  const LockstepRun lqr = lockstep_run(1, 8.0, ControllerKind::kLqr);
+  const LockstepRun load = lockstep_run(1, 8.0, ControllerKind::kLoadLqr);
+  ASSERT_EQ(load.state, LoopState::kBalancing);
+  EXPECT_FALSE(load.fell);
+  EXPECT_LT(load.max_abs_tilt, 0.1);
+  ASSERT_EQ(load.left_duty.size(), 8001u);
+  ASSERT_EQ(lqr.left_duty.size(), 8001u);
+  const double lqr_rms = rms(lqr.left_duty, 3000, 8001);
+  const double load_rms = rms(load.left_duty, 3000, 8001);
+  std::cerr << "duty rms over 3-8 s: lqr " << lqr_rms << ", load-lqr " << load_rms << '\n';
+  EXPECT_GT(lqr_rms, 0.8) << "the baseline rattles";
+  EXPECT_LT(load_rms, 0.25);
+}
+
+// A switch to the load-side controller while the paper's LQR rattles: without the load-side
+// estimate restarted from the main one (ControlLoop::apply, StateEstimator::reseed_load), the
+// robot fell within a second of every such switch in the lab.
+TEST(Lockstep, ASwitchFromTheRattlingLqrToLoadLqrKeepsItUp) {
+  const LockstepRun r =
+      lockstep_run(1, 10.0, ControllerKind::kLqr, {}, {}, Switch{5000, ControllerKind::kLoadLqr});
+  ASSERT_EQ(r.state, LoopState::kBalancing);
+  EXPECT_FALSE(r.fell);
+  ASSERT_EQ(r.left_duty.size(), 10001u);
+  EXPECT_GT(rms(r.left_duty, 2000, 5000), 0.8) << "the LQR rattled before the switch";
+  EXPECT_LT(rms(r.left_duty, 7000, 10001), 0.25) << "and the rattle is gone after it";
 }
 
 // Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault

@@ -60,7 +60,8 @@ TEST(NoAllocation, EstimatorUpdate) {
       m.accel_x_mps2 = 0.1 * std::sin(k * 0.01);
       m.gyro_rad_s = 0.05;
       m.motor_angle_rad = std::sin(k * 0.05);
-      sink += e.update(m).tilt_rad;
+      const EstimatedState s = e.update(m, k % 500 != 0);  // the load observer both ways
+      sink += s.tilt_rad + s.load.wheel_rate_rad_s;
     }
     EXPECT_EQ(guard.count(), 0u);
     EXPECT_TRUE(std::isfinite(sink));

@@ -154,6 +154,42 @@ TEST(RobotModel, SandwichEngagesAfterTwoAlphaAndTransmitsNothingBefore) {
   EXPECT_NEAR(m.gear_deflection_rad(s) - start, 2.0 * alpha, std::abs(rel_rate) * 5e-5 + 1e-12);
 }
 
+// The contacts the lab counts (GearContact): one per crossing of the gap, none while the teeth
+// stay in contact, at the speed the teeth close at just before (d(delta)/dt at the step's start,
+// here, against the model's own value at the contact within the step).
+TEST(RobotModel, ReportsOneContactPerGapCrossingAtItsClosingSpeed) {
+  const RobotParams p = paper_robot();
+  const double h = 5e-5;
+  for (const auto kind : {BacklashModelKind::kHysteresis, BacklashModelKind::kSandwich}) {
+    const RobotModel m(p, kind);
+    RobotState s = m.rest_state(0.05);
+    int contacts = 0;
+    int crossings = 0;
+    bool in_gap = true;  // rest_state: the middle of the gap
+    for (long i = 0; i < 10000; ++i) {
+      const RobotState before = s;
+      const double closing =
+          std::abs(before.motor_rate_rad_s -
+                   p.gear_ratio * (before.wheel_rate_rad_s - before.tilt_rate_rad_s));
+      const GearContact c = m.step(s, {square_wave(i, h), 0.0}, h);
+      const bool now_in_gap = kind == BacklashModelKind::kHysteresis
+                                  ? s.contact_side == 0
+                                  : std::abs(s.backlash_rad) < p.half_gap_motor_rad();
+      if (in_gap && !now_in_gap) ++crossings;
+      in_gap = now_in_gap;
+      if (!c.happened) continue;
+      ++contacts;
+      EXPECT_NEAR(c.speed_rad_s, closing, 0.02 * closing + 1e-9) << to_string(kind) << " " << i;
+      EXPECT_GT(c.speed_rad_s, 1.0) << "a 6 V drive crosses fast";
+    }
+    EXPECT_EQ(contacts, crossings) << to_string(kind);
+    EXPECT_EQ(contacts, 25) << to_string(kind) << ": 25 half periods of the square wave";
+  }
+  const RobotModel rigid(p, BacklashModelKind::kNone);
+  RobotState s = rigid.rest_state(0.05);
+  for (long i = 0; i < 2000; ++i) EXPECT_FALSE(rigid.step(s, {square_wave(i, h), 0.0}, h).happened);
+}
+
 TEST(RobotModel, SandwichAgreesWithHysteresisWhenTheShaftIsStiff) {
   const RobotParams p = paper_robot();
   const double h = 2e-6;

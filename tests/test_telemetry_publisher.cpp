@@ -6,6 +6,7 @@
 #include <spdlog/sinks/ostream_sink.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
+#include <cctype>
 
 #include <chrono>
 #include <cstring>
@@ -83,10 +84,17 @@ std::map<std::string, int> msg_constants(const std::string& file) {
 
 TEST(MsgContract, ConstantsMatchTheEnumerations) {
   const auto state = msg_constants("State.msg");
-  EXPECT_EQ(state.at("CONTROLLER_LQR"), static_cast<int>(ControllerKind::kLqr));
-  EXPECT_EQ(state.at("CONTROLLER_PID"), static_cast<int>(ControllerKind::kPid));
-  EXPECT_EQ(state.at("CONTROLLER_SWITCHING"), static_cast<int>(ControllerKind::kSwitching));
-  EXPECT_EQ(state.at("CONTROLLER_WEIGHTED"), static_cast<int>(ControllerKind::kWeighted));
+  // One CONTROLLER_ constant per controller, named after it ("load-lqr": CONTROLLER_LOAD_LQR).
+  std::size_t controllers = 0;
+  for (const auto& [name, value] : state) controllers += name.starts_with("CONTROLLER_") ? 1 : 0;
+  EXPECT_EQ(controllers, kAllControllers.size());
+  for (const ControllerKind k : kAllControllers) {
+    std::string name = std::string("CONTROLLER_") + to_string(k);
+    for (char& ch : name) ch = ch == '-' ? '_' : static_cast<char>(std::toupper(ch));
+    ASSERT_TRUE(state.contains(name)) << name;
+    EXPECT_EQ(state.at(name), static_cast<int>(k)) << name;
+  }
+  EXPECT_EQ(state.at("CONTROLLER_WEIGHTED"), 3) << "the paper's controllers keep their numbers";
   EXPECT_EQ(state.at("LAW_BACKLASH"), static_cast<int>(ControlLaw::kBacklash));
   EXPECT_EQ(state.at("LAW_BLENDED"), static_cast<int>(ControlLaw::kBlended));
   EXPECT_EQ(state.at("STATE_BALANCING"), static_cast<int>(LoopState::kBalancing));

@@ -82,6 +82,7 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("can_link_downs", d.can_link_downs);
   f("can_reopens", d.can_reopens);
   f("kalman_gated_updates", d.kalman_gated_updates);
+  f("load_kalman_gated_updates", d.load_kalman_gated_updates);
   f("can_reopen_attempts", d.can_reopen_attempts);
   f("can_discarded_at_start", d.can_discarded_at_start);
   f("can_kernel_drops_at_start", d.can_kernel_drops_at_start);

@@ -73,6 +73,17 @@ StateEstimatorParams read_estimation(Section s, const RobotParams& robot, double
   p.imu_height_m = robot.imu_height_m;
   p.backlash.reversal_hysteresis_rad =
       s.number("backlash_reversal_hysteresis_rad", 1e-5, 2.0 * kPi);
+  Section lo = s.section("load_observer");
+  p.load.period_s = period_s;
+  p.load.gear_ratio = robot.gear_ratio;
+  p.load.model = axle_momentum_model(robot);
+  p.load.kalman = p.kalman;
+  p.load.wheel_radius_m = robot.wheel_radius_m;
+  p.load.imu_height_m = robot.imu_height_m;
+  p.load.motion_compensation_filter_s = p.motion_compensation_filter_s;
+  p.load.momentum_bandwidth_rad_s = lo.number("momentum_bandwidth_rad_s", 0.01, 0.1 / period_s);
+  p.load.wheel_bandwidth_rad_s = lo.number("wheel_bandwidth_rad_s", 0.01, 0.1 / period_s);
+  lo.finish();
   if (problems.none() && !(p.backlash.reversal_hysteresis_rad < p.backlash.gap_rad)) {
     s.fail_key("backlash_reversal_hysteresis_rad",
                "must be smaller than the gap (robot.backlash_gap_motor_rad)");
@@ -192,7 +203,7 @@ RtConfig read_rt(Section s, const Problems& problems) {
   r.lock_memory = s.boolean("lock_memory");
   r.stack_prefault_bytes =
       static_cast<std::size_t>(s.integer("stack_prefault_bytes", 0, 64L << 20));
-  r.controller = s.choice("controller", {"lqr", "pid", "switching", "weighted"});
+  r.controller = s.choice("controller", {"lqr", "pid", "switching", "weighted", "load-lqr"});
   r.fall_tilt_rad = s.number("fall_tilt_rad", 0.05, 1.5);
   r.estimator_warmup_s = s.number("estimator_warmup_s", 0.0, 60.0);
   r.fault_resume_s = s.number("fault_resume_s", 0.0, 0.5);

@@ -18,8 +18,16 @@ const char* to_string(ControllerKind kind) noexcept {
       return "switching";
     case ControllerKind::kWeighted:
       return "weighted";
+    case ControllerKind::kLoadLqr:
+      return "load-lqr";
   }
   return "?";
+}
+
+std::vector<std::string> controller_names() {
+  std::vector<std::string> names;
+  for (const ControllerKind k : kAllControllers) names.emplace_back(to_string(k));
+  return names;
 }
 
 ControllerKind parse_controller(std::string_view name) {
@@ -27,7 +35,7 @@ ControllerKind parse_controller(std::string_view name) {
     if (name == to_string(k)) return k;
   }
   throw std::invalid_argument("unknown controller '" + std::string(name) +
-                              "' (lqr, pid, switching, weighted)");
+                              "' (lqr, pid, switching, weighted, load-lqr)");
 }
 
 LqrDesign lqr_design(const RobotParams& robot, const ControlConfig& control) {
@@ -42,6 +50,9 @@ std::unique_ptr<Controller> make_controller(ControllerKind kind, const RobotPara
                                                control.pid_wheel_rate_gain_V_s_per_rad);
   const LqrController lqr(lqr_design(robot, control).K, limit);
   if (kind == ControllerKind::kLqr) return std::make_unique<LqrController>(lqr);
+  if (kind == ControllerKind::kLoadLqr) {
+    return std::make_unique<LoadLqrController>(lqr_design(robot, control).K, limit);
+  }
   // seed 000, eq. 10: theta_b_max is the whole gap 2*alpha.
   const BacklashController backlash(control.backlash_u_max_V, robot.backlash_gap_motor_rad);
   if (kind == ControllerKind::kSwitching) {

@@ -45,4 +45,13 @@ ControlOutput LqrController::step(const ControlInput& in) noexcept {
   return {std::clamp(raw_voltage(in), -limit_V_, limit_V_), ControlLaw::kLqr, 0.0};
 }
 
+ControlOutput LoadLqrController::step(const ControlInput& in) noexcept {
+  ControlInput x = in;
+  x.tilt_rad = in.load.tilt_rad;
+  x.tilt_rate_rad_s = in.load.tilt_rate_rad_s;
+  x.wheel_rad = in.load.wheel_rad;
+  x.wheel_rate_rad_s = in.load.wheel_rate_rad_s;
+  return lqr_.step(x);
+}
+
 }  // namespace balancer

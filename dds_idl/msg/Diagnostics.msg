@@ -54,6 +54,7 @@ uint32 fault_causes
 uint64 can_link_downs
 uint64 can_reopens
 uint64 kalman_gated_updates
+uint64 load_kalman_gated_updates
 uint64 can_reopen_attempts
 uint64 can_discarded_at_start
 uint64 can_kernel_drops_at_start

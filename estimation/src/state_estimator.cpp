@@ -10,7 +10,8 @@ StateEstimator::StateEstimator(const StateEstimatorParams& p)
       kalman_(p.kalman),
       complementary_(p.complementary_time_constant_s, p.period_s),
       encoder_(p.encoder_bandwidth_rad_s, p.period_s),
-      backlash_(p.backlash) {
+      backlash_(p.backlash),
+      load_(p.load) {
   if (!(p.gear_ratio > 0.0)) throw std::invalid_argument("StateEstimator: gear ratio must be > 0");
   if (p.motion_compensation_filter_s < 0.0 || !(p.wheel_radius_m > 0.0)) {
     throw std::invalid_argument(
@@ -20,16 +21,23 @@ StateEstimator::StateEstimator(const StateEstimatorParams& p)
 
 void StateEstimator::reset() noexcept {
   gated_before_reset_ += kalman_.gated_updates();
+  load_gated_before_reset_ += load_.gated_updates();
   kalman_.reset();
   complementary_.reset();
   encoder_.reset();
   backlash_.reset();
+  load_.reset();
   have_previous_ = false;
+  last_tilt_ = TiltEstimate{};
   wheel_accel_ = 0.0;
   tilt_accel_ = 0.0;
 }
 
-EstimatedState StateEstimator::update(const Measurements& m) noexcept {
+void StateEstimator::reseed_load() noexcept {
+  load_.reseed(last_tilt_.tilt_rad, last_tilt_.gyro_bias_rad_s);
+}
+
+EstimatedState StateEstimator::update(const Measurements& m, bool driving) noexcept {
   // The IMU at height h on the body accelerates by (world x forward, y up)
   //   a = (r*w'' + h*(cos(p)*p'' - sin(p)*p'^2), -h*(sin(p)*p'' + cos(p)*p'^2));
   // expressed in the IMU axes with last cycle's estimates and removed, what remains is gravity.
@@ -49,6 +57,7 @@ EstimatedState StateEstimator::update(const Measurements& m) noexcept {
   const TiltEstimate tilt = p_.tilt_filter == TiltFilterKind::kKalman
                                 ? kalman_.update(ax, az, m.gyro_rad_s)
                                 : complementary_.update(ax, az, m.gyro_rad_s);
+  last_tilt_ = tilt;
   EstimatedState s;
   s.tilt_rad = tilt.tilt_rad;
   s.tilt_rate_rad_s = tilt.tilt_rate_rad_s;
@@ -58,6 +67,8 @@ EstimatedState StateEstimator::update(const Measurements& m) noexcept {
   s.wheel_rad = s.tilt_rad + s.motor_rad / p_.gear_ratio;
   s.wheel_rate_rad_s = s.tilt_rate_rad_s + s.motor_rate_rad_s / p_.gear_ratio;
   s.backlash = backlash_.update(m.motor_angle_rad);
+  s.load = load_.update(m.accel_x_mps2, m.accel_z_mps2, m.gyro_rad_s, s.motor_rad,
+                        s.motor_rate_rad_s, driving);
 
   if (p_.motion_compensation_filter_s > 0.0) {
     if (have_previous_) {

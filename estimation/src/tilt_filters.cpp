@@ -48,6 +48,14 @@ void TiltKalman::reset() noexcept {
   gated_ = 0;
 }
 
+void TiltKalman::reseed(double tilt_rad, double gyro_bias_rad_s) noexcept {
+  if (!initialised_) {
+    P_(0, 0) = p_.accel_tilt_noise_rad * p_.accel_tilt_noise_rad;
+    initialised_ = true;
+  }
+  x_ << tilt_rad, gyro_bias_rad_s;
+}
+
 TiltEstimate TiltKalman::update(double ax, double az, double gyro) noexcept {
   const double measured = accel_tilt_rad(ax, az);
   const double dt = p_.period_s;

@@ -1,5 +1,6 @@
 #include "balancer/lab/closed_loop.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -25,7 +26,8 @@ RunOptions default_run_options(const SimulationSetup& c) {
 }
 
 RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, const RunOptions& o) {
-  const RobotModel model(c.robot, o.plant);
+  const RobotParams& plant = o.plant_robot ? *o.plant_robot : c.robot;
+  const RobotModel model(plant, o.plant);
   SensorModel sensors(c.sensors, o.seed);
   const PowerStage power(c.power);
   const DisturbanceSequence pushes(c.simulation.disturbance, o.duration_s, o.seed);
@@ -37,7 +39,7 @@ RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, cons
   const int substeps = static_cast<int>(std::lround(rate * period));
   const double h = period / substeps;
   const auto cycles = static_cast<std::size_t>(std::lround(o.duration_s / period));
-  const double alpha = c.robot.half_gap_motor_rad();
+  const double alpha = plant.half_gap_motor_rad();
 
   RunResult r;
   r.trace.reserve(cycles);
@@ -47,14 +49,14 @@ RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, cons
   // filters converge, as balancerd does before it arms the motors.
   const auto warmup = static_cast<std::size_t>(std::lround(o.estimator_warmup_s / period));
   for (std::size_t k = 0; k < warmup; ++k) {
-    (void)estimator.update(sensors.sample(s, RobotAccelerations{}, c.robot));
+    (void)estimator.update(sensors.sample(s, RobotAccelerations{}, plant), false);
   }
   const auto start = std::chrono::steady_clock::now();
   for (std::size_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     const double push = o.disturbances ? pushes.torque_Nm(t) : 0.0;
     const RobotAccelerations acc = model.accelerations(s, {applied_V, push});
-    const EstimatedState e = estimator.update(sensors.sample(s, acc, c.robot));
+    const EstimatedState e = estimator.update(sensors.sample(s, acc, plant), k > 0);
     const ControlOutput out = controller.step(control_input(e));
     applied_V = power.apply(out.voltage_V);
 
@@ -83,7 +85,14 @@ RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, cons
 
     for (int j = 0; j < substeps; ++j) {
       const double tj = t + j * h;
-      model.step(s, {applied_V, o.disturbances ? pushes.torque_Nm(tj) : 0.0}, h);
+      const GearContact contact =
+          model.step(s, {applied_V, o.disturbances ? pushes.torque_Nm(tj) : 0.0}, h);
+      if (contact.happened) {
+        TraceSample& last = r.trace.back();
+        ++last.gear_contacts;
+        last.gear_contact_speed_rad_s =
+            std::max(last.gear_contact_speed_rad_s, contact.speed_rad_s);
+      }
     }
     if (std::abs(s.tilt_rad) > c.simulation.fall_tilt_rad) {
       r.fell = true;

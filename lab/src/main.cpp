@@ -40,6 +40,7 @@ struct CompareArgs {
   double duration_s = 0.0;
   std::int64_t seed = -1;
   std::string plant;
+  std::vector<std::string> plant_config;
   bool json = false;
   std::string csv_dir;
   std::string plot_dir;
@@ -50,6 +51,12 @@ int cmd_compare(const SimulationSetup& c, const CompareArgs& a) {
   if (a.duration_s > 0.0) o.duration_s = a.duration_s;
   if (a.seed >= 0) o.seed = static_cast<std::uint64_t>(a.seed);
   if (!a.plant.empty()) o.plant = balancer::parse_backlash_model(a.plant);
+  std::string plant_source;
+  if (!a.plant_config.empty()) {
+    const balancer::Config plant = balancer::load_config(a.plant_config);
+    o.plant_robot = plant.robot;
+    plant_source = plant.source;
+  }
   const double steady = c.simulation.steady_start_s;
   if (o.duration_s < steady + 1.0) {
     throw std::invalid_argument(
@@ -71,6 +78,7 @@ int cmd_compare(const SimulationSetup& c, const CompareArgs& a) {
     j["config"] = c.source;
     j["sim_config"] = c.simulation_source;
     j["plant"] = balancer::to_string(o.plant);
+    j["plant_config"] = plant_source.empty() ? c.source : plant_source;
     j["duration_s"] = o.duration_s;
     j["seed"] = o.seed;
     j["initial_tilt_rad"] = o.initial_tilt_rad;
@@ -81,7 +89,8 @@ int cmd_compare(const SimulationSetup& c, const CompareArgs& a) {
   } else {
     std::cout << "plant: " << balancer::to_string(o.plant) << " backlash model, " << o.duration_s
               << " s, seed " << o.seed << ", initial tilt " << o.initial_tilt_rad
-              << " rad; metrics over t >= " << steady << " s\n"
+              << " rad; metrics over t >= " << steady << " s"
+              << (plant_source.empty() ? "" : "; plant from " + plant_source) << "\n"
               << balancer::metrics_table(metrics);
   }
   return 0;
@@ -104,7 +113,7 @@ int main(int argc, char** argv) {
   lqr->add_flag("--json", lqr_json, "print one JSON object");
 
   auto* compare = app.add_subcommand(
-      "compare", "LQR, PID, switching and weighted switching on the nonlinear model");
+      "compare", "LQR, PID, switching, weighted switching and load-lqr on the nonlinear model");
   CompareArgs ca;
   compare->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
   compare->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
@@ -115,6 +124,11 @@ int main(int argc, char** argv) {
   compare
       ->add_option("--plant", ca.plant, "backlash model of the plant: none, hysteresis, sandwich")
       ->check(CLI::IsMember({"none", "hysteresis", "sandwich"}));
+  compare
+      ->add_option("--plant-config", ca.plant_config,
+                   "simulate the plant's robot from these robot YAML files (a file, then overlays) "
+                   "while the controllers and estimators are designed from --config")
+      ->check(CLI::ExistingFile);
   compare->add_flag("--json", ca.json, "print one JSON object with a \"runs\" array");
   compare->add_option("--csv", ca.csv_dir, "write each run's time series to DIR/<controller>.csv");
   compare->add_option("--plot", ca.plot_dir, "write PNG figures to DIR");

@@ -31,6 +31,8 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   std::vector<double> volts;
   std::size_t backlash = 0;
   std::size_t open = 0;
+  std::size_t contacts = 0;
+  std::vector<double> contact_speeds;
   for (const TraceSample& s : r.trace) {
     if (s.t_s < steady_from_s) continue;
     tilt.push_back(s.tilt_rad);
@@ -38,6 +40,8 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
     volts.push_back(s.voltage_applied_V);
     backlash += s.est_backlash_mode ? 1 : 0;
     open += s.gap_open ? 1 : 0;
+    contacts += static_cast<std::size_t>(s.gear_contacts);
+    if (s.gear_contacts > 0) contact_speeds.push_back(s.gear_contact_speed_rad_s);
   }
   if (static_cast<double>(tilt.size()) < fs) {
     // A fall before the steady part: report the whole run's extent so the table still says so.
@@ -52,6 +56,13 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   const auto n = static_cast<double>(tilt.size());
   m.backlash_mode_fraction = static_cast<double>(backlash) / n;
   m.gap_open_fraction = static_cast<double>(open) / n;
+  m.gear_contacts_per_s = static_cast<double>(contacts) / (n / fs);
+  if (!contact_speeds.empty()) {
+    auto mid = contact_speeds.begin() + static_cast<std::ptrdiff_t>(contact_speeds.size() / 2);
+    std::nth_element(contact_speeds.begin(), mid, contact_speeds.end());
+    m.contact_speed_median_rad_s = *mid;
+    m.contact_speed_max_rad_s = *std::max_element(contact_speeds.begin(), contact_speeds.end());
+  }
   const Spectrum spectrum = amplitude_spectrum(rate, fs);
   const SpectralPeak peak = highest_peak(spectrum, 10.0, fs / 2.0);
   m.resonance_hz = peak.frequency_hz;

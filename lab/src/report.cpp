@@ -111,22 +111,26 @@ nlohmann::json to_json(const RunMetrics& m) {
           {"backlash_mode_fraction", m.backlash_mode_fraction},
           {"gap_open_fraction", m.gap_open_fraction},
           {"control_rms_v", m.control_rms_v},
+          {"gear_contacts_per_s", m.gear_contacts_per_s},
+          {"contact_speed_median_rad_s", m.contact_speed_median_rad_s},
+          {"contact_speed_max_rad_s", m.contact_speed_max_rad_s},
           {"sim_speed_x_realtime", m.sim_speed_x_realtime}};
 }
 
 std::string metrics_table(const std::vector<RunMetrics>& runs) {
   std::ostringstream t;
   char line[256];
-  std::snprintf(line, sizeof line, "%-10s %-5s %9s %9s %10s %8s %8s %9s %8s %8s %9s\n",
+  std::snprintf(line, sizeof line, "%-10s %-5s %9s %9s %10s %8s %8s %9s %8s %8s %9s %9s %9s\n",
                 "controller", "fell", "p2p[rad]", "rms[rad]", "rate[r/s]", "res[Hz]", "res[dB]",
-                "30-40[dB]", "backlash", "V_rms", "x_realtm");
+                "30-40[dB]", "backlash", "V_rms", "impacts/s", "v_imp[r/s]", "x_realtm");
   t << line;
   for (const auto& m : runs) {
     std::snprintf(line, sizeof line,
-                  "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.0f\n",
+                  "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.1f %9.2f %9.0f\n",
                   m.controller.c_str(), m.fell ? "yes" : "no", m.tilt_p2p_rad, m.tilt_rms_rad,
                   m.rate_rms_rad_s, m.resonance_hz, m.resonance_amplitude_db, m.band_30_40hz_db,
-                  m.backlash_mode_fraction, m.control_rms_v, m.sim_speed_x_realtime);
+                  m.backlash_mode_fraction, m.control_rms_v, m.gear_contacts_per_s,
+                  m.contact_speed_median_rad_s, m.sim_speed_x_realtime);
     t << line;
   }
   return t.str();

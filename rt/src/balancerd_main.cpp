@@ -165,8 +165,8 @@ int run(const Options& o, spdlog::logger& log) {
     log.info("encoder: AS5047P on {}", sc.device);
   }
   balancer::As5047pEncoder encoder(*spi);
-  // All four, so that a command can switch live; the configured one starts.
-  std::array<std::unique_ptr<balancer::Controller>, 4> controllers;
+  // All of them, so that a command can switch live; the configured one starts.
+  std::array<std::unique_ptr<balancer::Controller>, balancer::kAllControllers.size()> controllers;
   balancer::LoopControllers lc;
   lc.active = balancer::parse_controller(c.rt.controller);
   for (const balancer::ControllerKind k : balancer::kAllControllers) {
@@ -297,6 +297,7 @@ int run(const Options& o, spdlog::logger& log) {
   j["commands_applied"] = s.commands_applied;
   j["non_finite"] = s.non_finite;
   j["kalman_gated_updates"] = loop->estimator().gated_updates();
+  j["load_kalman_gated_updates"] = loop->estimator().load_gated_updates();
   j["fault_causes"] = nlohmann::json::array();
   for (const balancer::FaultCauseName& n : balancer::fault_cause_names()) {
     if ((s.fault_causes & n.bit) != 0) j["fault_causes"].push_back(n.id);
@@ -394,8 +395,8 @@ int main(int argc, char** argv) {
   app.add_option("--can", o.can, "CAN interface (overrides devices.can_interface)");
   app.add_option("--spi-socket", o.spi_socket, "use balancer-sim's SPI socket instead of spidev");
   app.add_option("--controller", o.controller,
-                 "lqr, pid, switching or weighted (overrides rt.controller)")
-      ->check(CLI::IsMember({"lqr", "pid", "switching", "weighted"}));
+                 "lqr, pid, switching, weighted or load-lqr (overrides rt.controller)")
+      ->check(CLI::IsMember(balancer::controller_names()));
   app.add_flag("--commands", o.commands,
                "accept rt/balancer/command (overrides telemetry.commands.enabled)");
   app.add_flag("--clear-latch", o.clear_latch,

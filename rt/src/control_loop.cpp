@@ -227,6 +227,9 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
       if (cmd.controller != active_) {
         active_ = cmd.controller;
         controllers_[static_cast<std::size_t>(active_)]->reset();  // no stale integrator
+        // Its estimate from the main one: the load side's tilt cannot follow another
+        // controller's rattle (estimation/load_observer.hpp).
+        if (active_ == ControllerKind::kLoadLqr) estimator_.reseed_load();
         hold_here_ = true;
       }
       log(mono_ns, LoopEvent::kControllerSelected, static_cast<std::int64_t>(active_));
@@ -302,7 +305,8 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   m.accel_z_mps2 = dc.imu_up_sign * d_.imu.acceleration().vertical_mps2;
   m.gyro_rad_s = dc.imu_pitch_rate_sign * d_.imu.rate().pitch_rad_s;
   m.motor_angle_rad = motor_angle_rad_;
-  estimate_ = estimator_.update(m);
+  estimate_ = estimator_.update(m, drove_last_cycle_);
+  drove_last_cycle_ = false;
   if (!finite(estimate_)) {  // a NaN or infinity never reaches a frame, nor the controller
     stop_non_finite(mono_ns);
     return;
@@ -342,6 +346,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
     const bool sent_left = d_.bus.send(d_.left.duty_command(dc.left_sign * duty[0]));
     const bool sent_right = d_.bus.send(d_.right.duty_command(dc.right_sign * duty[1]));
     stats_.send_failures += (sent_left ? 0 : 1) + (sent_right ? 0 : 1);
+    drove_last_cycle_ = true;
   }
   stats_.sensor_to_command.record_ns(d_.bus.now_ns() - d_.imu.rate_time_ns());
   ++stats_.balancing_cycles;
@@ -436,6 +441,7 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.can_discarded_at_start = cc.discarded_at_start;
   g.can_kernel_drops_at_start = cc.kernel_drops_at_start;
   g.kalman_gated_updates = estimator_.gated_updates();
+  g.load_kalman_gated_updates = estimator_.load_gated_updates();
   const MotorStatus& left = d_.left.status();
   const MotorStatus& right = d_.right.status();
   g.left_fault_age_s = age(left.last_fault_ns);

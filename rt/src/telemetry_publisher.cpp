@@ -99,6 +99,7 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.can_discarded_at_start = g.can_discarded_at_start;
   d.can_kernel_drops_at_start = g.can_kernel_drops_at_start;
   d.kalman_gated_updates = g.kalman_gated_updates;
+  d.load_kalman_gated_updates = g.load_kalman_gated_updates;
   d.left_fault_age_s = g.left_fault_age_s;
   d.right_fault_age_s = g.right_fault_age_s;
   d.left_temp_age_s = g.left_temp_age_s;

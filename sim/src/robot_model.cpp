@@ -169,21 +169,21 @@ void RobotModel::impact(Vector8& y) const noexcept {
   y.segment<3>(3) = qd - minv_g * (G_.dot(qd) / G_.dot(minv_g));
 }
 
-void RobotModel::hysteresis_step(Vector8& y, int& side, const RobotInput& u,
-                                 double h) const noexcept {
+GearContact RobotModel::hysteresis_step(Vector8& y, int& side, const RobotInput& u,
+                                        double h) const noexcept {
   if (side != 0 && side * evaluate(y, u, Phase::kRigid).gear_torque_Nm < 0.0) {
     side = 0;  // the contact would have to pull: the teeth separate
   }
   if (side != 0) {
     y = rk4(y, u, h, Phase::kRigid);
     hold_contact(y, side * alpha_);
-    return;
+    return {};
   }
   const Vector8 trial = rk4(y, u, h, Phase::kFree);
   const double d = trial[2] - p_.gear_ratio * (trial[1] - trial[0]);
   if (std::abs(d) <= alpha_) {
     y = trial;
-    return;
+    return {};
   }
   // The gap closes within this step: find when, to 1e-9 of the step, by bisection.
   const int s = d > 0.0 ? 1 : -1;
@@ -197,26 +197,33 @@ void RobotModel::hysteresis_step(Vector8& y, int& side, const RobotInput& u,
   }
   Vector8 at = rk4(y, u, hi, Phase::kFree);
   at[2] = p_.gear_ratio * (at[1] - at[0]) + s * alpha_;  // onto the wall (moved < 1e-9 h)
+  const GearContact contact{true, std::abs(G_.dot(at.segment<3>(3)))};
   impact(at);  // the speeds: momentum-consistent plastic impulse
   side = s;
   y = rk4(at, u, h - hi, Phase::kRigid);
   hold_contact(y, s * alpha_);
+  return contact;
 }
 
-void RobotModel::step(RobotState& s, const RobotInput& u, double h) const noexcept {
+GearContact RobotModel::step(RobotState& s, const RobotInput& u, double h) const noexcept {
   Vector8 y = pack(s);
   int side = s.contact_side;
+  GearContact contact;
   switch (kind_) {
     case BacklashModelKind::kNone:
       y = rk4(y, u, h, Phase::kRigid);
       hold_contact(y, 0.0);
       break;
-    case BacklashModelKind::kSandwich:
+    case BacklashModelKind::kSandwich: {
+      const bool in_gap = std::abs(y[7]) < alpha_;
+      const double approach = std::abs(G_.dot(y.segment<3>(3)));
       y = rk4(y, u, h, Phase::kSandwich);
       y[7] = std::clamp(y[7], -alpha_, alpha_);
+      if (in_gap && std::abs(y[7]) >= alpha_) contact = {true, approach};  // theta_b at a wall
       break;
+    }
     case BacklashModelKind::kHysteresis:
-      hysteresis_step(y, side, u, h);
+      contact = hysteresis_step(y, side, u, h);
       break;
   }
   if (u.coast) {
@@ -226,6 +233,7 @@ void RobotModel::step(RobotState& s, const RobotInput& u, double h) const noexce
   }
   s = unpack(y, s);
   s.contact_side = side;
+  return contact;
 }
 
 RobotModel::Phase RobotModel::phase_of(const RobotState& s) const noexcept {

@@ -5,6 +5,14 @@
 
 namespace balancer {
 
+/// The four LQR states as the load-side estimator sees them (estimation/load_observer.hpp).
+struct LoadSideState {
+  double tilt_rad = 0.0;
+  double tilt_rate_rad_s = 0.0;
+  double wheel_rad = 0.0;  ///< from the place to hold, as ControlInput::wheel_rad
+  double wheel_rate_rad_s = 0.0;
+};
+
 /// What a controller sees each cycle: the estimated state and the backlash estimator's output.
 struct ControlInput {
   double tilt_rad = 0.0;  ///< body pitch, positive leaning forward
@@ -13,6 +21,7 @@ struct ControlInput {
   double wheel_rate_rad_s = 0.0;
   bool backlash_mode = false;  ///< the gear is crossing its gap (sec. IV.D)
   double backlash_rad = 0.0;   ///< signed gap still to cross, motor side (eq. 9's theta_b)
+  LoadSideState load;          ///< the same states from the load side of the gear
 };
 
 /// Which law produced the command.

@@ -3,7 +3,9 @@
 
 #include <array>
 #include <memory>
+#include <string>
 #include <string_view>
+#include <vector>
 
 #include "balancer/control/control_config.hpp"
 #include "balancer/control/controller.hpp"
@@ -11,12 +13,15 @@
 
 namespace balancer {
 
-enum class ControllerKind { kLqr, kPid, kSwitching, kWeighted };
-inline constexpr std::array<ControllerKind, 4> kAllControllers = {
+/// kLoadLqr: the LQR's gains on the load-side estimate (lqr.hpp), this project's backlash answer.
+enum class ControllerKind { kLqr, kPid, kSwitching, kWeighted, kLoadLqr };
+inline constexpr std::array<ControllerKind, 5> kAllControllers = {
     ControllerKind::kLqr, ControllerKind::kPid, ControllerKind::kSwitching,
-    ControllerKind::kWeighted};
+    ControllerKind::kWeighted, ControllerKind::kLoadLqr};
 
 [[nodiscard]] const char* to_string(ControllerKind kind) noexcept;
+/// The names of kAllControllers, in its order (set-up: allocates).
+[[nodiscard]] std::vector<std::string> controller_names();
 /// Throws std::invalid_argument listing the valid names.
 [[nodiscard]] ControllerKind parse_controller(std::string_view name);
 

@@ -42,4 +42,17 @@ class LqrController final : public Controller {
   double limit_V_;
 };
 
+/// The same gains on the load-side states (ControlInput::load): the LQR with its wheel taken from
+/// the axle momentum instead of the motor encoder, which quenches the limit cycle the motor-side
+/// wheel speed drives (estimation/load_observer.hpp, docs/results.md).
+class LoadLqrController final : public Controller {
+ public:
+  LoadLqrController(const GainRow& K, double voltage_limit_V) : lqr_(K, voltage_limit_V) {}
+  ControlOutput step(const ControlInput& in) noexcept override;
+  void reset() noexcept override {}
+
+ private:
+  LqrController lqr_;
+};
+
 }  // namespace balancer

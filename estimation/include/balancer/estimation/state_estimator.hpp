@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "balancer/estimation/backlash_estimator.hpp"
+#include "balancer/estimation/load_observer.hpp"
 #include "balancer/estimation/tilt_filters.hpp"
 
 namespace balancer {
@@ -32,6 +33,8 @@ struct StateEstimatorParams {
   double motion_compensation_filter_s = 0.01;
   double wheel_radius_m = 0.05;
   double imu_height_m = 0.1;
+  /// The load-side estimate (load_observer.hpp), computed alongside for the load-lqr controller.
+  LoadObserverParams load;
 };
 
 struct EstimatedState {
@@ -43,17 +46,26 @@ struct EstimatedState {
   double wheel_rad = 0.0;  ///< tilt + motor/Gr: the wheel, assuming the gear in contact
   double wheel_rate_rad_s = 0.0;
   BacklashEstimate backlash;
+  LoadEstimate load;  ///< tilt and wheel from the load side of the gear (load_observer.hpp)
 };
 
 class StateEstimator {
  public:
   explicit StateEstimator(const StateEstimatorParams& p);  ///< throws on bad parameters
-  /// Realtime.
-  EstimatedState update(const Measurements& m) noexcept;
+  /// Realtime. `driving`: the motors were driven by a controller in the last period (the
+  /// load-side estimate assumes nothing else holds the robot then; load_observer.hpp).
+  EstimatedState update(const Measurements& m, bool driving) noexcept;
   void reset() noexcept;
+  /// Realtime. The load-side estimate starts again from this estimator's last tilt and bias
+  /// (LoadObserver::reseed): on a switch to the controller that uses it.
+  void reseed_load() noexcept;
   /// Accelerometer corrections the tilt Kalman filter's gate skipped, resets included.
   [[nodiscard]] std::uint64_t gated_updates() const noexcept {
     return gated_before_reset_ + kalman_.gated_updates();
+  }
+  /// The same of the load-side estimate's tilt filter.
+  [[nodiscard]] std::uint64_t load_gated_updates() const noexcept {
+    return load_gated_before_reset_ + load_.gated_updates();
   }
 
  private:
@@ -62,6 +74,7 @@ class StateEstimator {
   ComplementaryFilter complementary_;
   EncoderVelocity encoder_;
   BacklashEstimator backlash_;
+  LoadObserver load_;
   // motion compensation state (rates of the previous cycle and their filtered derivatives)
   bool have_previous_ = false;
   double previous_wheel_rate_ = 0.0;
@@ -70,6 +83,8 @@ class StateEstimator {
   double tilt_accel_ = 0.0;
   double previous_tilt_ = 0.0;
   std::uint64_t gated_before_reset_ = 0;
+  std::uint64_t load_gated_before_reset_ = 0;
+  TiltEstimate last_tilt_;
 };
 
 }  // namespace balancer

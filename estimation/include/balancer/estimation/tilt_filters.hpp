@@ -50,6 +50,8 @@ class TiltKalman {
   /// Realtime.
   TiltEstimate update(double accel_x_mps2, double accel_z_mps2, double gyro_rad_s) noexcept;
   void reset() noexcept;
+  /// Realtime. Continue from this tilt and bias (another filter's), with the covariance kept.
+  void reseed(double tilt_rad, double gyro_bias_rad_s) noexcept;
   [[nodiscard]] const Eigen::Matrix2d& covariance() const noexcept { return P_; }
   /// Accelerometer corrections skipped by the gate since construction or reset.
   [[nodiscard]] unsigned long gated_updates() const noexcept { return gated_; }

@@ -3,6 +3,7 @@
 // estimator and controller at the control rate, exactly as the 1 kHz loop will call them.
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "balancer/config/simulation_file.hpp"
@@ -21,6 +22,8 @@ struct TraceSample {
   double motor_rad = 0.0;
   double gear_deflection_rad = 0.0;
   bool gap_open = false;  ///< the gear transmits no torque (true backlash)
+  int gear_contacts = 0;  ///< the teeth met this many times during the period (GearContact)
+  double gear_contact_speed_rad_s = 0.0;  ///< the fastest of them, motor side (0: none)
   double current_A = 0.0;
   double disturbance_Nm = 0.0;
   // what the loop saw and did
@@ -42,6 +45,9 @@ struct RunOptions {
   std::uint64_t seed = 1;
   bool disturbances = true;
   double physics_rate_hz = 0.0;  ///< 0 = the configuration's
+  /// The plant's robot, when it is not the one the controllers and estimators are designed on
+  /// (a model mismatch); empty = the configuration's robot.
+  std::optional<RobotParams> plant_robot;
 };
 
 struct RunResult {

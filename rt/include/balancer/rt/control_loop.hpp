@@ -32,7 +32,7 @@ struct LoopDevices {
 
 /// Every controller the loop can switch to live, by ControllerKind, and the one that starts.
 struct LoopControllers {
-  std::array<Controller*, 4> by_kind{};  ///< none may be null
+  std::array<Controller*, kAllControllers.size()> by_kind{};  ///< none may be null
   ControllerKind active = ControllerKind::kWeighted;
 };
 
@@ -106,7 +106,7 @@ class ControlLoop {
 
   const Config& c_;
   LoopDevices d_;
-  std::array<Controller*, 4> controllers_;
+  std::array<Controller*, kAllControllers.size()> controllers_;
   ControllerKind active_;
   LogRing& log_;
   Telemetry* telemetry_;
@@ -131,6 +131,7 @@ class ControlLoop {
   // back to where an earlier controller started. A resume after a short fault keeps it.
   double wheel_origin_rad_ = 0.0;
   bool hold_here_ = false;
+  bool drove_last_cycle_ = false;  ///< a drive went out last cycle (the estimator's `driving`)
   int encoder_failures_ = 0;
   double motor_angle_rad_ = 0.0;
   bool have_angle_ = false;

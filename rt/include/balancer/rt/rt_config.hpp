@@ -13,7 +13,7 @@ struct RtConfig {
   int cpu = -1;  ///< -1: no affinity
   bool lock_memory = true;
   std::size_t stack_prefault_bytes = 512 * 1024;
-  std::string controller = "weighted";  ///< lqr | pid | switching | weighted
+  std::string controller = "weighted";  ///< lqr | pid | switching | weighted | load-lqr
   double fall_tilt_rad = 0.8;
   double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing
   double fault_resume_s = 0.1;      ///< a shorter fault while balancing resumes it, no warm-up

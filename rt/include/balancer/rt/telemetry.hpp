@@ -85,6 +85,7 @@ struct DiagnosticsSample {
   std::uint64_t can_link_downs = 0, can_reopens = 0, can_reopen_attempts = 0;
   std::uint64_t can_discarded_at_start = 0, can_kernel_drops_at_start = 0;
   std::uint64_t kalman_gated_updates = 0;
+  std::uint64_t load_kalman_gated_updates = 0;  ///< the load-side estimate's own tilt filter
   double left_fault_age_s = 0.0, right_fault_age_s = 0.0;  ///< -1: nothing received yet
   double left_temp_age_s = 0.0, right_temp_age_s = 0.0;
   double left_battery_v = 0.0, right_battery_v = 0.0;

@@ -56,13 +56,21 @@ struct RobotAccelerations {
   double gear_torque_Nm = 0.0;  ///< motor side, total of the n drives
 };
 
+/// The teeth meeting within a step (from the gap into contact): the gear's wear and noise. The
+/// speed is the relative one they meet at, d(delta)/dt just before, motor side: the hysteresis
+/// model's plastic impact takes it all out; on the sandwich model the shaft absorbs it.
+struct GearContact {
+  bool happened = false;
+  double speed_rad_s = 0.0;  ///< >= 0
+};
+
 class RobotModel {
  public:
   /// Throws std::invalid_argument naming the parameter that makes the model ill-posed.
   RobotModel(const RobotParams& p, BacklashModelKind kind);
 
   /// Advance by h seconds (RK4; contact events located by bisection). Realtime-safe.
-  void step(RobotState& s, const RobotInput& u, double h) const noexcept;
+  GearContact step(RobotState& s, const RobotInput& u, double h) const noexcept;
   /// Accelerations and gear torque in the state's current contact phase. Realtime-safe.
   [[nodiscard]] RobotAccelerations accelerations(const RobotState& s,
                                                  const RobotInput& u) const noexcept;
@@ -88,7 +96,7 @@ class RobotModel {
   [[nodiscard]] Vector8 rk4(const Vector8& y, const RobotInput& u, double h,
                             Phase ph) const noexcept;
   [[nodiscard]] Eigen::Matrix3d mass_matrix(double tilt_rad) const noexcept;
-  void hysteresis_step(Vector8& y, int& side, const RobotInput& u, double h) const noexcept;
+  GearContact hysteresis_step(Vector8& y, int& side, const RobotInput& u, double h) const noexcept;
   void impact(Vector8& y) const noexcept;
   void hold_contact(Vector8& y, double deflection_rad) const noexcept;
   [[nodiscard]] Phase phase_of(const RobotState& s) const noexcept;
