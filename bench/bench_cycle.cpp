@@ -35,6 +35,7 @@ BENCHMARK_CAPTURE(BM_EstimateAndControl, lqr, balancer::ControllerKind::kLqr);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, pid, balancer::ControllerKind::kPid);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, switching, balancer::ControllerKind::kSwitching);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, weighted, balancer::ControllerKind::kWeighted);
+BENCHMARK_CAPTURE(BM_EstimateAndControl, load_lqr, balancer::ControllerKind::kLoadLqr);
 
 void BM_PhysicsStep(benchmark::State& st, balancer::BacklashModelKind kind) {
   const balancer::RobotModel m(paper().robot, kind);

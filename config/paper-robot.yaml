@@ -70,6 +70,8 @@ control:                         # the laws and their gains (the LQR is designed
     kd_V_s_per_rad: 150.0        # tilt offset; kd about the LQR tilt-rate gain (154)
     derivative_filter_s: 0.005   # first-order filter on the derivative term (5 ms)
     wheel_rate_gain_V_s_per_rad: 7.0  # + 7 V per rad/s of wheel speed (the LQR has 7.3)
+    wheel_gain_V_per_rad: 5.9    # + 5.9 V per rad of wheel travel (the LQR has 5.88): holds the place.
+                                 # Not in the paper; without it the PID fell in every 30 s run
   backlash:                      # the P-controller while the gear crosses its gap
     u_max_V: 12.0                # eq. 10; theta_b_max = 2*alpha = robot.backlash_gap_motor_rad
   weighting:                     # the tilt-dependent mix of the two laws

@@ -87,14 +87,15 @@ TEST(EndToEnd, LoadLqrBalancesWithASmoothDutyOnTheBus) {
   double worst = 0.0;
   for (const double tilt : truth.at("tilt_rad")) worst = std::max(worst, std::abs(tilt));
   EXPECT_LT(worst, 0.12) << "from 0.05 rad, through two pushes of 0.3 Nm";
-  // The duty of the last 8 s (both motors, the pushes included): rms below 0.25 of full scale. The
-  // paper's LQR's is 0.97 on this plant (Lockstep.LoadLqrBalancesWithoutTheLimitCycle measures
-  // both).
+  // The duty of the last 8 s (both motors, the pushes included, not the exit's stops): rms below
+  // 0.25 of full scale. The paper's LQR's is above 0.8 on this plant
+  // (Lockstep.LoadLqrBalancesWithoutTheLimitCycle measures both).
   ASSERT_GE(duties.size(), 2 * 12000u);
   double sum = 0.0;
-  const std::size_t from = duties.size() - 2 * 8000;
-  for (std::size_t i = from; i < duties.size(); ++i) sum += std::pow(duties[i].raw / 1e5, 2);
-  const double rms = std::sqrt(sum / static_cast<double>(duties.size() - from));
+  const std::size_t to = duties.size() - 2;
+  const std::size_t from = to - 2 * 8000;
+  for (std::size_t i = from; i < to; ++i) sum += std::pow(duties[i].raw / 1e5, 2);
+  const double rms = std::sqrt(sum / static_cast<double>(to - from));
   std::cerr << "duty rms over the last 8 s: " << rms << '\n';
   EXPECT_LT(rms, 0.25);
 }

@@ -117,8 +117,8 @@ WheelErrors wheel_speed_errors(BacklashModelKind kind) {
 // swing; the observer's does not. It is not the better estimate below 10 Hz: it does not see the
 // pushes and follows the encoder's momentum at only 1 rad/s, so its whole error is the larger one
 // (printed). Nor on the hysteresis plant under this controller, whose slow gap crossings leave the
-// encoder's fast error (0.033 rad/s) below the gyro noise the observer carries (0.0066 rad/s
-// times a_p/a_w = 18.5: 0.12 rad/s). The LQR's wheel terms are weak against its tilt terms; what
+// encoder's fast error below the gyro noise the observer carries (0.0066 rad/s times
+// a_p/a_w = 18.5: 0.12 rad/s). The LQR's wheel terms are weak against its tilt terms; what
 // they must not get is the rotor's own motion.
 TEST(LoadObserver, KeepsTheShaftsRingingOutOfTheWheelSpeed) {
   const WheelErrors e = wheel_speed_errors(BacklashModelKind::kSandwich);
@@ -130,23 +130,28 @@ TEST(LoadObserver, KeepsTheShaftsRingingOutOfTheWheelSpeed) {
   EXPECT_LT(load_fast, 0.5 * encoder_fast);
 }
 
-// Held and not driven (the warm-up), nothing but the encoder says where the wheel is: the
-// observer follows it exactly and does not integrate the gravity torque the hands hold.
-TEST(LoadObserver, WhileNotDrivingItIsTheEncodersWheel) {
+// Held at 0.1 rad and not driven (the warm-up): the hands that hold it are a torque the
+// momentum balance does not know, so an observer that integrated gravity regardless ran its wheel
+// speed to 17 rad/s in 1.4 s (the first version did, in the lab's warm-up). With `driving` false
+// the wheel speed stays what the held robot's is, about nothing (within the gyro's noise, which
+// reaches it times a_p/a_w = 18.5: peaks of 0.4 rad/s), while someone turns the wheel back and
+// forth by hand at 0.2 rad/s of motor speed (0.011 rad/s of wheel).
+TEST(LoadObserver, HeldAndNotDrivenItDoesNotIntegrateGravity) {
   const SimulationSetup c = paper();
   SensorModel sensors(c.sensors, 1);
   const RobotModel model(c.robot, BacklashModelKind::kSandwich);
   LoadObserver observer(c.estimation.load);
   RobotState s = model.rest_state(0.1);
+  double fastest = 0.0;
   for (int k = 0; k < 3000; ++k) {
-    s.motor_rad = 0.1 * std::sin(k * 0.002);  // someone turns the wheel back and forth
-    const Measurements m = sensors.sample(s, RobotAccelerations{}, c.robot);
+    s.motor_rad = 0.1 * std::sin(k * 0.002);
     const double motor_rate = 0.1 * 2.0 * std::cos(k * 0.002);
+    const Measurements m = sensors.sample(s, RobotAccelerations{}, c.robot);
     const LoadEstimate e = observer.update(m.accel_x_mps2, m.accel_z_mps2, m.gyro_rad_s,
                                            s.motor_rad, motor_rate, false);
-    ASSERT_NEAR(e.wheel_rad, e.tilt_rad + s.motor_rad / c.robot.gear_ratio, 1e-12) << k;
-    ASSERT_NEAR(e.wheel_rate_rad_s, e.tilt_rate_rad_s + motor_rate / c.robot.gear_ratio, 1e-9) << k;
+    if (k >= 500) fastest = std::max(fastest, std::abs(e.wheel_rate_rad_s));
   }
+  EXPECT_LT(fastest, 1.0);
 }
 
 TEST(LoadObserver, RejectsBandwidthsItCannotIntegrate) {

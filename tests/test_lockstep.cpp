@@ -243,14 +243,14 @@ std::string text(const can_frame& f) {
   return s;
 }
 
-// What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
-// frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
 // A select-controller command, as DDS would bring it, taken at the start of a period.
 struct Switch {
   std::uint64_t period = 0;
   ControllerKind to = ControllerKind::kLqr;
 };
 
+// What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
+// frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
 LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller,
                          const std::vector<std::string>& faults = {}, std::vector<Push> pushes = {},
                          std::optional<Switch> command = {}) {
@@ -370,17 +370,31 @@ TEST(Lockstep, LoadLqrBalancesWithoutTheLimitCycle) {
   EXPECT_LT(load_rms, 0.25);
 }
 
-// A switch to the load-side controller while the paper's LQR rattles: without the load-side
-// estimate restarted from the main one (ControlLoop::apply, StateEstimator::reseed_load), the
-// robot fell within a second of every such switch in the lab.
+// A switch to the load-side controller while the paper's LQR rattles, at every 4th period of one
+// 33 ms rattle cycle. It must not fall: its tilt restarts from the main estimator's
+// (StateEstimator::reseed_load; without that this test fails, the robot falls) and its momentum
+// from a filtered value, not from one sample of the rattle. It does lurch: in the 2 s after the
+// switch the wheel goes up to 5.3 rad from where it was (1.3 at the best phase), where without a
+// switch it goes 1.2 (LQR) or 1.75 rad (load-lqr) in the same 2 s. The bound is that, not a goal.
 TEST(Lockstep, ASwitchFromTheRattlingLqrToLoadLqrKeepsItUp) {
-  const LockstepRun r =
-      lockstep_run(1, 10.0, ControllerKind::kLqr, {}, {}, Switch{5000, ControllerKind::kLoadLqr});
-  ASSERT_EQ(r.state, LoopState::kBalancing);
-  EXPECT_FALSE(r.fell);
-  ASSERT_EQ(r.left_duty.size(), 10001u);
-  EXPECT_GT(rms(r.left_duty, 2000, 5000), 0.8) << "the LQR rattled before the switch";
-  EXPECT_LT(rms(r.left_duty, 7000, 10001), 0.25) << "and the rattle is gone after it";
+  for (std::uint64_t at = 5000; at <= 5032; at += 4) {
+    const LockstepRun r =
+        lockstep_run(1, 9.0, ControllerKind::kLqr, {}, {}, Switch{at, ControllerKind::kLoadLqr});
+    ASSERT_EQ(r.state, LoopState::kBalancing) << at;
+    EXPECT_FALSE(r.fell) << at;
+    ASSERT_EQ(r.left_duty.size(), 9001u);
+    EXPECT_GT(rms(r.left_duty, 2000, 5000), 0.8) << "the LQR rattled before the switch";
+    EXPECT_LT(rms(r.left_duty, 6000, 9000), 0.25) << "and the rattle is gone a second after it";
+    // How far the true wheel goes in the 2 s after the switch (truth: tilt, wheel, motor per
+    // period from period 1).
+    double farthest = 0.0;
+    for (std::uint64_t n = at; n < at + 2000; ++n) {
+      farthest = std::max(farthest, std::abs(r.truth[3 * n + 1] - r.truth[3 * at + 1]));
+    }
+    std::cerr << "switch at period " << at << ": the wheel within 2 s after, up to " << farthest
+              << " rad from where it was\n";
+    EXPECT_LT(farthest, 6.0) << at;
+  }
 }
 
 // Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault

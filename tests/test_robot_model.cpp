@@ -155,8 +155,9 @@ TEST(RobotModel, SandwichEngagesAfterTwoAlphaAndTransmitsNothingBefore) {
 }
 
 // The contacts the lab counts (GearContact): one per crossing of the gap, none while the teeth
-// stay in contact, at the speed the teeth close at just before (d(delta)/dt at the step's start,
-// here, against the model's own value at the contact within the step).
+// stay in contact. On the hysteresis model the speed is taken at the contact found within the
+// step; here it is checked against d(delta)/dt at the step's start (the sandwich model reports
+// that very value, so only its count is checked).
 TEST(RobotModel, ReportsOneContactPerGapCrossingAtItsClosingSpeed) {
   const RobotParams p = paper_robot();
   const double h = 5e-5;
@@ -179,7 +180,9 @@ TEST(RobotModel, ReportsOneContactPerGapCrossingAtItsClosingSpeed) {
       in_gap = now_in_gap;
       if (!c.happened) continue;
       ++contacts;
-      EXPECT_NEAR(c.speed_rad_s, closing, 0.02 * closing + 1e-9) << to_string(kind) << " " << i;
+      if (kind == BacklashModelKind::kHysteresis) {
+        EXPECT_NEAR(c.speed_rad_s, closing, 0.02 * closing) << i;
+      }
       EXPECT_GT(c.speed_rad_s, 1.0) << "a 6 V drive crosses fast";
     }
     EXPECT_EQ(contacts, crossings) << to_string(kind);

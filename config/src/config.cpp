@@ -107,6 +107,7 @@ ControlConfig read_control(Section s, const Problems& problems) {
   c.pid.kd = p.number("kd_V_s_per_rad", 0.0, 1e4);
   c.pid.derivative_filter_s = p.number("derivative_filter_s", 0.0, 1.0);
   c.pid_wheel_rate_gain_V_s_per_rad = p.number("wheel_rate_gain_V_s_per_rad", 0.0, 1e3);
+  c.pid_wheel_gain_V_per_rad = p.number("wheel_gain_V_per_rad", 0.0, 1e3);
   c.pid.output_min = -c.voltage_limit_V;
   c.pid.output_max = c.voltage_limit_V;
   c.pid.period_s = c.period_s;

@@ -34,8 +34,9 @@ ControllerKind parse_controller(std::string_view name) {
   for (const ControllerKind k : kAllControllers) {
     if (name == to_string(k)) return k;
   }
-  throw std::invalid_argument("unknown controller '" + std::string(name) +
-                              "' (lqr, pid, switching, weighted, load-lqr)");
+  std::string known;
+  for (const std::string& n : controller_names()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown controller '" + std::string(name) + "' (" + known + ")");
 }
 
 LqrDesign lqr_design(const RobotParams& robot, const ControlConfig& control) {
@@ -46,13 +47,11 @@ std::unique_ptr<Controller> make_controller(ControllerKind kind, const RobotPara
                                             const ControlConfig& control) {
   const double limit = control.voltage_limit_V;
   if (kind == ControllerKind::kPid)
-    return std::make_unique<TiltPidController>(control.pid,
-                                               control.pid_wheel_rate_gain_V_s_per_rad);
+    return std::make_unique<TiltPidController>(control.pid, control.pid_wheel_rate_gain_V_s_per_rad,
+                                               control.pid_wheel_gain_V_per_rad);
   const LqrController lqr(lqr_design(robot, control).K, limit);
   if (kind == ControllerKind::kLqr) return std::make_unique<LqrController>(lqr);
-  if (kind == ControllerKind::kLoadLqr) {
-    return std::make_unique<LoadLqrController>(lqr_design(robot, control).K, limit);
-  }
+  if (kind == ControllerKind::kLoadLqr) return std::make_unique<LoadLqrController>(lqr);
   // seed 000, eq. 10: theta_b_max is the whole gap 2*alpha.
   const BacklashController backlash(control.backlash_u_max_V, robot.backlash_gap_motor_rad);
   if (kind == ControllerKind::kSwitching) {

@@ -21,15 +21,21 @@ AxleMomentumModel axle_momentum_model(const RobotParams& p) noexcept {
 
 namespace {
 
-// The coefficients at a tilt: the coupling term carries cos(p).
+// The coefficients at a tilt: the coupling term carries cos(p). Taken at |p| <= 90 deg (a robot
+// beyond is lying down), which keeps a_w >= (n mw + mp) r^2 + n Jw > 0 for the divisions.
 struct Coefficients {
   double tilt_rate;
   double wheel_rate;
 };
 Coefficients coefficients(const AxleMomentumModel& m, double tilt) noexcept {
-  const double dc = m.coupling_kgm2 * (std::cos(tilt) - 1.0);
+  const double dc = m.coupling_kgm2 * (std::max(std::cos(tilt), 0.0) - 1.0);
   return {m.tilt_rate_kgm2 + dc, m.wheel_rate_kgm2 + dc};
 }
+
+// The encoder's momentum, low-passed with this time constant, is where H starts from (after a
+// reseed, and whenever the robot is not driven): one raw sample, taken while another controller
+// rattles the gear at 30 Hz, carries the rotor's swing, up to 20 rad/s of wheel speed.
+constexpr double kStartFilter_s = 0.1;
 
 }  // namespace
 
@@ -64,13 +70,16 @@ void LoadObserver::reset() noexcept {
   initialised_ = false;
   tilt_accel_ = 0.0;
   motor_accel_ = 0.0;
+  gyro_bias_ = 0.0;
+  encoder_momentum_lp_ = 0.0;
+  have_encoder_momentum_ = false;
   previous_tilt_rate_ = 0.0;
   previous_motor_rate_ = 0.0;
 }
 
 void LoadObserver::reseed(double tilt_rad, double gyro_bias_rad_s) noexcept {
   kalman_.reseed(tilt_rad, gyro_bias_rad_s);
-  initialised_ = false;  // the next update takes the encoder's wheel and momentum
+  initialised_ = false;  // the next update takes the encoder's wheel and (filtered) momentum
 }
 
 LoadEstimate LoadObserver::update(double ax, double az, double gyro, double motor_rad,
@@ -87,9 +96,9 @@ LoadEstimate LoadObserver::update(double ax, double az, double gyro, double moto
     const double c = std::cos(p);
     const double sn = std::sin(p);
     const Coefficients a = coefficients(m, p);
-    const double wheel_accel =
-        (m.gravity_Nm * sn - a.tilt_rate * tilt_accel_ - m.rotor_kgm2 * motor_accel_) /
-        a.wheel_rate;
+    const double wheel_accel = (m.gravity_Nm * sn + m.coupling_kgm2 * sn * pd * pd -
+                                a.tilt_rate * tilt_accel_ - m.rotor_kgm2 * motor_accel_) /
+                               a.wheel_rate;
     const double wx =
         p_.wheel_radius_m * wheel_accel + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
     const double wy = -p_.imu_height_m * (sn * tilt_accel_ + c * pd * pd);
@@ -97,18 +106,24 @@ LoadEstimate LoadObserver::update(double ax, double az, double gyro, double moto
     az -= wx * sn + wy * c;
   }
   const TiltEstimate tilt = kalman_.update(ax, az, gyro);
+  gyro_bias_ = tilt.gyro_bias_rad_s;
   const double p = tilt.tilt_rad;
   const double pd = tilt.tilt_rate_rad_s;
   const double encoder_wheel = p + motor_rad / p_.gear_ratio;
   const double encoder_wheel_rate = pd + motor_rate / p_.gear_ratio;
   const double encoder_momentum = axle_momentum(m, p, pd, encoder_wheel_rate, motor_rate);
+  encoder_momentum_lp_ = have_encoder_momentum_
+                             ? encoder_momentum_lp_ + dt / (kStartFilter_s + dt) *
+                                                          (encoder_momentum - encoder_momentum_lp_)
+                             : encoder_momentum;
+  have_encoder_momentum_ = true;
   const bool balance_holds = initialised_ && driving;
   if (balance_holds) {
     const double sn = std::sin(p);
     e_.momentum_Nms += dt * (m.gravity_Nm * sn - m.coupling_kgm2 * sn * pd * e_.wheel_rate_rad_s);
     e_.momentum_Nms += p_.momentum_bandwidth_rad_s * dt * (encoder_momentum - e_.momentum_Nms);
   } else {
-    e_.momentum_Nms = encoder_momentum;
+    e_.momentum_Nms = encoder_momentum_lp_;
   }
   const Coefficients a = coefficients(m, p);
   e_.wheel_rate_rad_s =

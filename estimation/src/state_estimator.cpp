@@ -34,7 +34,10 @@ void StateEstimator::reset() noexcept {
 }
 
 void StateEstimator::reseed_load() noexcept {
-  load_.reseed(last_tilt_.tilt_rad, last_tilt_.gyro_bias_rad_s);
+  // The complementary filter estimates no bias: the load side keeps its own.
+  load_.reseed(last_tilt_.tilt_rad, p_.tilt_filter == TiltFilterKind::kKalman
+                                        ? last_tilt_.gyro_bias_rad_s
+                                        : load_.gyro_bias_rad_s());
 }
 
 EstimatedState StateEstimator::update(const Measurements& m, bool driving) noexcept {

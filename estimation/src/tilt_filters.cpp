@@ -49,10 +49,10 @@ void TiltKalman::reset() noexcept {
 }
 
 void TiltKalman::reseed(double tilt_rad, double gyro_bias_rad_s) noexcept {
-  if (!initialised_) {
-    P_(0, 0) = p_.accel_tilt_noise_rad * p_.accel_tilt_noise_rad;
-    initialised_ = true;
-  }
+  // The covariance is kept: let in as one accelerometer reading's worth, the accelerometer (its
+  // compensation still settling after the switch) pulled this filter 0.4 rad off in 50 ms.
+  if (!initialised_) P_(0, 0) = p_.accel_tilt_noise_rad * p_.accel_tilt_noise_rad;
+  initialised_ = true;
   x_ << tilt_rad, gyro_bias_rad_s;
 }
 

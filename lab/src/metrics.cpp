@@ -27,6 +27,7 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   m.sim_speed_x_realtime = r.wall_time_s > 0.0 ? r.simulated_s / r.wall_time_s : 0.0;
 
   std::vector<double> tilt;
+  std::vector<double> wheel;
   std::vector<double> rate;
   std::vector<double> volts;
   std::size_t backlash = 0;
@@ -36,6 +37,7 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   for (const TraceSample& s : r.trace) {
     if (s.t_s < steady_from_s) continue;
     tilt.push_back(s.tilt_rad);
+    wheel.push_back(s.wheel_rad);
     rate.push_back(s.tilt_rate_rad_s);
     volts.push_back(s.voltage_applied_V);
     backlash += s.est_backlash_mode ? 1 : 0;
@@ -50,6 +52,8 @@ RunMetrics summarize(const std::string& controller, const RunResult& r, double s
   }
   const auto [lo, hi] = std::minmax_element(tilt.begin(), tilt.end());
   m.tilt_p2p_rad = *hi - *lo;
+  const auto [wlo, whi] = std::minmax_element(wheel.begin(), wheel.end());
+  m.wheel_p2p_rad = *whi - *wlo;
   m.tilt_rms_rad = rms(tilt);
   m.rate_rms_rad_s = rms(rate);
   m.control_rms_v = rms(volts);

@@ -111,6 +111,7 @@ nlohmann::json to_json(const RunMetrics& m) {
           {"backlash_mode_fraction", m.backlash_mode_fraction},
           {"gap_open_fraction", m.gap_open_fraction},
           {"control_rms_v", m.control_rms_v},
+          {"wheel_p2p_rad", m.wheel_p2p_rad},
           {"gear_contacts_per_s", m.gear_contacts_per_s},
           {"contact_speed_median_rad_s", m.contact_speed_median_rad_s},
           {"contact_speed_max_rad_s", m.contact_speed_max_rad_s},
@@ -120,17 +121,19 @@ nlohmann::json to_json(const RunMetrics& m) {
 std::string metrics_table(const std::vector<RunMetrics>& runs) {
   std::ostringstream t;
   char line[256];
-  std::snprintf(line, sizeof line, "%-10s %-5s %9s %9s %10s %8s %8s %9s %8s %8s %9s %9s %9s\n",
-                "controller", "fell", "p2p[rad]", "rms[rad]", "rate[r/s]", "res[Hz]", "res[dB]",
-                "30-40[dB]", "backlash", "V_rms", "impacts/s", "v_imp[r/s]", "x_realtm");
+  std::snprintf(line, sizeof line,
+                "%-10s %-5s %9s %9s %10s %8s %8s %9s %8s %8s %9s %10s %10s %9s\n", "controller",
+                "fell", "p2p[rad]", "rms[rad]", "rate[r/s]", "res[Hz]", "res[dB]", "30-40[dB]",
+                "backlash", "V_rms", "impacts/s", "v_imp[r/s]", "wheel[rad]", "x_realtm");
   t << line;
   for (const auto& m : runs) {
-    std::snprintf(line, sizeof line,
-                  "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.1f %9.2f %9.0f\n",
-                  m.controller.c_str(), m.fell ? "yes" : "no", m.tilt_p2p_rad, m.tilt_rms_rad,
-                  m.rate_rms_rad_s, m.resonance_hz, m.resonance_amplitude_db, m.band_30_40hz_db,
-                  m.backlash_mode_fraction, m.control_rms_v, m.gear_contacts_per_s,
-                  m.contact_speed_median_rad_s, m.sim_speed_x_realtime);
+    std::snprintf(
+        line, sizeof line,
+        "%-10s %-5s %9.4f %9.4f %10.4f %8.2f %8.2f %9.2f %8.3f %8.3f %9.1f %10.2f %10.2f %9.0f\n",
+        m.controller.c_str(), m.fell ? "yes" : "no", m.tilt_p2p_rad, m.tilt_rms_rad,
+        m.rate_rms_rad_s, m.resonance_hz, m.resonance_amplitude_db, m.band_30_40hz_db,
+        m.backlash_mode_fraction, m.control_rms_v, m.gear_contacts_per_s,
+        m.contact_speed_median_rad_s, m.wheel_p2p_rad, m.sim_speed_x_realtime);
     t << line;
   }
   return t.str();
@@ -140,14 +143,16 @@ void write_trace_csv(const std::filesystem::path& file, const RunResult& r) {
   std::ofstream out = open_for_writing(file);
   out << "t_s,tilt_rad,tilt_rate_rad_s,wheel_rad,wheel_rate_rad_s,motor_rad,gear_deflection_rad,"
          "gap_open,current_A,disturbance_Nm,est_tilt_rad,est_tilt_rate_rad_s,est_backlash_mode,"
-         "est_backlash_rad,voltage_cmd_V,voltage_applied_V,backlash_weight,law\n";
+         "est_backlash_rad,voltage_cmd_V,voltage_applied_V,backlash_weight,law,gear_contacts,"
+         "gear_contact_speed_rad_s\n";
   for (const auto& s : r.trace) {
     out << s.t_s << ',' << s.tilt_rad << ',' << s.tilt_rate_rad_s << ',' << s.wheel_rad << ','
         << s.wheel_rate_rad_s << ',' << s.motor_rad << ',' << s.gear_deflection_rad << ','
         << (s.gap_open ? 1 : 0) << ',' << s.current_A << ',' << s.disturbance_Nm << ','
         << s.est_tilt_rad << ',' << s.est_tilt_rate_rad_s << ',' << (s.est_backlash_mode ? 1 : 0)
         << ',' << s.est_backlash_rad << ',' << s.voltage_cmd_V << ',' << s.voltage_applied_V << ','
-        << s.backlash_weight << ',' << law_name(s.law) << '\n';
+        << s.backlash_weight << ',' << law_name(s.law) << ',' << s.gear_contacts << ','
+        << s.gear_contact_speed_rad_s << '\n';
   }
   if (!out) throw std::runtime_error(file.string() + ": write failed");
 }

@@ -17,7 +17,9 @@ namespace {
 bool finite(const EstimatedState& e) noexcept {
   return std::isfinite(e.tilt_rad) && std::isfinite(e.tilt_rate_rad_s) &&
          std::isfinite(e.wheel_rad) && std::isfinite(e.wheel_rate_rad_s) &&
-         std::isfinite(e.backlash.backlash_rad);
+         std::isfinite(e.backlash.backlash_rad) && std::isfinite(e.load.tilt_rad) &&
+         std::isfinite(e.load.tilt_rate_rad_s) && std::isfinite(e.load.wheel_rad) &&
+         std::isfinite(e.load.wheel_rate_rad_s);
 }
 
 // Nothing received yet (stamp 0), too old, or from the future (a clock that went back: never a
@@ -73,6 +75,7 @@ void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
 void ControlLoop::send_stop() noexcept {
   out_ = ControlOutput{};
   duty_ = {0.0, 0.0};
+  drove_last_cycle_ = false;
   if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
   if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
 }
@@ -306,8 +309,8 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   m.gyro_rad_s = dc.imu_pitch_rate_sign * d_.imu.rate().pitch_rad_s;
   m.motor_angle_rad = motor_angle_rad_;
   estimate_ = estimator_.update(m, drove_last_cycle_);
-  drove_last_cycle_ = false;
-  if (!finite(estimate_)) {  // a NaN or infinity never reaches a frame, nor the controller
+  drove_last_cycle_ = false;  // until a drive goes out below
+  if (!finite(estimate_)) {   // a NaN or infinity never reaches a frame, nor the controller
     stop_non_finite(mono_ns);
     return;
   }
@@ -328,10 +331,11 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   // (checked present, recent and plausible above).
   if (hold_here_) {
     wheel_origin_rad_ = estimate_.wheel_rad;
+    load_wheel_origin_rad_ = estimate_.load.wheel_rad;
     hold_here_ = false;
   }
   const ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
-      control_input(estimate_, wheel_origin_rad_));
+      control_input(estimate_, wheel_origin_rad_, load_wheel_origin_rad_));
   const std::array<double, 2> duty = {out.voltage_V / d_.left.status().input_V,
                                       out.voltage_V / d_.right.status().input_V};
   if (!std::isfinite(duty[0]) || !std::isfinite(duty[1])) {

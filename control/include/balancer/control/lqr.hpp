@@ -47,7 +47,7 @@ class LqrController final : public Controller {
 /// wheel speed drives (estimation/load_observer.hpp, docs/results.md).
 class LoadLqrController final : public Controller {
  public:
-  LoadLqrController(const GainRow& K, double voltage_limit_V) : lqr_(K, voltage_limit_V) {}
+  explicit LoadLqrController(const LqrController& lqr) : lqr_(lqr) {}
   ControlOutput step(const ControlInput& in) noexcept override;
   void reset() noexcept override {}
 

@@ -47,23 +47,28 @@ class Pid {
                               double feedforward) noexcept;
 };
 
-/// Balancing PID on the tilt: voltage = PID(tilt) + k_w * wheel_rate.
+/// Balancing PID on the tilt: voltage = PID(tilt) + k_w * wheel_rate + k_x * wheel.
 /// With k_w = 0 it is the pure tilt PID, which cannot hold the wheel speed: any bias of the tilt
 /// estimate makes the robot accelerate until the motors saturate and it falls. The proportional
 /// wheel-rate term (no derivative of it: that would close an algebraic loop through the wheel
-/// acceleration) lets it stand for good.
+/// acceleration) bounds the speed, but not the place: the robot wanders, and a wandering robot
+/// accelerates, which biases the accelerometer's tilt further (in the lab it fell in every 30 s
+/// run, at about 15 s). The wheel-position term holds the place, as the LQR's does.
 class TiltPidController final : public Controller {
  public:
-  TiltPidController(const PidParams& p, double wheel_rate_gain_V_s_per_rad)
-      : pid_(p), kw_(wheel_rate_gain_V_s_per_rad) {}
+  TiltPidController(const PidParams& p, double wheel_rate_gain_V_s_per_rad,
+                    double wheel_gain_V_per_rad)
+      : pid_(p), kw_(wheel_rate_gain_V_s_per_rad), kx_(wheel_gain_V_per_rad) {}
   ControlOutput step(const ControlInput& in) noexcept override {
-    return {pid_.step(in.tilt_rad, kw_ * in.wheel_rate_rad_s), ControlLaw::kPid, 0.0};
+    return {pid_.step(in.tilt_rad, kw_ * in.wheel_rate_rad_s + kx_ * in.wheel_rad),
+            ControlLaw::kPid, 0.0};
   }
   void reset() noexcept override { pid_.reset(); }
 
  private:
   Pid pid_;
   double kw_;
+  double kx_;
 };
 
 }  // namespace balancer

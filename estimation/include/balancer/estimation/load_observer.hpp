@@ -13,16 +13,17 @@
 // (sim/robot_model.hpp) cancels the gear torque and the motor torque, which are internal:
 //   H = a_p p' + a_w w' + n Jr m',     dH/dt = mp g lg sin(p) + (pushes) - mp r lg sin(p) p' w'
 // with a_p = mp lg^2 + Jp + n Jr + mp r lg cos p, a_w = mp r lg cos p + (n mw + mp) r^2 + n Jw.
-// The balance holds only while the motors drive the robot and nothing else holds it: while
-// `driving` is false (held during the warm-up, or stopped) the observer follows the encoder.
+// The balance holds while nothing outside the robot but gravity and pushes acts on it, which the
+// observer cannot tell: `driving` says the motors drove it last period, so it is not being held
+// (the warm-up holds it) or stopped. While `driving` is false the observer follows the encoder.
 // H is predicted from the tilt, corrected slowly (momentum_bandwidth_rad_s) towards the encoder's
 // value (right only with the teeth in contact), and the wheel speed solved from it. The wheel angle
 // integrates that speed, pulled towards the encoder's at wheel_bandwidth_rad_s.
 //
 // The tilt comes from a tilt Kalman filter of its own whose accelerometer is compensated for the
-// axle's acceleration taken from the same momentum balance, a_w w'' = mp g lg sin p - a_p p'' - n
-// Jr m'', not from the differentiated wheel (which, in a wide gap, drove the tilt estimate 0.37 rad
-// off).
+// axle's acceleration taken from the same momentum balance,
+//   a_w w'' = mp g lg sin p + mp r lg sin p p'^2 - a_p p'' - n Jr m'',
+// not from the differentiated wheel (which, in a wide gap, drove the tilt estimate 0.37 rad off).
 
 #include "balancer/control/robot_params.hpp"
 #include "balancer/estimation/tilt_filters.hpp"
@@ -76,6 +77,8 @@ class LoadObserver {
   /// tilt is not to be trusted after another controller made the gear rattle (its momentum
   /// balance does not see the rattle's 30 Hz accelerations through its filters).
   void reseed(double tilt_rad, double gyro_bias_rad_s) noexcept;
+  /// Its tilt filter's gyro bias (to keep it through a reseed from a filter that has none).
+  [[nodiscard]] double gyro_bias_rad_s() const noexcept { return gyro_bias_; }
   /// Accelerometer corrections its tilt filter's gate skipped since construction or reset.
   [[nodiscard]] unsigned long gated_updates() const noexcept { return kalman_.gated_updates(); }
 
@@ -88,6 +91,9 @@ class LoadObserver {
   double motor_accel_ = 0.0;  ///< and of the motor's
   double previous_tilt_rate_ = 0.0;
   double previous_motor_rate_ = 0.0;
+  double gyro_bias_ = 0.0;
+  double encoder_momentum_lp_ = 0.0;  ///< H from the encoder, low-passed: where H starts from
+  bool have_encoder_momentum_ = false;
 };
 
 }  // namespace balancer

@@ -15,14 +15,16 @@ struct RunMetrics {
   double tilt_p2p_rad = 0.0;   ///< max - min of the true tilt over the steady part
   double tilt_rms_rad = 0.0;
   double rate_rms_rad_s = 0.0;
-  double resonance_hz = 0.0;                ///< highest FFT peak of the tilt rate above 10 Hz
-  double resonance_amplitude_db = 0.0;      ///< dB re 1 rad/s
-  double band_30_40hz_db = 0.0;             ///< highest tilt-rate peak between 30 and 40 Hz
-  double backlash_mode_fraction = 0.0;      ///< share of cycles the estimator said "backlash"
-  double gap_open_fraction = 0.0;           ///< share of cycles the model's gear was really open
-  double control_rms_v = 0.0;               ///< applied armature voltage
-  double gear_contacts_per_s = 0.0;         ///< the teeth meeting (TraceSample::gear_contacts)
-  double contact_speed_median_rad_s = 0.0;  ///< of the periods' fastest contacts, motor side
+  double resonance_hz = 0.0;            ///< highest FFT peak of the tilt rate above 10 Hz
+  double resonance_amplitude_db = 0.0;  ///< dB re 1 rad/s
+  double band_30_40hz_db = 0.0;         ///< highest tilt-rate peak between 30 and 40 Hz
+  double backlash_mode_fraction = 0.0;  ///< share of cycles the estimator said "backlash"
+  double gap_open_fraction = 0.0;       ///< share of cycles the model's gear was really open
+  double control_rms_v = 0.0;           ///< applied armature voltage
+  double wheel_p2p_rad = 0.0;  ///< max - min of the true wheel angle: how far the robot wandered
+  double gear_contacts_per_s = 0.0;  ///< the teeth meeting (TraceSample::gear_contacts)
+  /// Median and max over the periods with contacts of each one's fastest contact, motor side.
+  double contact_speed_median_rad_s = 0.0;
   double contact_speed_max_rad_s = 0.0;
   double sim_speed_x_realtime = 0.0;
 };

@@ -130,6 +130,7 @@ class ControlLoop {
   // began, or a command selected it), so that a switch is bumpless and does not drive the robot
   // back to where an earlier controller started. A resume after a short fault keeps it.
   double wheel_origin_rad_ = 0.0;
+  double load_wheel_origin_rad_ = 0.0;  ///< the same place, as the load-side estimate saw it
   bool hold_here_ = false;
   bool drove_last_cycle_ = false;  ///< a drive went out last cycle (the estimator's `driving`)
   int encoder_failures_ = 0;

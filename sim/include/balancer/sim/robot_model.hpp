@@ -58,7 +58,8 @@ struct RobotAccelerations {
 
 /// The teeth meeting within a step (from the gap into contact): the gear's wear and noise. The
 /// speed is the relative one they meet at, d(delta)/dt just before, motor side: the hysteresis
-/// model's plastic impact takes it all out; on the sandwich model the shaft absorbs it.
+/// model's plastic impact takes it all out; on the sandwich model the shaft absorbs it. On the
+/// sandwich model every return of theta_b to a wall counts, however soon after it left one.
 struct GearContact {
   bool happened = false;
   double speed_rad_s = 0.0;  ///< >= 0
