@@ -93,17 +93,15 @@ LoadEstimate LoadObserver::update(double ax, double az, double gyro, double moto
     // the gear rattles, the body's angular acceleration is mostly the stator's reaction to it.
     const double p = e_.tilt_rad;
     const double pd = e_.tilt_rate_rad_s;
-    const double c = std::cos(p);
     const double sn = std::sin(p);
     const Coefficients a = coefficients(m, p);
     const double wheel_accel = (m.gravity_Nm * sn + m.coupling_kgm2 * sn * pd * pd -
                                 a.tilt_rate * tilt_accel_ - m.rotor_kgm2 * motor_accel_) /
                                a.wheel_rate;
-    const double wx =
-        p_.wheel_radius_m * wheel_accel + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
-    const double wy = -p_.imu_height_m * (sn * tilt_accel_ + c * pd * pd);
-    ax -= wx * c - wy * sn;
-    az -= wx * sn + wy * c;
+    const SpecificForce f = without_imu_motion(ax, az, p, pd, tilt_accel_,
+                                               p_.wheel_radius_m * wheel_accel, p_.imu_height_m);
+    ax = f.x_mps2;
+    az = f.z_mps2;
   }
   const TiltEstimate tilt = kalman_.update(ax, az, gyro);
   gyro_bias_ = tilt.gyro_bias_rad_s;

@@ -41,21 +41,15 @@ void StateEstimator::reseed_load() noexcept {
 }
 
 EstimatedState StateEstimator::update(const Measurements& m, bool driving) noexcept {
-  // The IMU at height h on the body accelerates by (world x forward, y up)
-  //   a = (r*w'' + h*(cos(p)*p'' - sin(p)*p'^2), -h*(sin(p)*p'' + cos(p)*p'^2));
-  // expressed in the IMU axes with last cycle's estimates and removed, what remains is gravity.
+  // The IMU's own acceleration, from last cycle's estimates, removed: what remains is gravity.
   double ax = m.accel_x_mps2;
   double az = m.accel_z_mps2;
   if (p_.motion_compensation_filter_s > 0.0 && have_previous_) {
-    const double p = previous_tilt_;
-    const double pd = previous_tilt_rate_;
-    const double c = std::cos(p);
-    const double sn = std::sin(p);
-    const double wx =
-        p_.wheel_radius_m * wheel_accel_ + p_.imu_height_m * (c * tilt_accel_ - sn * pd * pd);
-    const double wy = -p_.imu_height_m * (sn * tilt_accel_ + c * pd * pd);
-    ax -= wx * c - wy * sn;
-    az -= wx * sn + wy * c;
+    const SpecificForce f =
+        without_imu_motion(ax, az, previous_tilt_, previous_tilt_rate_, tilt_accel_,
+                           p_.wheel_radius_m * wheel_accel_, p_.imu_height_m);
+    ax = f.x_mps2;
+    az = f.z_mps2;
   }
   const TiltEstimate tilt = p_.tilt_filter == TiltFilterKind::kKalman
                                 ? kalman_.update(ax, az, m.gyro_rad_s)

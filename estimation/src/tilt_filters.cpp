@@ -27,6 +27,15 @@ TiltEstimate ComplementaryFilter::update(double ax, double az, double gyro) noex
   return {tilt_, gyro, 0.0};
 }
 
+SpecificForce without_imu_motion(double ax, double az, double p, double pd, double tilt_accel,
+                                 double axle_accel, double h) noexcept {
+  const double c = std::cos(p);
+  const double sn = std::sin(p);
+  const double wx = axle_accel + h * (c * tilt_accel - sn * pd * pd);
+  const double wy = -h * (sn * tilt_accel + c * pd * pd);
+  return {ax - (wx * c - wy * sn), az - (wx * sn + wy * c)};
+}
+
 TiltKalman::TiltKalman(const TiltKalmanParams& p) : p_(p) {
   if (!(p.period_s > 0.0) || !(p.gyro_noise_rad_s > 0.0) || !(p.bias_random_walk_rad_s2 > 0.0) ||
       !(p.accel_tilt_noise_rad > 0.0) || !(p.initial_bias_std_rad_s > 0.0)) {

@@ -9,6 +9,19 @@ namespace balancer {
 /// Tilt seen by the accelerometer alone: atan2(-f_x, f_z) of the specific force (m/s^2).
 [[nodiscard]] double accel_tilt_rad(double accel_x_mps2, double accel_z_mps2) noexcept;
 
+/// The specific force with the IMU's own acceleration removed. The IMU at height h on the body
+/// accelerates by (world x forward, y up)
+///   a = (r*w'' + h*(cos(p)*p'' - sin(p)*p'^2), -h*(sin(p)*p'' + cos(p)*p'^2));
+/// expressed in the IMU axes and subtracted, what remains is gravity. axle_accel_mps2 is r*w''.
+struct SpecificForce {
+  double x_mps2 = 0.0;
+  double z_mps2 = 0.0;
+};
+[[nodiscard]] SpecificForce without_imu_motion(double accel_x_mps2, double accel_z_mps2,
+                                               double tilt_rad, double tilt_rate_rad_s,
+                                               double tilt_accel_rad_s2, double axle_accel_mps2,
+                                               double imu_height_m) noexcept;
+
 struct TiltEstimate {
   double tilt_rad = 0.0;
   double tilt_rate_rad_s = 0.0;
