@@ -1,5 +1,6 @@
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
 
 add_library(balancer_lab
   src/closed_loop.cpp
@@ -7,6 +8,7 @@ add_library(balancer_lab
   src/metrics.cpp
   src/report.cpp
   src/results.cpp
+  src/sweep.cpp
   src/servo.cpp
   src/servo_commands.cpp
   src/servo_report.cpp
@@ -19,7 +21,7 @@ target_include_directories(balancer_lab PUBLIC
 target_compile_definitions(balancer_lab PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(balancer_lab
   PUBLIC balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
-  CLI11::CLI11
+  CLI11::CLI11 Threads::Threads
   PRIVATE balancer::warnings)
 
 add_executable(balancer-lab src/main.cpp)

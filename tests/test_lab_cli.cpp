@@ -111,6 +111,22 @@ TEST(LabCli, BadArgumentsAreNamed) {
   EXPECT_NE(o.status, 0);
 }
 
+TEST(LabCli, SweepNamesItsBadArguments) {
+  Output o = run("sweep --variants gap-x3");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("gap-x3"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("gap-x2"), std::string::npos) << "names the known variants: " << o.text;
+  o = run("sweep --seeds 5-1");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("--seeds"), std::string::npos) << o.text;
+  o = run("sweep --seeds x");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("--seeds"), std::string::npos) << o.text;
+  o = run("sweep --from-csv " BALANCER_SOURCE_DIR "/config/paper-robot.yaml");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("sweep CSV: line 1"), std::string::npos) << o.text;
+}
+
 }  // namespace
 
 namespace {

@@ -2,8 +2,11 @@
 #include <CLI/CLI.hpp>
 
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "balancer/control/controllers.hpp"
@@ -14,6 +17,7 @@
 #include "balancer/lab/results.hpp"
 #include "balancer/lab/servo_commands.hpp"
 #include "balancer/lab/servo_results.hpp"
+#include "balancer/lab/sweep.hpp"
 
 namespace {
 
@@ -96,6 +100,66 @@ int cmd_compare(const SimulationSetup& c, const CompareArgs& a) {
   return 0;
 }
 
+struct SweepArgs {
+  std::string seeds = "1-20";
+  double duration_s = 60.0;
+  std::vector<std::string> variants;
+  unsigned jobs = 0;
+  std::string csv;
+  std::string from_csv;
+  std::string figures;
+};
+
+std::pair<std::uint64_t, std::uint64_t> parse_seeds(const std::string& s) {
+  const auto dash = s.find('-');
+  try {
+    std::size_t used = 0;
+    const std::string a = s.substr(0, dash);
+    const auto first = std::stoull(a, &used);
+    if (used != a.size()) throw std::invalid_argument(a);
+    if (dash == std::string::npos) return {first, first};
+    const std::string b = s.substr(dash + 1);
+    const auto last = std::stoull(b, &used);
+    if (used != b.size() || last < first) throw std::invalid_argument(b);
+    return {first, last};
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--seeds '" + s + "': expected N or FIRST-LAST, FIRST <= LAST");
+  }
+}
+
+int cmd_sweep(const SimulationSetup& c, const SweepArgs& a) {
+  balancer::SweepOptions o;
+  std::tie(o.first_seed, o.last_seed) = parse_seeds(a.seeds);
+  o.duration_s = a.duration_s;
+  o.variants = a.variants;
+  o.jobs = a.jobs;
+  if (o.duration_s < c.simulation.steady_start_s + 1.0) {
+    throw std::invalid_argument("--duration must be at least steady_start_s + 1 = " +
+                                std::to_string(c.simulation.steady_start_s + 1.0) + " s");
+  }
+  std::vector<balancer::SweepRun> runs;
+  if (!a.from_csv.empty()) {
+    std::ifstream in(a.from_csv);
+    if (!in) throw std::runtime_error(a.from_csv + ": cannot open");
+    runs = balancer::read_sweep_csv(in);
+  } else {
+    runs = balancer::run_sweep(c, o, &std::cerr);
+  }
+  if (a.csv == "-") {
+    balancer::write_sweep_csv(std::cout, runs);
+  } else {
+    if (!a.csv.empty()) {
+      std::ofstream out(a.csv);
+      balancer::write_sweep_csv(out, runs);
+      if (!out) throw std::runtime_error(a.csv + ": write failed");
+    }
+    std::cout << balancer::sweep_markdown(c, runs);
+  }
+  if (!a.figures.empty())
+    (void)balancer::plot_load_lqr_beside_lqr(c, a.figures, o.first_seed, o.duration_s);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -137,6 +201,28 @@ int main(int argc, char** argv) {
   results->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
   results->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
 
+  auto* sweep = app.add_subcommand(
+      "sweep",
+      "every controller over seeds and plant variants (gap, body, shaft): docs/results.md's "
+      "sweep tables (Markdown)");
+  SweepArgs sa;
+  sweep->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  sweep->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
+  sweep->add_option("--seeds", sa.seeds, "N or FIRST-LAST (default 1-20)");
+  sweep->add_option("--duration", sa.duration_s, "simulated seconds per run (default 60)")
+      ->check(CLI::PositiveNumber);
+  std::string variant_help = "plant variants, comma-separated (default: all):";
+  for (const auto& v : balancer::sweep_variants()) variant_help += " " + v.name;
+  sweep->add_option("--variants", sa.variants, variant_help)->delimiter(',');
+  sweep->add_option("--jobs", sa.jobs, "worker threads (default: one per core)")
+      ->check(CLI::PositiveNumber);
+  sweep->add_option("--csv", sa.csv,
+                    "write every run's metrics to FILE ('-': to stdout, no Markdown)");
+  sweep->add_option("--from-csv", sa.from_csv, "tabulate FILE (from --csv) instead of running")
+      ->check(CLI::ExistingFile);
+  sweep->add_option("--figures", sa.figures,
+                    "also draw LQR beside load-lqr, shipped robot, first seed, to DIR/*.png");
+
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =
       app.add_subcommand("servo-results", "the generated part of docs/servo-results.md (Markdown)");
@@ -165,6 +251,7 @@ int main(int argc, char** argv) {
       std::cout << balancer::results_markdown(c);
       return 0;
     }
+    if (*sweep) return cmd_sweep(c, sa);
     return cmd_compare(c, ca);
   } catch (const std::exception& e) {
     std::cerr << "balancer-lab: " << e.what() << '\n';

@@ -205,4 +205,45 @@ void plot_runs(const std::filesystem::path& dir, const std::vector<std::string>&
   run_gnuplot(script);
 }
 
+void plot_beside(const std::filesystem::path& png, const std::string& title,
+                 const std::vector<std::string>& names, const std::vector<RunResult>& runs,
+                 double from_s, double fs, double zoom_from_s) {
+  const std::filesystem::path data = png.parent_path() / "data";
+  std::filesystem::create_directories(data);
+  const std::string stem = png.stem().string();
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    write_trace_csv(data / (stem + "-" + names[i] + ".csv"), runs[i]);
+    write_spectrum_csv(data / (stem + "-" + names[i] + "-fft.csv"), runs[i], from_s, fs);
+  }
+  const std::filesystem::path script = data / (stem + ".gp");
+  {
+    std::ofstream gp = open_for_writing(script);
+    gp << "set datafile separator ','\nset key top right\nset grid\n"
+       << "set terminal pngcairo size 1400,900\nset output '" << png.string() << "'\n"
+       << "set multiplot layout 2,2 title '" << title << "'\n";
+    // title, x label, x range, file suffix, columns (trace: 2 tilt, 16 applied voltage)
+    const char* panels[4][5] = {
+        {"tilt (rad)", "time (s)", "[*:*]", ".csv", "1:2"},
+        {"applied voltage (V)", "time (s)", "[*:*]", ".csv", "1:16"},
+        {"applied voltage (V), 0.3 s", "time (s)", "zoom", ".csv", "1:16"},
+        {"FFT of tilt rate (dB re 1 rad/s)", "frequency (Hz)", "[0:100]", "-fft.csv", "1:3"}};
+    for (const auto& p : panels) {
+      gp << "set title '" << p[0] << "'\nset xlabel '" << p[1] << "'\nset xrange ";
+      if (std::string(p[2]) == "zoom") {
+        gp << '[' << zoom_from_s << ':' << zoom_from_s + 0.3 << "]\n";
+      } else {
+        gp << p[2] << "\n";
+      }
+      gp << "plot ";
+      for (std::size_t i = 0; i < names.size(); ++i) {
+        gp << (i ? ", " : "") << "'" << (data / (stem + "-" + names[i] + p[3])).string()
+           << "' every ::1 using " << p[4] << " with lines title '" << names[i] << "'";
+      }
+      gp << "\n";
+    }
+    gp << "unset multiplot\nunset output\n";
+  }
+  run_gnuplot(script);
+}
+
 }  // namespace balancer

@@ -30,4 +30,11 @@ void write_trace_csv(const std::filesystem::path& file, const RunResult& r);
 void plot_runs(const std::filesystem::path& dir, const std::vector<std::string>& names,
                const std::vector<RunResult>& runs, double steady_from_s, double sample_rate_hz);
 
+/// One PNG with the runs drawn over each other: tilt and applied voltage over the run, the
+/// voltage over 0.3 s from zoom_from_s, and the tilt rate's FFT over the steady part. Its data
+/// and gnuplot script go to data/ beside it. Throws std::runtime_error if gnuplot fails.
+void plot_beside(const std::filesystem::path& png, const std::string& title,
+                 const std::vector<std::string>& names, const std::vector<RunResult>& runs,
+                 double steady_from_s, double sample_rate_hz, double zoom_from_s);
+
 }  // namespace balancer
