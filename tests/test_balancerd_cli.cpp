@@ -20,7 +20,10 @@ struct Output {
 };
 
 Output run(const std::string& args) {
-  const std::string err_file = ::testing::TempDir() + "balancerd-cli.err";
+  // One file per test: ctest runs this file's tests in parallel processes.
+  const std::string err_file = ::testing::TempDir() + "balancerd-cli-" +
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name() +
+                               ".err";
   const std::string cmd = std::string(BALANCERD_EXE) + " " + args + " 2>" + err_file;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (pipe == nullptr) return {-1, "", "popen failed"};
