@@ -2,6 +2,7 @@ add_library(balancer_control
   src/controllers.cpp
   src/dare.cpp
   src/frequency_analysis.cpp
+  src/gap_dither.cpp
   src/linear_model.cpp
   src/lqr.cpp
   src/pid.cpp

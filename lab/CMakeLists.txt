@@ -9,6 +9,8 @@ add_library(balancer_lab
   src/report.cpp
   src/results.cpp
   src/sweep.cpp
+  src/identify_gap.cpp
+  src/parallel.cpp
   src/servo.cpp
   src/servo_commands.cpp
   src/servo_report.cpp

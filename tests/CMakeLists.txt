@@ -33,7 +33,8 @@ add_executable(balancer_unit_tests
   test_service_notifier.cpp
   test_can_link_info.cpp
   test_loop_thread.cpp
-  test_load_observer.cpp)
+  test_load_observer.cpp
+  test_gap_identifier.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
   balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)

@@ -8,6 +8,7 @@
 
 #include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
+#include "balancer/lab/identify_gap.hpp"
 #include "balancer/lab/metrics.hpp"
 
 namespace balancer {
@@ -98,6 +99,31 @@ TEST(ClosedLoop, LoadLqrStandsWithTheGapAndTheBodyOffItsDesign) {
       auto controller = make_controller(ControllerKind::kLoadLqr, c.robot, c.control);
       const RunResult r = run_closed_loop(c, *controller, o);
       EXPECT_FALSE(r.fell) << name << ", " << to_string(plant);
+    }
+  }
+}
+
+// Issue 12's target for the gap routine: within 10 % of the plant's gap in its 10 s, on both
+// backlash plants, at half, once and twice the shipped gap. The plant's gap is the truth here;
+// the identifier knows only the shipped robot.
+TEST(ClosedLoop, TheGapRoutineFindsTheGapOnBothPlantsAtHalfOnceAndTwiceIt) {
+  const SimulationSetup c = paper();
+  for (const auto plant : {BacklashModelKind::kSandwich, BacklashModelKind::kHysteresis}) {
+    for (const double factor : {0.5, 1.0, 2.0}) {
+      RunOptions o = default_run_options(c);
+      o.plant = plant;
+      RobotParams robot = c.robot;
+      robot.backlash_gap_motor_rad *= factor;
+      o.plant_robot = robot;
+      const GapIdentification g = identify_gap(c, o, GapDither{});
+      const std::string what = std::string(to_string(plant)) + ", gap x" + std::to_string(factor);
+      EXPECT_FALSE(g.fell) << what;
+      EXPECT_DOUBLE_EQ(g.plant_gap_rad, robot.backlash_gap_motor_rad) << what;
+      EXPECT_NEAR(g.estimate.gap_rad, g.plant_gap_rad, 0.1 * g.plant_gap_rad) << what;
+      EXPECT_EQ(g.estimate.method,
+                plant == BacklashModelKind::kSandwich ? GapMethod::kRebounds : GapMethod::kPlateaus)
+          << what;
+      EXPECT_DOUBLE_EQ(g.estimate.dither_s, 10.0) << what;
     }
   }
 }

@@ -111,6 +111,27 @@ TEST(LabCli, BadArgumentsAreNamed) {
   EXPECT_NE(o.status, 0);
 }
 
+TEST(LabCli, IdentifyGapJsonHasTheGapAndTheSeconds) {
+  const Output o = run("identify-gap --plant hysteresis --seed 2 --json");
+  ASSERT_EQ(o.status, 0) << o.text;
+  const auto j = nlohmann::json::parse(o.text);
+  EXPECT_EQ(j.at("plant").get<std::string>(), "hysteresis");
+  EXPECT_EQ(j.at("seed").get<int>(), 2);
+  EXPECT_DOUBLE_EQ(j.at("seconds").get<double>(), 10.0);
+  EXPECT_DOUBLE_EQ(j.at("plant_gap_rad").get<double>(), 0.366);  // config/paper-robot.yaml
+  const double gap = j.at("gap_rad").get<double>();
+  EXPECT_NEAR(gap, 0.366, 0.0366);
+  EXPECT_NEAR(j.at("error").get<double>(), gap / 0.366 - 1.0, 1e-12);
+  EXPECT_EQ(j.at("method").get<std::string>(), "plateaus");
+  EXPECT_FALSE(j.at("fell").get<bool>());
+  for (const char* key : {"plateau_gap_rad", "rebound_gap_rad", "plateau_jumps", "rebounds",
+                          "jump_low_rad", "jump_high_rad", "dither", "controller"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  const Output bad = run("identify-gap --dither-hz 2.3");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.text.find("frequency_hz"), std::string::npos) << bad.text;
+}
+
 TEST(LabCli, SweepNamesItsBadArguments) {
   Output o = run("sweep --variants gap-x3");
   EXPECT_EQ(o.status, 2);

@@ -409,4 +409,9 @@ Config load_config(const std::vector<std::string>& paths) {
   return read(merged, source);
 }
 
+GapIdentifierParams gap_identifier_params(const Config& c) {
+  return gap_identifier_params(c.robot, c.control.period_s,
+                               1.5 * c.estimation.backlash.reversal_hysteresis_rad);
+}
+
 }  // namespace balancer

@@ -56,9 +56,11 @@ RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, cons
     const double t = static_cast<double>(k) * period;
     const double push = o.disturbances ? pushes.torque_Nm(t) : 0.0;
     const RobotAccelerations acc = model.accelerations(s, {applied_V, push});
-    const EstimatedState e = estimator.update(sensors.sample(s, acc, plant), k > 0);
+    const Measurements meas = sensors.sample(s, acc, plant);
+    const EstimatedState e = estimator.update(meas, k > 0);
     const ControlOutput out = controller.step(control_input(e));
-    applied_V = power.apply(out.voltage_V);
+    const double dither = o.gap_dither ? gap_dither_V(*o.gap_dither, t - o.gap_dither_from_s) : 0.0;
+    applied_V = power.apply(out.voltage_V + dither);
 
     TraceSample ts;
     ts.t_s = t;
@@ -73,11 +75,16 @@ RunResult run_closed_loop(const SimulationSetup& c, Controller& controller, cons
                                                             : false;
     ts.current_A = s.current_A;
     ts.disturbance_Nm = push;
+    ts.meas_motor_rad = meas.motor_angle_rad;
+    ts.meas_gyro_rad_s = meas.gyro_rad_s;
+    ts.est_gyro_bias_rad_s = e.gyro_bias_rad_s;
+    ts.est_wheel_rate_rad_s = e.wheel_rate_rad_s;
     ts.est_tilt_rad = e.tilt_rad;
     ts.est_tilt_rate_rad_s = e.tilt_rate_rad_s;
     ts.est_backlash_mode = e.backlash.backlash_mode;
     ts.est_backlash_rad = e.backlash.backlash_rad;
     ts.voltage_cmd_V = out.voltage_V;
+    ts.dither_V = dither;
     ts.voltage_applied_V = applied_V;
     ts.backlash_weight = out.backlash_weight;
     ts.law = out.law;

@@ -1,6 +1,7 @@
 // balancer-lab: offline experiments on the project's models and controllers.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
 #include "balancer/lab/data_file.hpp"
+#include "balancer/lab/identify_gap.hpp"
 #include "balancer/lab/metrics.hpp"
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
@@ -160,6 +162,71 @@ int cmd_sweep(const SimulationSetup& c, const SweepArgs& a) {
   return 0;
 }
 
+struct IdentifyGapArgs {
+  std::string plant;
+  std::int64_t seed = -1;
+  std::vector<std::string> plant_config;
+  balancer::GapDither dither;
+  bool json = false;
+  std::string table_seeds;  // "": one run
+  unsigned jobs = 0;
+};
+
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+int cmd_identify_gap(const SimulationSetup& c, const IdentifyGapArgs& a) {
+  if (!a.table_seeds.empty()) {
+    const auto [first, last] = parse_seeds(a.table_seeds);
+    std::cout << balancer::gap_identification_markdown(c, first, last, a.jobs);
+    return 0;
+  }
+  balancer::RunOptions o = balancer::default_run_options(c);
+  if (a.seed >= 0) o.seed = static_cast<std::uint64_t>(a.seed);
+  if (!a.plant.empty()) o.plant = balancer::parse_backlash_model(a.plant);
+  std::string plant_source = c.source;
+  if (!a.plant_config.empty()) {
+    const balancer::Config plant = balancer::load_config(a.plant_config);
+    o.plant_robot = plant.robot;
+    plant_source = plant.source;
+  }
+  const balancer::GapIdentification g = balancer::identify_gap(c, o, a.dither);
+  const balancer::GapEstimate& e = g.estimate;
+  if (a.json) {
+    nlohmann::json j;
+    j["gap_rad"] = number_or_null(e.gap_rad);
+    j["seconds"] = e.dither_s;
+    j["method"] = balancer::to_string(e.method);
+    j["plant_gap_rad"] = g.plant_gap_rad;
+    j["error"] = number_or_null(g.error);
+    j["plateau_gap_rad"] = number_or_null(e.plateau_gap_rad);
+    j["rebound_gap_rad"] = number_or_null(e.rebound_gap_rad);
+    j["plateau_jumps"] = e.plateau_jumps;
+    j["jump_low_rad"] = number_or_null(e.jump_low_rad);
+    j["jump_high_rad"] = number_or_null(e.jump_high_rad);
+    j["rebounds"] = e.rebounds;
+    j["fell"] = g.fell;
+    j["max_tilt_rad"] = g.max_tilt_rad;
+    j["controller"] = "load-lqr";
+    j["plant"] = balancer::to_string(o.plant);
+    j["plant_config"] = plant_source;
+    j["config"] = c.source;
+    j["seed"] = o.seed;
+    j["dither"] = {{"amplitude_V", a.dither.amplitude_V},
+                   {"frequency_hz", a.dither.frequency_hz},
+                   {"duration_s", a.dither.duration_s}};
+    std::cout << j.dump(2) << '\n';
+  } else {
+    std::cout << "gap " << e.gap_rad << " rad (motor side) by " << balancer::to_string(e.method)
+              << " in " << e.dither_s << " s; the plant's " << g.plant_gap_rad << " rad, error "
+              << 100.0 * g.error << " %; plateaus " << e.plateau_gap_rad << " rad from "
+              << e.plateau_jumps << " jumps, rebounds " << e.rebound_gap_rad << " rad from "
+              << e.rebounds << (g.fell ? "; THE ROBOT FELL" : "") << '\n';
+  }
+  return g.fell || !std::isfinite(e.gap_rad) ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -223,6 +290,31 @@ int main(int argc, char** argv) {
   sweep->add_option("--figures", sa.figures,
                     "also draw LQR beside load-lqr, shipped robot, first seed, to DIR/*.png");
 
+  auto* identify = app.add_subcommand(
+      "identify-gap",
+      "the gap routine: balance with load-lqr, dither, identify the gear's gap 2*alpha");
+  IdentifyGapArgs ia;
+  identify->add_option("--config", config_path, "robot YAML file")->check(CLI::ExistingFile);
+  identify->add_option("--sim-config", sim_config_path, sim_config_help)->check(CLI::ExistingFile);
+  identify
+      ->add_option("--plant", ia.plant, "backlash model of the plant: none, hysteresis, sandwich")
+      ->check(CLI::IsMember({"none", "hysteresis", "sandwich"}));
+  identify->add_option("--seed", ia.seed, "noise and disturbance seed (default: the config's)")
+      ->check(CLI::NonNegativeNumber);
+  identify
+      ->add_option("--plant-config", ia.plant_config,
+                   "simulate the plant's robot from these robot YAML files (a file, then overlays)")
+      ->check(CLI::ExistingFile);
+  identify->add_option("--dither-V", ia.dither.amplitude_V, "dither amplitude A (then 2A), V");
+  identify->add_option("--dither-hz", ia.dither.frequency_hz, "dither frequency, Hz");
+  identify->add_option("--duration", ia.dither.duration_s, "seconds of dither");
+  identify->add_flag("--json", ia.json, "print one JSON object");
+  identify->add_option("--table", ia.table_seeds,
+                       "over seeds N or FIRST-LAST and every sweep variant: docs/results.md's "
+                       "gap table (Markdown)");
+  identify->add_option("--jobs", ia.jobs, "worker threads for --table (default: one per core)")
+      ->check(CLI::PositiveNumber);
+
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =
       app.add_subcommand("servo-results", "the generated part of docs/servo-results.md (Markdown)");
@@ -252,6 +344,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*sweep) return cmd_sweep(c, sa);
+    if (*identify) return cmd_identify_gap(c, ia);
     return cmd_compare(c, ca);
   } catch (const std::exception& e) {
     std::cerr << "balancer-lab: " << e.what() << '\n';

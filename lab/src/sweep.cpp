@@ -1,21 +1,18 @@
 #include "balancer/lab/sweep.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
-#include <exception>
 #include <filesystem>
 #include <istream>
 #include <limits>
-#include <mutex>
 #include <ostream>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 
 #include "balancer/control/controllers.hpp"
 #include "balancer/lab/closed_loop.hpp"
+#include "balancer/lab/parallel.hpp"
 #include "balancer/lab/report.hpp"
 
 namespace balancer {
@@ -367,32 +364,10 @@ std::vector<SweepRun> run_sweep(const SimulationSetup& c, const SweepOptions& o,
       }
     }
   }
-  std::atomic<std::size_t> next{0};
-  std::atomic<std::size_t> done{0};
-  std::mutex lock;
-  std::exception_ptr error;
-  auto work = [&] {
-    for (std::size_t i; (i = next++) < runs.size();) {
-      try {
-        runs[i].metrics = compare_controllers(c, options[i]).metrics;
-      } catch (...) {
-        const std::lock_guard<std::mutex> g(lock);
-        if (!error) error = std::current_exception();
-        next = runs.size();
-      }
-      const std::size_t d = ++done;
-      if (progress != nullptr && (d % 10 == 0 || d == runs.size())) {
-        const std::lock_guard<std::mutex> g(lock);
-        *progress << "sweep: " << d << " of " << runs.size() << " runs\n" << std::flush;
-      }
-    }
-  };
-  const unsigned jobs = o.jobs ? o.jobs : std::max(1U, std::thread::hardware_concurrency());
-  std::vector<std::thread> workers;
-  for (unsigned i = 1; i < jobs; ++i) workers.emplace_back(work);
-  work();
-  for (auto& w : workers) w.join();
-  if (error) std::rethrow_exception(error);
+  parallel_for(
+      runs.size(), o.jobs,
+      [&](std::size_t i) { runs[i].metrics = compare_controllers(c, options[i]).metrics; },
+      progress, "sweep runs");
   return runs;
 }
 

@@ -10,6 +10,7 @@
 #include "balancer/control/control_config.hpp"
 #include "balancer/control/robot_params.hpp"
 #include "balancer/drivers/devices_config.hpp"
+#include "balancer/estimation/gap_identifier.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/rt/rt_config.hpp"
 
@@ -43,5 +44,9 @@ struct Config {
 [[nodiscard]] Config load_config(const std::vector<std::string>& paths);
 /// The same from YAML text (tests); `source` names it in messages and places relative paths.
 [[nodiscard]] Config parse_config(const std::string& yaml_text, const std::string& source);
+
+/// The gap identifier of a configuration's robot: a turning point of the gear's deflection is
+/// 1.5 times the backlash estimator's reversal hysteresis back (its 2 encoder steps: 3 steps).
+[[nodiscard]] GapIdentifierParams gap_identifier_params(const Config& c);
 
 }  // namespace balancer

@@ -8,6 +8,7 @@
 
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controller.hpp"
+#include "balancer/control/gap_dither.hpp"
 
 namespace balancer {
 
@@ -27,11 +28,16 @@ struct TraceSample {
   double current_A = 0.0;
   double disturbance_Nm = 0.0;
   // what the loop saw and did
+  double meas_motor_rad = 0.0;  ///< the raw encoder angle (quantised), motor side
+  double meas_gyro_rad_s = 0.0;
+  double est_gyro_bias_rad_s = 0.0;
+  double est_wheel_rate_rad_s = 0.0;
   double est_tilt_rad = 0.0;
   double est_tilt_rate_rad_s = 0.0;
   bool est_backlash_mode = false;
   double est_backlash_rad = 0.0;
   double voltage_cmd_V = 0.0;
+  double dither_V = 0.0;  ///< the gap routine's dither added to the command (RunOptions)
   double voltage_applied_V = 0.0;
   double backlash_weight = 0.0;
   ControlLaw law = ControlLaw::kLqr;
@@ -48,6 +54,10 @@ struct RunOptions {
   /// The plant's robot, when it is not the one the controllers and estimators are designed on
   /// (a model mismatch); empty = the configuration's robot.
   std::optional<RobotParams> plant_robot;
+  /// The gap identification routine's dither, added to the controller's command from
+  /// gap_dither_from_s on (control/gap_dither.hpp); empty = none.
+  std::optional<GapDither> gap_dither;
+  double gap_dither_from_s = 1.0;
 };
 
 struct RunResult {
