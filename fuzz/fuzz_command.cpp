@@ -48,9 +48,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   FUZZ_CHECK(r.accepted || !r.note.empty());  // a refusal always says why
   switch (c.command) {
     case 0:
-    case 1: {
+    case 1:
+    case 4: {
       FUZZ_CHECK(r.accepted == (terminated && name.empty()));
-      const CommandKind kind = c.command == 0 ? CommandKind::kArm : CommandKind::kDisarm;
+      const CommandKind kind = c.command == 0   ? CommandKind::kArm
+                               : c.command == 1 ? CommandKind::kDisarm
+                                                : CommandKind::kIdentifyGap;
       if (r.accepted) FUZZ_CHECK(r.command.kind == kind);
       break;
     }

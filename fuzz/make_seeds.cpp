@@ -169,6 +169,8 @@ void command_seeds() {
   }
   write("command", "select-unknown", command(3, "fast"));
   write("command", "arm-with-name", command(0, "lqr"));
+  write("command", "identify-gap", command(4, ""));
+  write("command", "identify-gap-with-name", command(4, "lqr"));
   Bytes junk = command(2, "");
   std::memset(junk.data() + 1, 'x', sizeof(balancer_msg_dds__Command_::controller));
   write("command", "estop-unterminated", junk);

@@ -130,7 +130,7 @@ TEST(EchoCli, SendsEachCommandAndWaitsForItsAcknowledgement) {
     std::string controller;
   };
   for (const Case& c : {Case{"arm", 0, ""}, Case{"disarm", 1, ""}, Case{"estop", 2, ""},
-                        Case{"controller=pid", 3, "pid"}}) {
+                        Case{"identify-gap", 4, ""}, Case{"controller=pid", 3, "pid"}}) {
     const std::string cmd = std::string(BALANCER_ECHO_EXE) + " --send " + c.arg + " --domain " +
                             std::to_string(domain) + " --cyclone-config " +
                             balancer::dds::kLoopbackConfig + " 2>/dev/null";

@@ -54,6 +54,7 @@ TEST(GapDither, RejectsWhatCannotBeRunNamingIt) {
   EXPECT_NE(message({7.0, 5.0, 10.0}).find("amplitude_V"), std::string::npos);
   EXPECT_NE(message({1.5, 0.5, 10.0}).find("frequency_hz"), std::string::npos);
   EXPECT_NE(message({1.5, 2.3, 10.0}).find("whole half periods"), std::string::npos);
+  EXPECT_NE(message({1.5, 10.0, 10.0}).find("plateau window"), std::string::npos);
   EXPECT_NE(message({1.5, 5.0, 0.5}).find("duration_s"), std::string::npos);
   EXPECT_NE(message({1.5, 5.0, std::nan("")}).find("duration_s"), std::string::npos);
 }

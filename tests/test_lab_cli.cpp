@@ -127,6 +127,10 @@ TEST(LabCli, IdentifyGapJsonHasTheGapAndTheSeconds) {
   for (const char* key : {"plateau_gap_rad", "rebound_gap_rad", "plateau_jumps", "rebounds",
                           "jump_low_rad", "jump_high_rad", "dither", "controller"})
     EXPECT_TRUE(j.contains(key)) << key;
+  const Output both = run("identify-gap --table 1 --seed 3");
+  EXPECT_NE(both.status, 0);
+  EXPECT_NE(both.text.find("excludes"), std::string::npos)
+      << "--table is over seeds: " << both.text;
   const Output bad = run("identify-gap --dither-hz 2.3");
   EXPECT_EQ(bad.status, 2);
   EXPECT_NE(bad.text.find("frequency_hz"), std::string::npos) << bad.text;

@@ -19,6 +19,7 @@
 #include "chip_spi.hpp"
 
 #include "balancer/control/controllers.hpp"
+#include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -234,6 +235,8 @@ struct LockstepRun {
   std::vector<double> left_duty;  ///< per period: the left motor's duty, as on the wire
   std::uint32_t fault_causes = 0;
   std::uint64_t rejected_frames = 0, imu_rejected = 0, unknown_frames = 0;
+  std::vector<std::pair<std::uint64_t, LogRecord>> events;  ///< the loop's log, by period
+  std::optional<DiagnosticsSample> diagnostics;             ///< the last one published
 };
 
 std::string text(const can_frame& f) {
@@ -243,17 +246,17 @@ std::string text(const can_frame& f) {
   return s;
 }
 
-// A select-controller command, as DDS would bring it, taken at the start of a period.
-struct Switch {
+// A command, as DDS would bring it, taken at the start of a period.
+struct TimedCommand {
   std::uint64_t period = 0;
-  ControllerKind to = ControllerKind::kLqr;
+  LoopCommand command;
 };
 
 // What balancer-sim --lockstep and balancerd --sim-time do, in one thread: period n's device
 // frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
 LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller,
                          const std::vector<std::string>& faults = {}, std::vector<Push> pushes = {},
-                         std::optional<Switch> command = {}) {
+                         std::vector<TimedCommand> commands = {}) {
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   std::vector<Fault> plan;
   for (const std::string& f : faults) plan.push_back(parse_fault(f));
@@ -280,7 +283,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
   ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
-                   command ? telemetry.get() : nullptr);
+                   commands.empty() ? nullptr : telemetry.get());
   LockstepRun r;
   const auto periods = static_cast<std::uint64_t>(std::llround(seconds / c.control.period_s));
   for (std::uint64_t n = 0; n <= periods; ++n) {
@@ -293,8 +296,10 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
                      {world.state().tilt_rad, world.state().wheel_rad, world.state().motor_rad});
       r.max_abs_tilt = std::max(r.max_abs_tilt, std::abs(world.state().tilt_rad));
     }
-    if (command && command->period == n) {
-      EXPECT_TRUE(telemetry->commands.push({CommandKind::kSelectController, command->to}));
+    for (const TimedCommand& tc : commands) {
+      if (tc.period == n) {
+        EXPECT_TRUE(telemetry->commands.push(tc.command));
+      }
     }
     EXPECT_TRUE(wire.deliver(sim_sync::encode(n), 0));
     EXPECT_TRUE(bus.next_period());
@@ -312,6 +317,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
     }
     EXPECT_EQ(answered, 3u) << "period " << n << ": one command to each motor";
     r.stopped.push_back(stops == 2);
+    for (LogRecord e; log.pop(e);) r.events.emplace_back(n, e);
+    for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) r.diagnostics = d;
   }
   r.state = loop.state();
   r.fault_causes = loop.stats().fault_causes;
@@ -379,7 +386,8 @@ TEST(Lockstep, LoadLqrBalancesWithoutTheLimitCycle) {
 TEST(Lockstep, ASwitchFromTheRattlingLqrToLoadLqrKeepsItUp) {
   for (std::uint64_t at = 5000; at <= 5032; at += 4) {
     const LockstepRun r =
-        lockstep_run(1, 9.0, ControllerKind::kLqr, {}, {}, Switch{at, ControllerKind::kLoadLqr});
+        lockstep_run(1, 9.0, ControllerKind::kLqr, {}, {},
+                     {{at, {CommandKind::kSelectController, ControllerKind::kLoadLqr}}});
     ASSERT_EQ(r.state, LoopState::kBalancing) << at;
     EXPECT_FALSE(r.fell) << at;
     ASSERT_EQ(r.left_duty.size(), 9001u);
@@ -395,6 +403,84 @@ TEST(Lockstep, ASwitchFromTheRattlingLqrToLoadLqrKeepsItUp) {
               << " rad from where it was\n";
     EXPECT_LT(farthest, 6.0) << at;
   }
+}
+
+// The gap routine through the daemon's loop, asked for as a DDS command would ask: the dither is
+// on the wire for 10 s and gone after it, the robot stays up, and Diagnostics reports a gap
+// within 10 % of the simulated robot's (the sandwich plant, config/paper-robot.yaml's 0.366 rad).
+TEST(Lockstep, TheGapRoutineDithersForItsTenSecondsAndReportsTheSimulatedGap) {
+  const LockstepRun r = lockstep_run(1, 14.5, ControllerKind::kLoadLqr, {}, {},
+                                     {{3000, {CommandKind::kIdentifyGap}}});
+  ASSERT_EQ(r.state, LoopState::kBalancing);
+  EXPECT_FALSE(r.fell);
+  ASSERT_EQ(r.left_duty.size(), 14501u);
+  // The dither's share of the duty on the wire: its projection on the routine's square wave
+  // (the period a command went out in, from 3 s), against the same run without the routine.
+  const LockstepRun quiet = lockstep_run(1, 14.5, ControllerKind::kLoadLqr);
+  auto dither_share = [](const std::vector<double>& duty) {
+    double along = 0.0, norm = 0.0;
+    for (std::size_t n = 3000; n < 13000; ++n) {
+      const double v = gap_dither_V(GapDither{}, static_cast<double>(n - 3000) * 1e-3);
+      along += duty[n] * v;
+      norm += v * v;
+    }
+    return along / norm;  // duty per volt of dither
+  };
+  const double on = dither_share(r.left_duty);
+  const double off = dither_share(quiet.left_duty);
+  std::cerr << "duty per volt of dither on the wire: " << on << " with the routine, " << off
+            << " without (1 / 12 V battery = 0.083)\n";
+  EXPECT_GT(on, 0.3 / 12.0) << "the dither is on the wire (load-lqr takes back about half)";
+  EXPECT_LT(std::abs(off), 0.1 / 12.0);
+  EXPECT_LT(rms(r.left_duty, 13500, 14500), 0.1) << "and off after its 10 s";
+  std::vector<std::pair<std::uint64_t, std::int64_t>> steps;
+  double reported = std::nan("");
+  for (const auto& [n, e] : r.events) {
+    if (e.event != LoopEvent::kGapRoutine) continue;
+    steps.emplace_back(n, e.a);
+    if (e.a == static_cast<std::int64_t>(GapRoutineStep::kDone)) reported = e.x;
+  }
+  ASSERT_EQ(steps.size(), 2u);
+  EXPECT_EQ(steps[0], std::make_pair(std::uint64_t{3000}, std::int64_t{0}));  // started
+  EXPECT_EQ(steps[1].first, 13000u);                                          // 10 s later
+  EXPECT_EQ(steps[1].second, static_cast<std::int64_t>(GapRoutineStep::kDone));
+  const double truth =
+      load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot.backlash_gap_motor_rad;
+  std::cerr << "the routine's gap " << reported << " rad, the simulated robot's " << truth << '\n';
+  EXPECT_NEAR(reported, truth, 0.1 * truth);
+  ASSERT_TRUE(r.diagnostics);
+  EXPECT_DOUBLE_EQ(r.diagnostics->gap_estimate_rad, reported);
+  EXPECT_EQ(r.diagnostics->gap_method, static_cast<std::uint8_t>(GapMethod::kRebounds));
+  EXPECT_NEAR(r.diagnostics->gap_routine_s, 10.0, 1e-9);
+}
+
+// A disarm during the routine: stops on the wire from that period, the routine aborted; a routine
+// asked for while the LQR drives is refused and nothing is dithered.
+TEST(Lockstep, TheGapRoutineStopsWithTheRobotAndRunsOnlyUnderLoadLqr) {
+  const LockstepRun r =
+      lockstep_run(1, 6.0, ControllerKind::kLoadLqr, {}, {},
+                   {{3000, {CommandKind::kIdentifyGap}}, {4500, {CommandKind::kDisarm}}});
+  ASSERT_EQ(r.stopped.size(), 6001u);
+  for (std::size_t n = 4500; n <= 6000; ++n) ASSERT_TRUE(r.stopped[n]) << "stops from " << n;
+  EXPECT_FALSE(r.stopped[4499]);
+  bool aborted = false;
+  for (const auto& [n, e] : r.events) {
+    aborted = aborted || (e.event == LoopEvent::kGapRoutine && n == 4500 &&
+                          e.a == static_cast<std::int64_t>(GapRoutineStep::kAborted));
+  }
+  EXPECT_TRUE(aborted);
+
+  const LockstepRun lqr =
+      lockstep_run(1, 4.0, ControllerKind::kLqr, {}, {}, {{3000, {CommandKind::kIdentifyGap}}});
+  bool refused = false;
+  for (const auto& [n, e] : lqr.events) {
+    refused = refused || (e.event == LoopEvent::kGapRoutine &&
+                          e.a == static_cast<std::int64_t>(GapRoutineStep::kRefused));
+  }
+  EXPECT_TRUE(refused);
+  ASSERT_TRUE(lqr.diagnostics);
+  EXPECT_TRUE(std::isnan(lqr.diagnostics->gap_estimate_rad));
+  EXPECT_EQ(lqr.diagnostics->gap_routine_s, 0.0);
 }
 
 // Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault

@@ -65,7 +65,7 @@ std::string run_lab(const std::string& lab_args) {
 }
 
 void check_generated_block(const std::string& doc_path, const std::string& lab_args,
-                           const std::string& begin = kPaperBlock) {
+                           const std::string& begin = kPaperBlock, bool exact_counts = false) {
   const std::string committed = block(doc_path, begin);
   const std::string fresh = run_lab(lab_args);
 
@@ -76,7 +76,10 @@ void check_generated_block(const std::string& doc_path, const std::string& lab_a
   ASSERT_EQ(want.size(), got.size()) << "regenerate with scripts/results\n" << fresh;
   for (std::size_t i = 0; i < want.size(); ++i) {
     double a = 0.0, c = 0.0;
-    if (number(want[i], a) && number(got[i], c)) {
+    const bool count = want[i].find_first_not_of("0123456789") == std::string::npos;
+    if (exact_counts && count) {
+      EXPECT_EQ(want[i], got[i]) << "token " << i << ": a count (regenerate with scripts/results)";
+    } else if (number(want[i], a) && number(got[i], c)) {
       EXPECT_LE(std::abs(a - c), 0.1 * std::max(std::abs(a), std::abs(c)) + 0.002)
           << "token " << i << ": docs say " << want[i] << ", a fresh run gives " << got[i]
           << " (regenerate with scripts/results)";
@@ -95,7 +98,7 @@ TEST(ResultsDoc, GapBlockMatchesAFreshRun) {
   check_generated_block(BALANCER_SOURCE_DIR "/docs/results.md",
                         "identify-gap --config " BALANCER_SOURCE_DIR
                         "/config/paper-robot.yaml --table 1-20",
-                        kGapBlock);
+                        kGapBlock, /*exact_counts=*/true);
 }
 
 TEST(ResultsDoc, ServoBlockMatchesAFreshRun) {
@@ -143,6 +146,7 @@ TEST(ResultsDoc, TheCommittedSweepRunsReproduce) {
     const auto& c = it->second;
     ASSERT_EQ(c.size(), f.size()) << key;
     EXPECT_EQ(c[4], f[4]) << key << ": fell";
+    if (c[4] != "0" || f[4] != "0") continue;  // a fall's metrics are not compared
     for (std::size_t i = 5; i < f.size(); ++i) {
       const double a = std::stod(c[i]), b = std::stod(f[i]);
       EXPECT_LE(std::abs(a - b), 0.1 * std::max(std::abs(a), std::abs(b)) + 0.002)

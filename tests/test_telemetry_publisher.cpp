@@ -44,6 +44,9 @@ TEST(CheckCommand, AcceptsExactlyTheDocumentedCommands) {
   EXPECT_EQ(sel.command.kind, CommandKind::kSelectController);
   EXPECT_EQ(sel.command.controller, ControllerKind::kPid);
   EXPECT_EQ(check_command(command(3, "weighted")).command.controller, ControllerKind::kWeighted);
+  const CommandCheck gap = check_command(command(4));
+  ASSERT_TRUE(gap.accepted) << gap.note;
+  EXPECT_EQ(gap.command.kind, CommandKind::kIdentifyGap);
 }
 
 TEST(CheckCommand, RejectsWithAReason) {
@@ -55,6 +58,10 @@ TEST(CheckCommand, RejectsWithAReason) {
   EXPECT_NE(bad_name.note.find("fast"), std::string::npos) << bad_name.note;
   EXPECT_FALSE(check_command(command(3, "")).accepted);
   EXPECT_FALSE(check_command(command(0, "lqr")).accepted) << "arm takes no controller";
+  const CommandCheck gap_named = check_command(command(4, "lqr"));
+  EXPECT_FALSE(gap_named.accepted);
+  EXPECT_NE(gap_named.note.find("identify gap takes no controller name"), std::string::npos)
+      << gap_named.note;
   balancer_msg_dds__Command_ unterminated = command(3);
   std::memset(unterminated.controller, 'x', sizeof unterminated.controller);
   EXPECT_FALSE(check_command(unterminated).accepted);
@@ -101,13 +108,14 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   EXPECT_EQ(state.at("STATE_FALLEN"), static_cast<int>(LoopState::kFallen));
   EXPECT_EQ(state.at("STATE_ESTOP"), static_cast<int>(LoopState::kEstop));
   const auto event = msg_constants("Event.msg");
-  EXPECT_EQ(event.size(), static_cast<std::size_t>(LoopEvent::kArmExpired) + 1)
+  EXPECT_EQ(event.size(), static_cast<std::size_t>(LoopEvent::kGapRoutine) + 1)
       << "one constant per LoopEvent";
   EXPECT_EQ(event.at("FAULT"), static_cast<int>(LoopEvent::kFault));
   EXPECT_EQ(event.at("STARTED_DISARMED"), static_cast<int>(LoopEvent::kStartedDisarmed));
   EXPECT_EQ(event.at("DRIVER_FAULT"), static_cast<int>(LoopEvent::kDriverFault));
   EXPECT_EQ(event.at("CAN_LINK"), static_cast<int>(LoopEvent::kCanLink));
   EXPECT_EQ(event.at("ARM_EXPIRED"), static_cast<int>(LoopEvent::kArmExpired));
+  EXPECT_EQ(event.at("GAP_ROUTINE"), static_cast<int>(LoopEvent::kGapRoutine));
   EXPECT_EQ(event.at("SENSORS_FRESH"), static_cast<int>(LoopEvent::kSensorsFresh));
   EXPECT_EQ(event.at("FELL"), static_cast<int>(LoopEvent::kFell));
   EXPECT_EQ(event.at("EMERGENCY_STOP"), static_cast<int>(LoopEvent::kEmergencyStop));
@@ -116,6 +124,11 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   const auto cmd = msg_constants("Command.msg");
   EXPECT_EQ(cmd.at("ESTOP"), 2);
   EXPECT_EQ(cmd.at("SELECT_CONTROLLER"), 3);
+  EXPECT_EQ(cmd.at("IDENTIFY_GAP"), 4);
+  const auto diag = msg_constants("Diagnostics.msg");
+  EXPECT_EQ(diag.at("GAP_METHOD_NONE"), static_cast<int>(GapMethod::kNone));
+  EXPECT_EQ(diag.at("GAP_METHOD_PLATEAUS"), static_cast<int>(GapMethod::kPlateaus));
+  EXPECT_EQ(diag.at("GAP_METHOD_REBOUNDS"), static_cast<int>(GapMethod::kRebounds));
 }
 
 // The fields of a .msg file ("type name" lines; constants and comments aside), in order, as

@@ -151,13 +151,15 @@ int send(const Options& o, const balancer::dds::Participant& p) {
     c.command = 1;
   } else if (o.send == "estop") {
     c.command = 2;
+  } else if (o.send == "identify-gap") {
+    c.command = 4;
   } else if (o.send.rfind("controller=", 0) == 0 && o.send.size() > 11 &&
              o.send.size() - 11 < sizeof c.controller) {
     c.command = 3;
     std::strncpy(c.controller, o.send.c_str() + 11, sizeof c.controller - 1);
   } else {
     throw std::invalid_argument("--send '" + o.send +
-                                "': expected arm, disarm, estop or controller=NAME");
+                                "': expected arm, disarm, estop, identify-gap or controller=NAME");
   }
   balancer::dds::Writer<balancer_msg_dds__Command_> w(p, &balancer_msg_dds__Command__desc,
                                                       balancer::dds::kCommandTopic,
@@ -199,7 +201,8 @@ int main(int argc, char** argv) {
       "--enclave", o.enclave,
       "DDS Security: this program's identity, an enclave folder of scripts/make-keystore "
       "(an operator's to send commands; default: no security)");
-  app.add_option("--send", o.send, "send a command: arm, disarm, estop, controller=NAME");
+  app.add_option("--send", o.send,
+                 "send a command: arm, disarm, estop, identify-gap, controller=NAME");
   app.add_option("--timeout", o.timeout_s,
                  "with --send: seconds to wait for balancerd's subscription, then for its "
                  "acknowledgement")

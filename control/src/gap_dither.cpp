@@ -11,8 +11,11 @@ void validate(const GapDither& d) {
   if (!(d.amplitude_V > 0.0 && d.amplitude_V <= 6.0))
     throw bad("amplitude_V must be within (0, 6] V (the second level is twice it), got " +
               std::to_string(d.amplitude_V));
-  if (!(d.frequency_hz >= 1.0 && d.frequency_hz <= 25.0))
-    throw bad("frequency_hz must be within [1, 25] Hz, got " + std::to_string(d.frequency_hz));
+  if (!(d.frequency_hz >= 1.0 && d.frequency_hz <= 8.0))
+    throw bad(
+        "frequency_hz must be within [1, 8] Hz (each half period holds the crossing and "
+        "the identifier's 15-60 ms plateau window), got " +
+        std::to_string(d.frequency_hz));
   const double half_periods_per_s = 2.0 * d.frequency_hz;
   if (std::abs(half_periods_per_s - std::round(half_periods_per_s)) > 1e-9)
     throw bad("frequency_hz must give whole half periods per second (2f an integer), got " +

@@ -5,6 +5,9 @@ uint8 CAN_ERROR_ACTIVE=0
 uint8 CAN_ERROR_WARNING=1
 uint8 CAN_ERROR_PASSIVE=2
 uint8 CAN_BUS_OFF=3
+uint8 GAP_METHOD_NONE=0
+uint8 GAP_METHOD_PLATEAUS=1
+uint8 GAP_METHOD_REBOUNDS=2
 int64 stamp_ns
 uint64 sequence_number
 uint8 loop_state
@@ -66,3 +69,6 @@ float64 left_battery_v
 float64 right_battery_v
 float64 left_battery_age_s
 float64 right_battery_age_s
+float64 gap_estimate_rad
+uint8 gap_method
+float64 gap_routine_s

@@ -26,6 +26,7 @@ uint8 STARTED_DISARMED=21
 uint8 DRIVER_FAULT=22
 uint8 CAN_LINK=23
 uint8 ARM_EXPIRED=24
+uint8 GAP_ROUTINE=25
 int64 stamp_ns
 uint64 sequence_number
 uint8 kind

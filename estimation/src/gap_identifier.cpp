@@ -214,36 +214,37 @@ void GapIdentifier::rebound_analysis() noexcept {
   // Each analysis owns the tips in the middle kHop of its window: consecutive windows, kHop
   // apart, take each tip once. A tip's level lies between it and the nearer neighbouring tip; two
   // consecutive tips' levels (a swing from flank to flank) are 2 alpha apart.
-  auto depth = [&](std::size_t j) {
-    const double d = std::abs(psi_[tips_[j]] - psi_[tips_[j - 1]]);
-    return std::min(d, std::abs(psi_[tips_[j]] - psi_[tips_[j + 1]]));
-  };
   const std::size_t from = (kWindow - kHop) / 2;
   for (std::size_t j = 1; j + 2 < count; ++j) {
     if (tips_[j] < from || tips_[j] >= from + kHop) continue;
-    const double a = level_of_tip(tips_[j], maxima_[j], depth(j));
+    const double a = level_of_tip(tips_[j], maxima_[j], tips_[j - 1], tips_[j + 1]);
     if (!std::isfinite(a)) continue;
     ++rebound_tips_;
-    const double b = level_of_tip(tips_[j + 1], maxima_[j + 1], depth(j + 1));
+    const double b = level_of_tip(tips_[j + 1], maxima_[j + 1], tips_[j], tips_[j + 2]);
     if (std::isfinite(b)) rebounds_.push(std::abs(a - b));
   }
 }
 
-double GapIdentifier::level_of_tip(std::size_t tip, bool is_max, double max_depth) const noexcept {
+double GapIdentifier::level_of_tip(std::size_t tip, bool is_max, std::size_t first,
+                                   std::size_t last) const noexcept {
   const double sg = is_max ? 1.0 : -1.0;
   const double top = psi_[tip];
+  // The level lies between the tip and the nearer of its neighbouring tips (first, last): no walk
+  // below goes past them, which also bounds the work.
+  const double max_depth =
+      (1.0 - 1e-9) * std::min(std::abs(top - psi_[first]), std::abs(top - psi_[last]));
   // A flank held (a dwell), not a rebound: no level.
   std::size_t lo = tip, hi = tip;
-  while (lo > 0 && std::abs(psi_[lo - 1] - top) <= p_.turn_hysteresis_rad) --lo;
-  while (hi + 1 < kWindow && std::abs(psi_[hi + 1] - top) <= p_.turn_hysteresis_rad) ++hi;
+  while (lo > first && std::abs(psi_[lo - 1] - top) <= p_.turn_hysteresis_rad) --lo;
+  while (hi < last && std::abs(psi_[hi + 1] - top) <= p_.turn_hysteresis_rad) ++hi;
   if (hi - lo >= kDwellSamples) return kNaN;
   // The excursion beyond level L lasts longer the deeper L: find the L where it lasts pi / w_c.
   const double arc_samples = std::numbers::pi / p_.contact_frequency_rad_s / p_.period_s;
   auto width = [&](double level) {
     std::size_t i = tip, j = tip;
-    while (i > 0 && sg * (psi_[i - 1] - level) >= 0.0) --i;
-    while (j + 1 < kWindow && sg * (psi_[j + 1] - level) >= 0.0) ++j;
-    if (i == 0 || j + 1 == kWindow) return std::numeric_limits<double>::infinity();
+    while (i > first && sg * (psi_[i - 1] - level) >= 0.0) --i;
+    while (j < last && sg * (psi_[j + 1] - level) >= 0.0) ++j;
+    if (i == first || j == last) return std::numeric_limits<double>::infinity();
     const double left = static_cast<double>(i) - (psi_[i] - level) / (psi_[i] - psi_[i - 1]);
     const double right = static_cast<double>(j) + (psi_[j] - level) / (psi_[j] - psi_[j + 1]);
     return right - left;
@@ -254,7 +255,7 @@ double GapIdentifier::level_of_tip(std::size_t tip, bool is_max, double max_dept
     const double mid = 0.5 * (shallow + deep);
     (width(top - sg * mid) < arc_samples ? shallow : deep) = mid;
   }
-  if (!std::isfinite(width(top - sg * deep))) return kNaN;  // ran into the window's edge
+  if (!std::isfinite(width(top - sg * deep))) return kNaN;  // ran into a neighbour
   return top - sg * 0.5 * (shallow + deep);
 }
 
@@ -297,9 +298,9 @@ void GapIdentifier::refresh_estimate() noexcept {
     if (twist > 2.0 * noise) {
       e.plateau_gap_rad = e.jump_low_rad - twist;
     } else {
-      Store all = jumps_low_;
-      for (std::size_t i = 0; i < jumps_high_.size(); ++i) all.push(jumps_high_.v[i]);
-      e.plateau_gap_rad = quantile(all, 0.5);
+      merged_ = jumps_low_;
+      for (std::size_t i = 0; i < jumps_high_.size(); ++i) merged_.push(jumps_high_.v[i]);
+      e.plateau_gap_rad = quantile(merged_, 0.5);
     }
   }
   e.rebound_gap_rad = kNaN;
@@ -307,11 +308,11 @@ void GapIdentifier::refresh_estimate() noexcept {
     // Some swings turn inside the gap and give a fraction of it: the median of those above
     // kTrim times the overall median.
     const double all = quantile(rebounds_, 0.5);
-    Store full;
+    merged_ = Store{};
     for (std::size_t i = 0; i < rebounds_.size(); ++i) {
-      if (rebounds_.v[i] > kTrim * all) full.push(rebounds_.v[i]);
+      if (rebounds_.v[i] > kTrim * all) merged_.push(rebounds_.v[i]);
     }
-    e.rebound_gap_rad = quantile(full, 0.5);
+    e.rebound_gap_rad = quantile(merged_, 0.5);
   }
   // A stiff drivetrain holds the flank after a reversal; a compliant one bounces off it.
   const bool compliant = rebound_tips_ > reversals_;

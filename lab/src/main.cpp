@@ -309,11 +309,16 @@ int main(int argc, char** argv) {
   identify->add_option("--dither-hz", ia.dither.frequency_hz, "dither frequency, Hz");
   identify->add_option("--duration", ia.dither.duration_s, "seconds of dither");
   identify->add_flag("--json", ia.json, "print one JSON object");
-  identify->add_option("--table", ia.table_seeds,
-                       "over seeds N or FIRST-LAST and every sweep variant: docs/results.md's "
-                       "gap table (Markdown)");
+  auto* table = identify->add_option(
+      "--table", ia.table_seeds,
+      "over seeds N or FIRST-LAST and every sweep variant, the shipped dither: docs/results.md's "
+      "gap table (Markdown)");
   identify->add_option("--jobs", ia.jobs, "worker threads for --table (default: one per core)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::PositiveNumber)
+      ->needs(table);
+  for (const char* one_run :
+       {"--plant", "--seed", "--plant-config", "--dither-V", "--dither-hz", "--duration", "--json"})
+    table->excludes(identify->get_option(one_run));
 
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =

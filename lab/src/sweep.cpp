@@ -150,13 +150,20 @@ void every_controller_table(std::ostringstream& md, const Cell& c) {
   md << '\n';
 }
 
-void sensitivity_table(std::ostringstream& md, const std::vector<Cell>& all, const Metric& m) {
-  md << "#### " << m.title << ": median (worst)\n\n| plant's robot | plant |";
+// The header of a table with one row per variant and plant and one column per controller.
+std::vector<std::string> per_controller_header(std::ostringstream& md) {
+  md << "| plant's robot | plant |";
   const auto names = controller_names();
   for (const auto& n : names) md << ' ' << n << " |";
   md << "\n|---|---|";
   for (std::size_t i = 0; i < names.size(); ++i) md << "---|";
   md << '\n';
+  return names;
+}
+
+void sensitivity_table(std::ostringstream& md, const std::vector<Cell>& all, const Metric& m) {
+  md << "#### " << m.title << ": median (worst)\n\n";
+  const auto names = per_controller_header(md);
   for (const auto& c : all) {
     md << "| " << row_title(c) << " |";
     for (const auto& n : names) {
@@ -169,12 +176,8 @@ void sensitivity_table(std::ostringstream& md, const std::vector<Cell>& all, con
 }
 
 void falls_table(std::ostringstream& md, const std::vector<Cell>& all) {
-  md << "#### Falls (runs of " << all.front().runs.size() << ")\n\n| plant's robot | plant |";
-  const auto names = controller_names();
-  for (const auto& n : names) md << ' ' << n << " |";
-  md << "\n|---|---|";
-  for (std::size_t i = 0; i < names.size(); ++i) md << "---|";
-  md << '\n';
+  md << "#### Falls (runs of " << all.front().runs.size() << ")\n\n";
+  const auto names = per_controller_header(md);
   for (const auto& c : all) {
     md << "| " << row_title(c) << " |";
     for (const auto& n : names) {
@@ -211,17 +214,21 @@ int goal_table(std::ostringstream& md, const std::vector<Cell>& all, int& rows) 
   int rows_met = 0;
   for (const auto& c : all) {
     if (c.plant == BacklashModelKind::kNone) continue;
+    // A run that fell is infinite in every metric (value()): load-lqr's fall is a miss whatever
+    // the LQR did, the LQR's alone counts for load-lqr.
     auto ratio = [&](double RunMetrics::*f) {
       const auto a = column(c, "load-lqr", f);
       const auto b = column(c, "lqr", f);
       std::vector<double> r;
-      for (std::size_t i = 0; i < a.size(); ++i) r.push_back(a[i] / b[i]);  // LQR fell: 0
+      for (std::size_t i = 0; i < a.size(); ++i)
+        r.push_back(std::isinf(a[i]) ? kInf : std::isinf(b[i]) ? 0.0 : a[i] / b[i]);
       return r;
     };
     std::vector<double> band_lower;
     const auto a = column(c, "load-lqr", &RunMetrics::band_30_40hz_db);
     const auto b = column(c, "lqr", &RunMetrics::band_30_40hz_db);
-    for (std::size_t i = 0; i < a.size(); ++i) band_lower.push_back(b[i] - a[i]);
+    for (std::size_t i = 0; i < a.size(); ++i)
+      band_lower.push_back(std::isinf(a[i]) ? -kInf : std::isinf(b[i]) ? kInf : b[i] - a[i]);
     const auto p2p = ratio(&RunMetrics::tilt_p2p_rad);
     const double values[] = {static_cast<double>(falls(c, "load-lqr")),
                              median(p2p),
@@ -454,7 +461,8 @@ std::string sweep_markdown(const SimulationSetup& c, const std::vector<SweepRun>
   md << "### The goal of issue 12: load-lqr against the LQR of the same run\n\n"
      << "Ratios are load-lqr's value over the LQR's in the same run (seed, pushes, plant), then "
         "the median or the worst over the seeds; \"dB lower\" is the LQR's 30-40 Hz peak minus "
-        "load-lqr's, per run. A run where the LQR fell gives a ratio of 0 (load-lqr stood).\n\n";
+        "load-lqr's, per run. A run where the LQR fell and load-lqr stood gives a ratio of 0 and "
+        "an infinite dB lower; one where load-lqr fell, the opposite.\n\n";
   int rows = 0;
   const int met = goal_table(md, all, rows);
   md << "Every goal met in " << met << " of " << rows << " rows.\n\n";

@@ -298,6 +298,11 @@ int run(const Options& o, spdlog::logger& log) {
   j["non_finite"] = s.non_finite;
   j["kalman_gated_updates"] = loop->estimator().gated_updates();
   j["load_kalman_gated_updates"] = loop->estimator().load_gated_updates();
+  const balancer::GapEstimate& gap = loop->gap_estimate();
+  j["gap"] = {
+      {"gap_rad", std::isfinite(gap.gap_rad) ? nlohmann::json(gap.gap_rad) : nlohmann::json()},
+      {"method", balancer::to_string(gap.method)},
+      {"routine_s", gap.dither_s}};
   j["fault_causes"] = nlohmann::json::array();
   for (const balancer::FaultCauseName& n : balancer::fault_cause_names()) {
     if ((s.fault_causes & n.bit) != 0) j["fault_causes"].push_back(n.id);

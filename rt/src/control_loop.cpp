@@ -42,6 +42,7 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       timing_(timing),
       heartbeat_(heartbeat),
       estimator_(c.estimation),
+      gap_(gap_identifier_params(c)),
       sm_(LoopRules{seconds_to_ns(c.rt.estimator_warmup_s), seconds_to_ns(c.rt.fault_resume_s),
                     c.rt.fall_tilt_rad, c.rt.start_tilt_rad, c.rt.resume_tilt_rad,
                     seconds_to_ns(c.rt.resume_settle_s), seconds_to_ns(c.rt.resume_min_balancing_s),
@@ -50,6 +51,7 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
     if (controllers_[static_cast<std::size_t>(k)] == nullptr)
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
   }
+  validate(dither_);
   imu_timeout_ns_ = seconds_to_ns(c.devices.imu_timeout_s);
   status_timeout_ns_ = seconds_to_ns(c.devices.motor_status_timeout_s);
   battery_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status5_hz);
@@ -73,11 +75,34 @@ void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
 }
 
 void ControlLoop::send_stop() noexcept {
+  abort_gap_routine();  // the routine runs only while the robot balances
   out_ = ControlOutput{};
   duty_ = {0.0, 0.0};
   drove_last_cycle_ = false;
   if (!d_.bus.send(d_.left.stop_command())) ++stats_.send_failures;
   if (!d_.bus.send(d_.right.stop_command())) ++stats_.send_failures;
+}
+
+void ControlLoop::abort_gap_routine() noexcept {
+  if (!gap_routine_) return;
+  gap_routine_ = false;
+  log(now_ns_, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kAborted));
+}
+
+double ControlLoop::gap_routine_step(const Measurements& m, std::int64_t mono_ns) noexcept {
+  if (!gap_routine_) return 0.0;
+  const double dither =
+      gap_dither_V(dither_, static_cast<double>(gap_cycles_) * c_.control.period_s);
+  if (dither == 0.0) {  // its duration is over
+    gap_routine_ = false;
+    log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kDone),
+        gap_.estimate().gap_rad);
+    return 0.0;
+  }
+  gap_.update({m.motor_angle_rad, m.gyro_rad_s, estimate_.gyro_bias_rad_s, estimate_.tilt_rad,
+               estimate_.wheel_rate_rad_s, dither});
+  ++gap_cycles_;
+  return dither;
 }
 
 void ControlLoop::stop_non_finite(std::int64_t mono_ns) noexcept {
@@ -183,6 +208,7 @@ double ControlLoop::battery_V() const noexcept {
 
 void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
   if (stats_.cycles == 0) first_cycle_ns_ = last_diagnostics_ns_ = mono_ns;
+  now_ns_ = mono_ns;
   apply_commands(mono_ns);
   control(mono_ns);
   if (telemetry_ != nullptr) publish(mono_ns, rx_now_ns_);
@@ -226,8 +252,20 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
     case CommandKind::kEstop:
       note(sm_.command(LoopStateMachine::Command::kEstop), mono_ns);
       return;
+    case CommandKind::kIdentifyGap:
+      // The identifier was tested with load-lqr balancing (docs/results.md): nothing else.
+      if (sm_.state() != LoopState::kBalancing || active_ != ControllerKind::kLoadLqr) {
+        log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kRefused));
+        return;
+      }
+      gap_.reset();
+      gap_cycles_ = 0;
+      gap_routine_ = true;
+      log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kStarted));
+      return;
     case CommandKind::kSelectController:
       if (cmd.controller != active_) {
+        abort_gap_routine();
         active_ = cmd.controller;
         controllers_[static_cast<std::size_t>(active_)]->reset();  // no stale integrator
         // Its estimate from the main one: the load side's tilt cannot follow another
@@ -334,8 +372,10 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
     load_wheel_origin_rad_ = estimate_.load.wheel_rad;
     hold_here_ = false;
   }
-  const ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
+  ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
       control_input(estimate_, wheel_origin_rad_, load_wheel_origin_rad_));
+  const double limit = c_.control.voltage_limit_V;
+  out.voltage_V = std::clamp(out.voltage_V + gap_routine_step(m, mono_ns), -limit, limit);
   const std::array<double, 2> duty = {out.voltage_V / d_.left.status().input_V,
                                       out.voltage_V / d_.right.status().input_V};
   if (!std::isfinite(duty[0]) || !std::isfinite(duty[1])) {
@@ -456,6 +496,9 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.right_battery_v = right.input_V;
   g.left_battery_age_s = age(left.last_input_V_ns);
   g.right_battery_age_s = age(right.last_input_V_ns);
+  g.gap_estimate_rad = gap_.estimate().gap_rad;
+  g.gap_method = static_cast<std::uint8_t>(gap_.estimate().method);
+  g.gap_routine_s = gap_.estimate().dither_s;
   t.diagnostics.push(g);
 }
 

@@ -94,6 +94,19 @@ EventText describe(const LogRecord& r) {
                       static_cast<double>(r.a) / 1000.0,
                       r.x != 0.0 ? "devices stale" : "devices fresh, the robot not upright"),
           true};
+    case LoopEvent::kGapRoutine:
+      switch (static_cast<GapRoutineStep>(r.a)) {
+        case GapRoutineStep::kStarted:
+          return {"gap routine started: dithering the motors while balancing", false};
+        case GapRoutineStep::kDone:
+          return {fmt::format("gap routine done: gap {:.4f} rad, motor side", r.x), false};
+        case GapRoutineStep::kAborted:
+          return {"gap routine aborted: the robot stopped balancing or the controller changed",
+                  true};
+        case GapRoutineStep::kRefused:
+          return {"gap routine refused: it runs only while balancing with load-lqr", true};
+      }
+      return {"gap routine: unknown step", true};
     case LoopEvent::kStartedDisarmed:
       return {
           "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "

@@ -108,6 +108,9 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.right_battery_v = g.right_battery_v;
   d.left_battery_age_s = g.left_battery_age_s;
   d.right_battery_age_s = g.right_battery_age_s;
+  d.gap_estimate_rad = g.gap_estimate_rad;
+  d.gap_method = g.gap_method;
+  d.gap_routine_s = g.gap_routine_s;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;
@@ -129,13 +132,18 @@ CommandCheck check_command(const balancer_msg_dds__Command_& c) {
       return r;
     case 0:
     case 1:
+    case 4: {
+      const char* what = c.command == 0 ? "arm" : c.command == 1 ? "disarm" : "identify gap";
       if (!end || !name.empty()) {
-        r.note = std::string(c.command == 0 ? "arm" : "disarm") + " takes no controller name";
+        r.note = std::string(what) + " takes no controller name";
         return r;
       }
       r.accepted = true;
-      r.command.kind = c.command == 0 ? CommandKind::kArm : CommandKind::kDisarm;
+      r.command.kind = c.command == 0   ? CommandKind::kArm
+                       : c.command == 1 ? CommandKind::kDisarm
+                                        : CommandKind::kIdentifyGap;
       return r;
+    }
     case 3:
       if (!end) {
         r.note = "controller name is not terminated";
@@ -152,7 +160,7 @@ CommandCheck check_command(const balancer_msg_dds__Command_& c) {
       return r;
     default:
       r.note = "unknown command " + std::to_string(c.command) +
-               " (0 arm, 1 disarm, 2 estop, 3 select controller)";
+               " (0 arm, 1 disarm, 2 estop, 3 select controller, 4 identify gap)";
       return r;
   }
 }

@@ -14,7 +14,7 @@ struct GapDither {
 };
 
 /// Throws std::invalid_argument naming the bad field (amplitude in (0, 6] V, frequency in
-/// [1, 25] Hz, duration in [1, 60] s, whole half periods per second).
+/// [1, 8] Hz, duration in [1, 60] s, whole half periods per second).
 void validate(const GapDither& d);
 
 /// Realtime. The dither at t_s seconds into the routine: +-A or +-2A, 0 outside [0, duration).

@@ -103,7 +103,8 @@ class GapIdentifier {
 
   void plateau_sample(double phi, double dither_V) noexcept;
   void rebound_analysis() noexcept;
-  [[nodiscard]] double level_of_tip(std::size_t tip, bool is_max, double max_depth) const noexcept;
+  [[nodiscard]] double level_of_tip(std::size_t tip, bool is_max, std::size_t first,
+                                    std::size_t last) const noexcept;
   [[nodiscard]] double quantile(const Store& s, double q) const noexcept;
   [[nodiscard]] double median_uncertainty(const Store& s) const noexcept;
   void refresh_estimate() noexcept;
@@ -128,6 +129,7 @@ class GapIdentifier {
   Store rebounds_;  ///< |level difference| of consecutive rebound tips
   std::size_t rebound_tips_ = 0;
   mutable std::array<double, kStore> scratch_{};
+  Store merged_;  ///< refresh_estimate's selection
   GapEstimate estimate_;
 };
 

@@ -8,10 +8,12 @@
 #include "balancer/config/config.hpp"
 #include "balancer/control/controller.hpp"
 #include "balancer/control/controllers.hpp"
+#include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/can_bus.hpp"
 #include "balancer/drivers/j1939_imu_driver.hpp"
 #include "balancer/drivers/motor_driver.hpp"
+#include "balancer/estimation/gap_identifier.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/events.hpp"
@@ -82,6 +84,8 @@ class ControlLoop {
   [[nodiscard]] const StateEstimator& estimator() const noexcept { return estimator_; }
   [[nodiscard]] bool fell() const noexcept { return sm_.state() == LoopState::kFallen; }
   [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
+  [[nodiscard]] const GapEstimate& gap_estimate() const noexcept { return gap_.estimate(); }
+  [[nodiscard]] bool gap_routine_running() const noexcept { return gap_routine_; }
 
  private:
   void control(std::int64_t mono_ns) noexcept;
@@ -103,6 +107,9 @@ class ControlLoop {
   [[nodiscard]] std::uint32_t unheard_devices() const noexcept;
   /// A NaN or infinity in the estimate or the command: a fault only an arm clears, and stops.
   void stop_non_finite(std::int64_t mono_ns) noexcept;
+  /// The gap routine's dither for this cycle (0 when none runs); feeds the identifier.
+  [[nodiscard]] double gap_routine_step(const Measurements& m, std::int64_t mono_ns) noexcept;
+  void abort_gap_routine() noexcept;
 
   const Config& c_;
   LoopDevices d_;
@@ -114,9 +121,15 @@ class ControlLoop {
   LoopHeartbeat* heartbeat_;
   StateEstimator estimator_;
   EstimatedState estimate_;
+  // The gap routine: while it runs, its dither is added to load-lqr's command.
+  GapDither dither_;
+  GapIdentifier gap_;
+  bool gap_routine_ = false;
+  std::uint64_t gap_cycles_ = 0;
   LoopStateMachine sm_;
   LoopStats stats_;
   std::int64_t rx_now_ns_ = 0;  ///< the bus's now, read after this cycle's receive
+  std::int64_t now_ns_ = 0;     ///< this cycle's mono_ns
   // Freshness limits from the devices section, in the loop's nanoseconds (set-up).
   std::int64_t imu_timeout_ns_ = 0;
   std::int64_t status_timeout_ns_ = 0;

@@ -43,6 +43,15 @@ enum class LoopEvent : std::uint8_t {
   kDriverFault,         ///< a motor driver's own fault: a = 0 left / 1 right, x = its fault code
   kCanLink,             ///< a = 0: the CAN interface went down or away; 1: its socket reopened
   kArmExpired,  ///< armed a ms ago and never balanced (x = the stale devices' FaultCause bits)
+  kGapRoutine,  ///< a = GapRoutineStep; x = the gap estimate (rad, motor side) when done
+};
+
+/// kGapRoutine's steps.
+enum class GapRoutineStep : std::int64_t {
+  kStarted = 0,
+  kDone = 1,
+  kAborted = 2,  ///< the robot stopped balancing, or another controller was selected
+  kRefused = 3,  ///< not balancing with load-lqr
 };
 
 struct LogRecord {

@@ -90,10 +90,14 @@ struct DiagnosticsSample {
   double left_temp_age_s = 0.0, right_temp_age_s = 0.0;
   double left_battery_v = 0.0, right_battery_v = 0.0;
   double left_battery_age_s = 0.0, right_battery_age_s = 0.0;
+  // The gap routine (estimation/gap_identifier.hpp): its latest estimate, NaN until one.
+  double gap_estimate_rad = 0.0;
+  std::uint8_t gap_method = 0;  ///< GapMethod
+  double gap_routine_s = 0.0;   ///< seconds of dither in the latest routine
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).
-enum class CommandKind : std::uint8_t { kArm, kDisarm, kEstop, kSelectController };
+enum class CommandKind : std::uint8_t { kArm, kDisarm, kEstop, kSelectController, kIdentifyGap };
 struct LoopCommand {
   CommandKind kind = CommandKind::kArm;
   ControllerKind controller = ControllerKind::kLqr;  ///< with kSelectController
