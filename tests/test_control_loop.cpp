@@ -721,6 +721,30 @@ TEST(ControlLoop, TheHeartbeatSaysWhatHasNotBeenHeardFrom) {
   }
 }
 
+// The gap routine's cycles too: load-lqr selected, a second of it, the routine asked for; 2 s of
+// its dither (8 of the identifier's 1000-sample analyses) counted.
+TEST(ControlLoop, TheGapRoutinesCyclesMakeNoHeapAllocation) {
+  Rig r(true);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  ASSERT_TRUE(
+      r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kLoadLqr}));
+  std::size_t allocations = 0;
+  for (int i = 0; i < 3200; ++i) {
+    r.feed(true);
+    if (i == 1100) {
+      ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kIdentifyGap}));
+    }
+    r.now += kMs;
+    r.bus.set_now(r.now);
+    test::CountAllocations guard;
+    r.loop->cycle(r.now);
+    if (i > 1100) allocations += guard.count();
+  }
+  EXPECT_TRUE(r.loop->gap_routine_running()) << "the routine ran through the counted cycles";
+  EXPECT_EQ(allocations, 0u);
+}
+
 TEST(ControlLoop, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
   Rig r(true);
   r.warm_up();

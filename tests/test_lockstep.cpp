@@ -405,6 +405,34 @@ TEST(Lockstep, ASwitchFromTheRattlingLqrToLoadLqrKeepsItUp) {
   }
 }
 
+// The duty's projection, on the wire, on the gap routine's square wave started at period `from`,
+// over periods [lo, hi): duty per volt of dither (1 / 12 V battery = 0.083 if nothing took any
+// back). The wave is continued past its 10 s, so that a dither that did not stop would show.
+double dither_share(const std::vector<double>& duty, std::size_t from, std::size_t lo,
+                    std::size_t hi) {
+  GapDither endless;
+  endless.duration_s = 60.0;
+  double along = 0.0, norm = 0.0;
+  for (std::size_t n = lo; n < hi; ++n) {
+    const double v = gap_dither_V(endless, static_cast<double>(n - from) * 1e-3);
+    along += duty[n] * v;
+    norm += v * v;
+  }
+  return along / norm;
+}
+
+std::vector<std::pair<std::uint64_t, std::int64_t>> gap_steps(const LockstepRun& r) {
+  std::vector<std::pair<std::uint64_t, std::int64_t>> steps;
+  for (const auto& [n, e] : r.events) {
+    if (e.event == LoopEvent::kGapRoutine) steps.emplace_back(n, e.a);
+  }
+  return steps;
+}
+
+std::pair<std::uint64_t, std::int64_t> step_at(std::uint64_t n, GapRoutineStep s) {
+  return {n, static_cast<std::int64_t>(s)};
+}
+
 // The gap routine through the daemon's loop, asked for as a DDS command would ask: the dither is
 // on the wire for 10 s and gone after it, the robot stays up, and Diagnostics reports a gap
 // within 10 % of the simulated robot's (the sandwich plant, config/paper-robot.yaml's 0.366 rad).
@@ -414,73 +442,76 @@ TEST(Lockstep, TheGapRoutineDithersForItsTenSecondsAndReportsTheSimulatedGap) {
   ASSERT_EQ(r.state, LoopState::kBalancing);
   EXPECT_FALSE(r.fell);
   ASSERT_EQ(r.left_duty.size(), 14501u);
-  // The dither's share of the duty on the wire: its projection on the routine's square wave
-  // (the period a command went out in, from 3 s), against the same run without the routine.
   const LockstepRun quiet = lockstep_run(1, 14.5, ControllerKind::kLoadLqr);
-  auto dither_share = [](const std::vector<double>& duty) {
-    double along = 0.0, norm = 0.0;
-    for (std::size_t n = 3000; n < 13000; ++n) {
-      const double v = gap_dither_V(GapDither{}, static_cast<double>(n - 3000) * 1e-3);
-      along += duty[n] * v;
-      norm += v * v;
-    }
-    return along / norm;  // duty per volt of dither
-  };
-  const double on = dither_share(r.left_duty);
-  const double off = dither_share(quiet.left_duty);
+  const double on = dither_share(r.left_duty, 3000, 3000, 13000);
+  const double off = dither_share(quiet.left_duty, 3000, 3000, 13000);
+  const double after = dither_share(r.left_duty, 3000, 13000, 14500);
   std::cerr << "duty per volt of dither on the wire: " << on << " with the routine, " << off
-            << " without (1 / 12 V battery = 0.083)\n";
+            << " without, " << after << " after it\n";
   EXPECT_GT(on, 0.3 / 12.0) << "the dither is on the wire (load-lqr takes back about half)";
   EXPECT_LT(std::abs(off), 0.1 / 12.0);
-  EXPECT_LT(rms(r.left_duty, 13500, 14500), 0.1) << "and off after its 10 s";
-  std::vector<std::pair<std::uint64_t, std::int64_t>> steps;
-  double reported = std::nan("");
-  for (const auto& [n, e] : r.events) {
-    if (e.event != LoopEvent::kGapRoutine) continue;
-    steps.emplace_back(n, e.a);
-    if (e.a == static_cast<std::int64_t>(GapRoutineStep::kDone)) reported = e.x;
-  }
+  EXPECT_LT(std::abs(after), 0.1 / 12.0) << "and off after its 10 s";
+  const auto steps = gap_steps(r);
   ASSERT_EQ(steps.size(), 2u);
-  EXPECT_EQ(steps[0], std::make_pair(std::uint64_t{3000}, std::int64_t{0}));  // started
-  EXPECT_EQ(steps[1].first, 13000u);                                          // 10 s later
-  EXPECT_EQ(steps[1].second, static_cast<std::int64_t>(GapRoutineStep::kDone));
+  EXPECT_EQ(steps[0], step_at(3000, GapRoutineStep::kStarted));
+  EXPECT_EQ(steps[1], step_at(13000, GapRoutineStep::kDone));  // 10 s later
   const double truth =
       load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml").robot.backlash_gap_motor_rad;
-  std::cerr << "the routine's gap " << reported << " rad, the simulated robot's " << truth << '\n';
-  EXPECT_NEAR(reported, truth, 0.1 * truth);
   ASSERT_TRUE(r.diagnostics);
-  EXPECT_DOUBLE_EQ(r.diagnostics->gap_estimate_rad, reported);
-  EXPECT_EQ(r.diagnostics->gap_method, static_cast<std::uint8_t>(GapMethod::kRebounds));
-  EXPECT_NEAR(r.diagnostics->gap_routine_s, 10.0, 1e-9);
+  const DiagnosticsSample& d = *r.diagnostics;
+  std::cerr << "the routine's gap " << d.gap_estimate_rad << " rad from " << d.gap_measurements
+            << " measurements, the simulated robot's " << truth << '\n';
+  EXPECT_NEAR(d.gap_estimate_rad, truth, 0.1 * truth);
+  EXPECT_EQ(d.gap_method, static_cast<std::uint8_t>(GapMethod::kRebounds));
+  EXPECT_EQ(d.gap_routine, static_cast<std::uint8_t>(GapRoutineState::kDone));
+  EXPECT_GT(d.gap_measurements, 100u);
+  EXPECT_NEAR(d.gap_routine_s, 10.0, 1e-9);
 }
 
-// A disarm during the routine: stops on the wire from that period, the routine aborted; a routine
-// asked for while the LQR drives is refused and nothing is dithered.
-TEST(Lockstep, TheGapRoutineStopsWithTheRobotAndRunsOnlyUnderLoadLqr) {
-  const LockstepRun r =
-      lockstep_run(1, 6.0, ControllerKind::kLoadLqr, {}, {},
-                   {{3000, {CommandKind::kIdentifyGap}}, {4500, {CommandKind::kDisarm}}});
+// A second request while one runs is refused, an e-stop aborts it with stops on the wire from
+// that period, and no estimate is reported from a routine that did not run its course.
+TEST(Lockstep, TheGapRoutineStopsWithTheRobot) {
+  const LockstepRun r = lockstep_run(1, 6.0, ControllerKind::kLoadLqr, {}, {},
+                                     {{3000, {CommandKind::kIdentifyGap}},
+                                      {3500, {CommandKind::kIdentifyGap}},
+                                      {4500, {CommandKind::kEstop}}});
   ASSERT_EQ(r.stopped.size(), 6001u);
-  for (std::size_t n = 4500; n <= 6000; ++n) ASSERT_TRUE(r.stopped[n]) << "stops from " << n;
+  EXPECT_GT(dither_share(r.left_duty, 3000, 3000, 4500), 0.3 / 12.0);
   EXPECT_FALSE(r.stopped[4499]);
-  bool aborted = false;
-  for (const auto& [n, e] : r.events) {
-    aborted = aborted || (e.event == LoopEvent::kGapRoutine && n == 4500 &&
-                          e.a == static_cast<std::int64_t>(GapRoutineStep::kAborted));
-  }
-  EXPECT_TRUE(aborted);
+  for (std::size_t n = 4500; n <= 6000; ++n) ASSERT_TRUE(r.stopped[n]) << "stops from " << n;
+  const auto steps = gap_steps(r);
+  ASSERT_EQ(steps.size(), 3u);
+  EXPECT_EQ(steps[0], step_at(3000, GapRoutineStep::kStarted));
+  EXPECT_EQ(steps[1], step_at(3500, GapRoutineStep::kBusy));
+  EXPECT_EQ(steps[2], step_at(4500, GapRoutineStep::kAborted));
+  ASSERT_TRUE(r.diagnostics);
+  EXPECT_TRUE(std::isnan(r.diagnostics->gap_estimate_rad));
+  EXPECT_EQ(r.diagnostics->gap_routine, static_cast<std::uint8_t>(GapRoutineState::kAborted));
+  EXPECT_NEAR(r.diagnostics->gap_routine_s, 1.5, 1e-9);
+}
 
-  const LockstepRun lqr =
-      lockstep_run(1, 4.0, ControllerKind::kLqr, {}, {}, {{3000, {CommandKind::kIdentifyGap}}});
-  bool refused = false;
-  for (const auto& [n, e] : lqr.events) {
-    refused = refused || (e.event == LoopEvent::kGapRoutine &&
-                          e.a == static_cast<std::int64_t>(GapRoutineStep::kRefused));
-  }
-  EXPECT_TRUE(refused);
-  ASSERT_TRUE(lqr.diagnostics);
-  EXPECT_TRUE(std::isnan(lqr.diagnostics->gap_estimate_rad));
-  EXPECT_EQ(lqr.diagnostics->gap_routine_s, 0.0);
+// Only after 1 s of load-lqr balancing: refused under the LQR and right after a switch to
+// load-lqr; a switch away aborts it and the dither leaves the wire.
+TEST(Lockstep, TheGapRoutineRunsOnlyAfterASecondOfLoadLqr) {
+  const LockstepRun r =
+      lockstep_run(1, 7.0, ControllerKind::kLqr, {}, {},
+                   {{3000, {CommandKind::kIdentifyGap}},
+                    {3500, {CommandKind::kSelectController, ControllerKind::kLoadLqr}},
+                    {4000, {CommandKind::kIdentifyGap}},
+                    {5000, {CommandKind::kIdentifyGap}},
+                    {6000, {CommandKind::kSelectController, ControllerKind::kLqr}}});
+  ASSERT_EQ(r.state, LoopState::kBalancing);
+  const auto steps = gap_steps(r);
+  ASSERT_EQ(steps.size(), 4u);
+  EXPECT_EQ(steps[0], step_at(3000, GapRoutineStep::kRefused));  // the LQR drives
+  EXPECT_EQ(steps[1], step_at(4000, GapRoutineStep::kRefused));  // load-lqr for 0.5 s only
+  EXPECT_EQ(steps[2], step_at(5000, GapRoutineStep::kStarted));
+  EXPECT_EQ(steps[3], step_at(6000, GapRoutineStep::kAborted));
+  EXPECT_LT(std::abs(dither_share(r.left_duty, 3000, 3000, 4000)), 0.1 / 12.0)
+      << "nothing dithered while refused";
+  EXPECT_GT(dither_share(r.left_duty, 5000, 5000, 6000), 0.3 / 12.0);
+  EXPECT_LT(std::abs(dither_share(r.left_duty, 5000, 6000, 7000)), 0.1 / 12.0)
+      << "and nothing after the switch away";
 }
 
 // Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault

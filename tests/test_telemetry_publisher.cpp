@@ -129,6 +129,8 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   EXPECT_EQ(diag.at("GAP_METHOD_NONE"), static_cast<int>(GapMethod::kNone));
   EXPECT_EQ(diag.at("GAP_METHOD_PLATEAUS"), static_cast<int>(GapMethod::kPlateaus));
   EXPECT_EQ(diag.at("GAP_METHOD_REBOUNDS"), static_cast<int>(GapMethod::kRebounds));
+  EXPECT_EQ(diag.at("GAP_ROUTINE_RUNNING"), static_cast<int>(GapRoutineState::kRunning));
+  EXPECT_EQ(diag.at("GAP_ROUTINE_ABORTED"), static_cast<int>(GapRoutineState::kAborted));
 }
 
 // The fields of a .msg file ("type name" lines; constants and comments aside), in order, as
@@ -285,6 +287,11 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   g.right_battery_v = 11.5;
   g.left_battery_age_s = 0.0625;
   g.right_battery_age_s = 0.5;
+  g.gap_estimate_rad = 0.375;
+  g.gap_method = 2;
+  g.gap_measurements = 457;
+  g.gap_routine = 3;
+  g.gap_routine_s = 4.5;
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
@@ -295,7 +302,8 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
            x.left_fault_age_s == 0.125 && x.right_fault_age_s == -1.0 &&
            x.left_temp_age_s == 0.375 && x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 &&
            x.right_battery_v == 11.5 && x.left_battery_age_s == 0.0625 &&
-           x.right_battery_age_s == 0.5;
+           x.right_battery_age_s == 0.5 && x.gap_estimate_rad == 0.375 && x.gap_method == 2 &&
+           x.gap_measurements == 457u && x.gap_routine == 3 && x.gap_routine_s == 4.5;
   }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }

@@ -96,6 +96,8 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("right_battery_age_s", d.right_battery_age_s);
   f("gap_estimate_rad", d.gap_estimate_rad);
   f("gap_method", d.gap_method);
+  f("gap_measurements", d.gap_measurements);
+  f("gap_routine", d.gap_routine);
   f("gap_routine_s", d.gap_routine_s);
 }
 

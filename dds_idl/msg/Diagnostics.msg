@@ -8,6 +8,10 @@ uint8 CAN_BUS_OFF=3
 uint8 GAP_METHOD_NONE=0
 uint8 GAP_METHOD_PLATEAUS=1
 uint8 GAP_METHOD_REBOUNDS=2
+uint8 GAP_ROUTINE_NEVER=0
+uint8 GAP_ROUTINE_RUNNING=1
+uint8 GAP_ROUTINE_DONE=2
+uint8 GAP_ROUTINE_ABORTED=3
 int64 stamp_ns
 uint64 sequence_number
 uint8 loop_state
@@ -71,4 +75,6 @@ float64 left_battery_age_s
 float64 right_battery_age_s
 float64 gap_estimate_rad
 uint8 gap_method
+uint32 gap_measurements
+uint8 gap_routine
 float64 gap_routine_s

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "balancer/control/controllers.hpp"
@@ -52,6 +53,8 @@ ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers control
       throw std::invalid_argument(std::string("ControlLoop: no controller for ") + to_string(k));
   }
   validate(dither_);
+  gap_result_.gap_rad = gap_result_.plateau_gap_rad = gap_result_.rebound_gap_rad =
+      std::numeric_limits<double>::quiet_NaN();
   imu_timeout_ns_ = seconds_to_ns(c.devices.imu_timeout_s);
   status_timeout_ns_ = seconds_to_ns(c.devices.motor_status_timeout_s);
   battery_timeout_ns_ = seconds_to_ns(3.0 / c.devices.vesc_status5_hz);
@@ -86,6 +89,7 @@ void ControlLoop::send_stop() noexcept {
 void ControlLoop::abort_gap_routine() noexcept {
   if (!gap_routine_) return;
   gap_routine_ = false;
+  gap_state_ = GapRoutineState::kAborted;
   log(now_ns_, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kAborted));
 }
 
@@ -95,6 +99,8 @@ double ControlLoop::gap_routine_step(const Measurements& m, std::int64_t mono_ns
       gap_dither_V(dither_, static_cast<double>(gap_cycles_) * c_.control.period_s);
   if (dither == 0.0) {  // its duration is over
     gap_routine_ = false;
+    gap_state_ = GapRoutineState::kDone;
+    gap_result_ = gap_.estimate();
     log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kDone),
         gap_.estimate().gap_rad);
     return 0.0;
@@ -112,6 +118,7 @@ void ControlLoop::stop_non_finite(std::int64_t mono_ns) noexcept {
 }
 
 void ControlLoop::stop(std::int64_t mono_ns) noexcept {
+  now_ns_ = mono_ns;
   send_stop();
   log(mono_ns, LoopEvent::kStopSent, 2);
 }
@@ -253,20 +260,29 @@ void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
       note(sm_.command(LoopStateMachine::Command::kEstop), mono_ns);
       return;
     case CommandKind::kIdentifyGap:
-      // The identifier was tested with load-lqr balancing (docs/results.md): nothing else.
-      if (sm_.state() != LoopState::kBalancing || active_ != ControllerKind::kLoadLqr) {
+      if (gap_routine_) {
+        log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kBusy));
+        return;
+      }
+      // As the identifier was tested (docs/results.md): after 1 s of load-lqr balancing.
+      if (sm_.state() != LoopState::kBalancing || load_lqr_since_ns_ < 0 ||
+          mono_ns - load_lqr_since_ns_ < seconds_to_ns(1.0)) {
         log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kRefused));
         return;
       }
       gap_.reset();
       gap_cycles_ = 0;
       gap_routine_ = true;
+      gap_state_ = GapRoutineState::kRunning;
       log(mono_ns, LoopEvent::kGapRoutine, static_cast<std::int64_t>(GapRoutineStep::kStarted));
       return;
     case CommandKind::kSelectController:
       if (cmd.controller != active_) {
         abort_gap_routine();
         active_ = cmd.controller;
+        load_lqr_since_ns_ =
+            active_ == ControllerKind::kLoadLqr && sm_.state() == LoopState::kBalancing ? mono_ns
+                                                                                        : -1;
         controllers_[static_cast<std::size_t>(active_)]->reset();  // no stale integrator
         // Its estimate from the main one: the load side's tilt cannot follow another
         // controller's rattle (estimation/load_observer.hpp).
@@ -355,6 +371,10 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
 
   const LoopStateMachine::AfterEstimate step = sm_.estimate(estimate_.tilt_rad, mono_ns);
   note(step.transition, mono_ns);
+  if (step.resumed || step.take_over || devices.reset_estimator) {
+    abort_gap_routine();  // a routine runs on through none of these (they follow stops anyway)
+    load_lqr_since_ns_ = active_ == ControllerKind::kLoadLqr ? mono_ns : -1;
+  }
   if (step.resumed) controllers_[static_cast<std::size_t>(active_)]->reset();
   if (step.take_over) {
     balancing_start_ns_ = mono_ns;
@@ -374,6 +394,10 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   }
   ControlOutput out = controllers_[static_cast<std::size_t>(active_)]->step(
       control_input(estimate_, wheel_origin_rad_, load_wheel_origin_rad_));
+  if (!std::isfinite(out.voltage_V)) {  // before the dither's clamp could hide an infinity
+    stop_non_finite(mono_ns);
+    return;
+  }
   const double limit = c_.control.voltage_limit_V;
   out.voltage_V = std::clamp(out.voltage_V + gap_routine_step(m, mono_ns), -limit, limit);
   const std::array<double, 2> duty = {out.voltage_V / d_.left.status().input_V,
@@ -496,9 +520,11 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   g.right_battery_v = right.input_V;
   g.left_battery_age_s = age(left.last_input_V_ns);
   g.right_battery_age_s = age(right.last_input_V_ns);
-  g.gap_estimate_rad = gap_.estimate().gap_rad;
-  g.gap_method = static_cast<std::uint8_t>(gap_.estimate().method);
-  g.gap_routine_s = gap_.estimate().dither_s;
+  g.gap_estimate_rad = gap_result_.gap_rad;
+  g.gap_method = static_cast<std::uint8_t>(gap_result_.method);
+  g.gap_measurements = static_cast<std::uint32_t>(gap_result_.plateau_jumps + gap_result_.rebounds);
+  g.gap_routine = static_cast<std::uint8_t>(gap_state_);
+  g.gap_routine_s = gap_state_ == GapRoutineState::kNever ? 0.0 : gap_.estimate().dither_s;
   t.diagnostics.push(g);
 }
 

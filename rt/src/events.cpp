@@ -1,5 +1,7 @@
 #include "balancer/rt/events.hpp"
 
+#include <cmath>
+
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -99,12 +101,17 @@ EventText describe(const LogRecord& r) {
         case GapRoutineStep::kStarted:
           return {"gap routine started: dithering the motors while balancing", false};
         case GapRoutineStep::kDone:
+          if (!std::isfinite(r.x))
+            return {"gap routine done without an estimate (too few plateau jumps or rebounds)",
+                    true};
           return {fmt::format("gap routine done: gap {:.4f} rad, motor side", r.x), false};
         case GapRoutineStep::kAborted:
           return {"gap routine aborted: the robot stopped balancing or the controller changed",
                   true};
         case GapRoutineStep::kRefused:
-          return {"gap routine refused: it runs only while balancing with load-lqr", true};
+          return {"gap routine refused: it runs only after 1 s of balancing with load-lqr", true};
+        case GapRoutineStep::kBusy:
+          return {"gap routine refused: one is running", true};
       }
       return {"gap routine: unknown step", true};
     case LoopEvent::kStartedDisarmed:

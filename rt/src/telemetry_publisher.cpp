@@ -110,6 +110,8 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.right_battery_age_s = g.right_battery_age_s;
   d.gap_estimate_rad = g.gap_estimate_rad;
   d.gap_method = g.gap_method;
+  d.gap_measurements = g.gap_measurements;
+  d.gap_routine = g.gap_routine;
   d.gap_routine_s = g.gap_routine_s;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;

@@ -84,7 +84,8 @@ class ControlLoop {
   [[nodiscard]] const StateEstimator& estimator() const noexcept { return estimator_; }
   [[nodiscard]] bool fell() const noexcept { return sm_.state() == LoopState::kFallen; }
   [[nodiscard]] ControllerKind active_controller() const noexcept { return active_; }
-  [[nodiscard]] const GapEstimate& gap_estimate() const noexcept { return gap_.estimate(); }
+  /// The last routine that ran its course (gap NaN: none yet).
+  [[nodiscard]] const GapEstimate& gap_estimate() const noexcept { return gap_result_; }
   [[nodiscard]] bool gap_routine_running() const noexcept { return gap_routine_; }
 
  private:
@@ -124,8 +125,12 @@ class ControlLoop {
   // The gap routine: while it runs, its dither is added to load-lqr's command.
   GapDither dither_;
   GapIdentifier gap_;
+  GapEstimate gap_result_;  ///< of the last routine that ran its course
+  GapRoutineState gap_state_ = GapRoutineState::kNever;
   bool gap_routine_ = false;
   std::uint64_t gap_cycles_ = 0;
+  std::int64_t load_lqr_since_ns_ =
+      -1;  ///< load-lqr took over (or resumed) then; -1: it does not drive
   LoopStateMachine sm_;
   LoopStats stats_;
   std::int64_t rx_now_ns_ = 0;  ///< the bus's now, read after this cycle's receive

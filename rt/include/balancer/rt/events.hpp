@@ -43,7 +43,7 @@ enum class LoopEvent : std::uint8_t {
   kDriverFault,         ///< a motor driver's own fault: a = 0 left / 1 right, x = its fault code
   kCanLink,             ///< a = 0: the CAN interface went down or away; 1: its socket reopened
   kArmExpired,  ///< armed a ms ago and never balanced (x = the stale devices' FaultCause bits)
-  kGapRoutine,  ///< a = GapRoutineStep; x = the gap estimate (rad, motor side) when done
+  kGapRoutine,  ///< a = GapRoutineStep; x = the gap estimate (rad, motor side) when done, NaN: none
 };
 
 /// kGapRoutine's steps.
@@ -51,8 +51,12 @@ enum class GapRoutineStep : std::int64_t {
   kStarted = 0,
   kDone = 1,
   kAborted = 2,  ///< the robot stopped balancing, or another controller was selected
-  kRefused = 3,  ///< not balancing with load-lqr
+  kRefused = 3,  ///< not balancing with load-lqr for at least 1 s
+  kBusy = 4,     ///< a routine is running already
 };
+
+/// What Diagnostics' gap_routine says (Diagnostics.msg GAP_ROUTINE_*).
+enum class GapRoutineState : std::uint8_t { kNever = 0, kRunning = 1, kDone = 2, kAborted = 3 };
 
 struct LogRecord {
   std::int64_t time_ns;  ///< the loop's clock (CLOCK_MONOTONIC; simulated in a lockstep run)

@@ -90,10 +90,14 @@ struct DiagnosticsSample {
   double left_temp_age_s = 0.0, right_temp_age_s = 0.0;
   double left_battery_v = 0.0, right_battery_v = 0.0;
   double left_battery_age_s = 0.0, right_battery_age_s = 0.0;
-  // The gap routine (estimation/gap_identifier.hpp): its latest estimate, NaN until one.
+  // The gap routine (estimation/gap_identifier.hpp): the estimate of the last routine that ran
+  // its course (NaN: none yet), how, from how many measurements; and the latest routine's state
+  // and seconds of dither so far.
   double gap_estimate_rad = 0.0;
-  std::uint8_t gap_method = 0;  ///< GapMethod
-  double gap_routine_s = 0.0;   ///< seconds of dither in the latest routine
+  std::uint8_t gap_method = 0;         ///< GapMethod
+  std::uint32_t gap_measurements = 0;  ///< plateau jumps + rebounds behind the estimate
+  std::uint8_t gap_routine = 0;        ///< GapRoutineState
+  double gap_routine_s = 0.0;
 };
 
 /// A validated command on its way to the RT thread (the publisher rejects anything else).
