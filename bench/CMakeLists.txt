@@ -5,7 +5,8 @@ target_link_libraries(balancer_bench_cycle PRIVATE balancer::config balancer::si
 target_compile_definitions(balancer_bench_cycle PRIVATE BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 
 add_executable(balancer_bench_loop bench_loop.cpp)
-target_link_libraries(balancer_bench_loop PRIVATE balancer::rt balancer::config balancer::warnings)
+target_link_libraries(balancer_bench_loop PRIVATE balancer::rt balancer::sim balancer::config
+  balancer::warnings)
 
 add_executable(balancer_bench_telemetry bench_telemetry.cpp)
 target_link_libraries(balancer_bench_telemetry PRIVATE balancer::telemetry spdlog::spdlog

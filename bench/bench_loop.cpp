@@ -1,59 +1,151 @@
-// The balancerd schedule on this host, without its devices: the same run_cyclic timing loop,
-// real-time set-up and estimator + controller compute on synthetic measurements. Its wake-up
-// latency is comparable with cyclictest's (scripts/bench-latency runs both side by side).
-// Usage: balancer_bench_loop CONFIG CYCLES PRIORITY CPU
+// balancerd's loop on this host without its devices: the same real-time set-up (enter_realtime)
+// and schedule (run_cyclic), and the same ControlLoop cycle with the real drivers on the
+// in-memory bus, fed each cycle with what the IMU and both VESCs send for a robot standing
+// still, and the AS5047P model behind the SPI interface. Its telemetry ring and log are drained
+// by a thread off the loop's CPU, as balancerd's publisher drains them. Its wake-up latency is
+// comparable with cyclictest's: scripts/bench-latency runs both interleaved.
+// Usage: balancer_bench_loop CONFIG CYCLES PRIORITY CPU [HISTOGRAM_FILE]
+//   HISTOGRAM_FILE: the wake-up and compute times, "wake|compute MICROSECONDS COUNT" per
+//   non-empty 1 us bucket, "wake_max_ns N", "compute_max_ns N" and "overruns N"
+//   (scripts/bench-latency adds its blocks up).
 #include <atomic>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <thread>
 
 #include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
-#include "balancer/estimation/control_input.hpp"
+#include "balancer/drivers/in_memory_can_bus.hpp"
+#include "balancer/drivers/j1939_imu.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
+#include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/sim/chip_spi.hpp"
+
+namespace {
+
+using namespace balancer;
+
+// What the devices of a robot standing still send each cycle: the IMU's two PGNs and each
+// VESC's STATUS, STATUS_4, STATUS_5 and fault-code answer.
+struct StillDevices {
+  std::array<can_frame, 10> frames{};
+  std::size_t n = 0;
+  explicit StillDevices(const DevicesConfig& d) {
+    frames[n++] = j1939::encode_angular_rate(3, d.imu_source_address, {});
+    frames[n++] = j1939::encode_acceleration(2, d.imu_source_address, {0.0, 0.0, 9.81});
+    for (const std::uint8_t id : {d.left_controller_id, d.right_controller_id}) {
+      frames[n++] = vesc::encode_status1(id, {});
+      frames[n++] = vesc::encode_status4(id, {35.0, 30.0, 0.0, 0.0});
+      frames[n++] = vesc::encode_status5(id, {0, 12.0});
+      frames[n++] = vesc::encode_fault_reply(id, d.host_id, 0);
+    }
+  }
+};
+
+void write_histogram(std::ofstream& out, const char* name, const LatencyHistogram& h) {
+  for (int us = 0; us < LatencyHistogram::kBuckets; ++us) {
+    if (const std::uint64_t c = h.bucket(us)) out << name << ' ' << us << ' ' << c << '\n';
+  }
+  if (const std::uint64_t c = h.overflow())
+    out << name << ' ' << LatencyHistogram::kBuckets << ' ' << c << '\n';
+  out << name << "_max_ns " << h.max_ns() << '\n';
+}
+
+void write_histograms(const std::string& path, const CyclicStats& s) {
+  std::ofstream out(path);
+  write_histogram(out, "wake", s.wake);
+  write_histogram(out, "compute", s.compute);
+  out << "overruns " << s.overruns << '\n';
+  if (!out) throw std::runtime_error("cannot write " + path);
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 5) {
-    std::cerr << "usage: balancer_bench_loop CONFIG CYCLES PRIORITY CPU\n";
+  if (argc != 5 && argc != 6) {
+    std::cerr << "usage: balancer_bench_loop CONFIG CYCLES PRIORITY CPU [HISTOGRAM_FILE]\n";
     return 2;
   }
   try {
-    balancer::Config c = balancer::load_config(argv[1]);
+    Config c = load_config(argv[1]);
     const long cycles = std::atol(argv[2]);
     c.rt.priority = std::atoi(argv[3]);
     c.rt.cpu = std::atoi(argv[4]);
-    balancer::StateEstimator estimator(c.estimation);
-    auto controller =
-        balancer::make_controller(balancer::ControllerKind::kWeighted, c.robot, c.control);
-    balancer::enter_realtime(c.rt, "bench-loop", [](const std::string&) {});
-    auto stats = std::make_unique<balancer::CyclicStats>();
+    if (cycles <= 0) throw std::runtime_error("CYCLES must be a positive number");
+    // As balancerd: every other thread off the loop's CPU.
+    (void)keep_off_cpu(c.rt.cpu);
+
+    VescMotor left(c.devices.left_controller_id, c.devices.host_id);
+    VescMotor right(c.devices.right_controller_id, c.devices.host_id);
+    J1939Imu imu(c.devices.imu_source_address);
+    InMemoryCanBusConfig bc;
+    for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
+      bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+    InMemoryCanBus bus(bc);
+    std::uint16_t counts = 1000;
+    ChipSpi spi([&counts] { return counts; });
+    As5047pEncoder encoder(spi);
+    std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
+    LoopControllers lc;
+    lc.active = parse_controller(c.rt.controller);
+    for (const ControllerKind k : kAllControllers) {
+      controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
+      lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+    }
+    auto log = std::make_unique<LogRing>();
+    auto telemetry = std::make_unique<Telemetry>();
+    auto stats = std::make_unique<CyclicStats>();
+    ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, *log, telemetry.get(),
+                     stats.get());
+    const StillDevices devices(c.devices);
+
     std::atomic<bool> stop{false};
-    long k = 0;
-    double sink = 0.0;
-    balancer::run_cyclic(
-        static_cast<std::int64_t>(c.control.period_s * 1e9),
-        static_cast<std::int64_t>(cycles * c.control.period_s * 1e9), stop, *stats,
-        [&](std::int64_t) {
-          balancer::Measurements m;
-          m.accel_x_mps2 = 0.2 * std::sin(0.01 * k);
-          m.gyro_rad_s = 0.1 * std::cos(0.01 * k);
-          m.motor_angle_rad = 0.5 * std::sin(0.2 * k++);
-          sink += controller->step(balancer::control_input(estimator.update(m, true))).voltage_V;
-        },
-        [](std::int64_t, std::int64_t) {});
+    std::atomic<bool> draining{true};
+    std::uint64_t samples = 0;
+    std::thread drain([&] {
+      while (draining.load()) {
+        for (StateSample s; telemetry->state.pop(s);) ++samples;
+        for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) {
+        }
+        for (LogRecord r; log->pop(r);) {
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    });
+    {
+      const RealtimeHold held = enter_realtime(c.rt, "bench-loop", [](const std::string&) {});
+      run_cyclic(
+          seconds_to_ns(c.control.period_s), seconds_to_ns(cycles * c.control.period_s), stop,
+          *stats,
+          [&](std::int64_t now) {
+            for (std::size_t i = 0; i < devices.n; ++i) (void)bus.deliver(devices.frames[i], now);
+            counts = static_cast<std::uint16_t>(1000 + (now / 1000000) % 7);
+            bus.set_now(now);
+            loop.cycle(now);
+            bus.clear_sent();
+          },
+          [&](std::int64_t now, std::int64_t missed) { loop.note_overrun(now, missed); });
+      loop.stop(clock_ns(CLOCK_MONOTONIC));
+    }
+    draining.store(false);
+    drain.join();
+    if (argc == 6) write_histograms(argv[5], *stats);
     const auto& w = stats->wake;
     std::printf(
         "balancer loop  cycles %llu  overruns %llu  wake-up latency us: p50 %.0f  p99 %.0f  p999 "
-        "%.0f  max %.1f"
-        "  | compute us: p50 %.0f p99 %.0f max %.1f  (sink %.3g)\n",
+        "%.0f  max %.1f  | compute us: p50 %.0f p99 %.0f max %.1f  (%s, %s, %llu state samples)\n",
         static_cast<unsigned long long>(stats->cycles),
         static_cast<unsigned long long>(stats->overruns), w.percentile_us(0.5),
         w.percentile_us(0.99), w.percentile_us(0.999), w.max_us(),
         stats->compute.percentile_us(0.5), stats->compute.percentile_us(0.99),
-        stats->compute.max_us(), sink);
+        stats->compute.max_us(), c.rt.controller.c_str(), to_string(loop.state()),
+        static_cast<unsigned long long>(samples));
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "balancer_bench_loop: " << e.what() << '\n';

@@ -74,8 +74,9 @@ int main(int argc, char** argv) {
       }
     });
     std::this_thread::sleep_for(std::chrono::seconds(1));  // discovery
+    balancer::RealtimeHold held;
     try {
-      balancer::enter_realtime(c.rt, "bench-telemetry", [](const std::string&) {});
+      held = balancer::enter_realtime(c.rt, "bench-telemetry", [](const std::string&) {});
     } catch (const std::exception& e) {
       std::cerr << "balancer_bench_telemetry: no real-time set-up (" << e.what()
                 << "); timing as an ordinary process\n";

@@ -132,6 +132,8 @@ rt:                              # balancerd's loop: priority, CPU, memory, stat
   cpu: 1                         # -1: no affinity
   lock_memory: true              # mlockall and no heap trimming: no page fault in the loop
   stack_prefault_bytes: 524288   # the loop's stack touched at start (512 KiB)
+  cpu_dma_latency_us: 0          # held on /dev/cpu_dma_latency while the loop runs: the
+                                 # CPUs wake at once (as cyclictest holds it); -1: not held
   controller: weighted           # lqr | pid | switching | weighted | load-lqr
   fall_tilt_rad: 0.8             # beyond this balancerd stops the motors and reports a fall
   estimator_warmup_s: 1.0        # all devices fresh, zero duty, filters converging, then balance

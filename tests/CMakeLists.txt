@@ -34,7 +34,8 @@ add_executable(balancer_unit_tests
   test_can_link_info.cpp
   test_loop_thread.cpp
   test_load_observer.cpp
-  test_gap_identifier.cpp)
+  test_gap_identifier.cpp
+  test_realtime_setup.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
   balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
@@ -59,10 +60,20 @@ target_compile_definitions(balancer_sim_tests PRIVATE
   BALANCER_ETC_DIR="${PROJECT_BINARY_DIR}/packaging/etc/balancer")
 add_dependencies(balancer_sim_tests balancer-lab balancerd)
 
+# balancerd's loop after its real-time set-up, 100,000 cycles: no allocation, no page fault.
+# Label "sim": not under the sanitizers, whose allocators and shadow memory are not balancerd's.
+add_executable(balancer_realtime_tests test_realtime_soak.cpp)
+target_link_libraries(balancer_realtime_tests PRIVATE
+  balancer::rt balancer::drivers balancer::config balancer::sim_config balancer::sim_robot balancer::sim
+  balancer::estimation balancer::control balancer_alloc_counter GTest::gtest_main balancer::warnings)
+target_compile_definitions(balancer_realtime_tests PRIVATE
+  BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+
 include(GoogleTest)
 # A hang ends in 10 minutes with its name, not at CI's limit (the sanitizer builds run these too).
 gtest_discover_tests(balancer_unit_tests PROPERTIES LABELS unit TIMEOUT 600)
 gtest_discover_tests(balancer_sim_tests PROPERTIES LABELS sim TIMEOUT 600)
+gtest_discover_tests(balancer_realtime_tests PROPERTIES LABELS sim TIMEOUT 600)
 
 # Tests that need a CAN bus (vcan0): label "vcan", run by scripts/test through scripts/with-vcan.
 add_executable(balancer_vcan_tests test_socketcan_vcan.cpp)

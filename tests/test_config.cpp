@@ -106,6 +106,9 @@ TEST(Config, MistakesAreNamedWithTheirKey) {
             std::string::npos)
       << "an arm that could never lead to balancing";
   EXPECT_EQ(robot_error(replaced(ok, "arm_timeout_s: 30", "arm_timeout_s: 0")), "no error");
+  EXPECT_NE(robot_error(replaced(ok, "cpu_dma_latency_us: 0 ", "cpu_dma_latency_us: -2 "))
+                .find("rt.cpu_dma_latency_us: must be within -1..2000000000, got -2"),
+            std::string::npos);
   EXPECT_NE(robot_error("robot: [1, 2").find("not valid YAML"), std::string::npos);
   const std::string sim = text_of(kSimulationFile);
   EXPECT_NE(simulation_error(replaced(sim, "backlash_model: sandwich", "backlash_model: rubber"))

@@ -20,7 +20,7 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/emergency_stop.hpp"
-#include "chip_spi.hpp"
+#include "balancer/sim/chip_spi.hpp"
 
 namespace balancer {
 namespace {
@@ -50,7 +50,7 @@ struct Rig {
   J1939Imu imu{c.devices.imu_source_address};
   InMemoryCanBus bus;
   std::uint16_t counts = 1000;  // the encoder's angle within the turn
-  test::ChipSpi spi{[this] { return counts; }};
+  ChipSpi spi{[this] { return counts; }};
   As5047pEncoder encoder{spi};
   std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
   LogRing log;

@@ -16,8 +16,6 @@
 #include <optional>
 #include <thread>
 
-#include "chip_spi.hpp"
-
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
@@ -28,6 +26,7 @@
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/rt/telemetry.hpp"
+#include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/simulated_robot.hpp"
@@ -270,8 +269,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
-  test::ChipSpi spi([&world] { return world.encoder_counts(); },
-                    [&world] { return world.encoder_line(); });
+  ChipSpi spi([&world] { return world.encoder_counts(); },
+              [&world] { return world.encoder_line(); });
   As5047pEncoder encoder(spi);
   std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
   LoopControllers lc;

@@ -204,6 +204,7 @@ RtConfig read_rt(Section s, const Problems& problems) {
   r.lock_memory = s.boolean("lock_memory");
   r.stack_prefault_bytes =
       static_cast<std::size_t>(s.integer("stack_prefault_bytes", 0, 64L << 20));
+  r.cpu_dma_latency_us = static_cast<int>(s.integer("cpu_dma_latency_us", -1, 2000000000));
   r.controller = s.choice("controller", {"lqr", "pid", "switching", "weighted", "load-lqr"});
   r.fall_tilt_rad = s.number("fall_tilt_rad", 0.05, 1.5);
   r.estimator_warmup_s = s.number("estimator_warmup_s", 0.0, 60.0);

@@ -118,6 +118,10 @@ int run(const Options& o, spdlog::logger& log) {
   if (o.wait_for_subscriber_s > 0.0 && !c.telemetry.enabled) {
     throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
   }
+  // Every thread but the loop's (DDS, the log, systemd's notices, the CAN reopener) inherits this
+  // thread's CPUs: none of them shares the loop's CPU, where it would be preempted every cycle.
+  if (balancer::keep_off_cpu(c.rt.cpu))
+    log.info("threads other than the loop's off CPU {}", c.rt.cpu);
   const balancer::DevicesConfig& dc = c.devices;
   const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
 
@@ -231,9 +235,10 @@ int run(const Options& o, spdlog::logger& log) {
   // The loop on a thread of its own; this one takes the signals. A loop that has not ended 0.5 s
   // after SIGTERM is stalled (starved on its CPU): this thread puts the stops on the bus.
   const auto the_loop = [&] {
+    balancer::RealtimeHold held;
     try {
-      balancer::enter_realtime(c.rt, "balancerd-rt",
-                               [&](const std::string& s) { log.info("rt: {}", s); });
+      held = balancer::enter_realtime(c.rt, "balancerd-rt",
+                                      [&](const std::string& s) { log.info("rt: {}", s); });
     } catch (...) {
       // Refused before any command: the latch is as this run found it.
       if (!latch.was_left()) latch.release();

@@ -1,9 +1,12 @@
 #include "balancer/rt/realtime_setup.hpp"
 
+#include <fcntl.h>
 #include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -25,8 +28,21 @@ __attribute__((noinline)) void prefault_stack(std::size_t bytes) {
 
 }  // namespace
 
-void enter_realtime(const RtConfig& c, const std::string& thread_name,
-                    const std::function<void(const std::string&)>& report) {
+RealtimeHold& RealtimeHold::operator=(RealtimeHold&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = o.fd_;
+    o.fd_ = -1;
+  }
+  return *this;
+}
+
+RealtimeHold::~RealtimeHold() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+RealtimeHold enter_realtime(const RtConfig& c, const std::string& thread_name,
+                            const std::function<void(const std::string&)>& report) {
   if (c.lock_memory) {
     if (::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
       fail("mlockall", errno,
@@ -42,6 +58,30 @@ void enter_realtime(const RtConfig& c, const std::string& thread_name,
     prefault_stack(c.stack_prefault_bytes);
     report("stack prefaulted: " + std::to_string(c.stack_prefault_bytes) + " bytes");
   }
+  RealtimeHold hold;
+  if (c.cpu_dma_latency_us >= 0) {
+    // The kernel keeps the request while the file is open: the CPUs' idle states are limited to
+    // those that wake within it (0: the shallowest). Without it a wake-up from a deep C-state
+    // adds its exit latency to the loop's.
+    const int fd = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+    if (fd < 0) {
+      fail("open /dev/cpu_dma_latency", errno,
+           "give the service write access (the package's udev rule 60-balancer.rules and "
+           "DeviceAllow=/dev/cpu_dma_latency w), run as root, or set rt.cpu_dma_latency_us: -1");
+    }
+    hold = RealtimeHold(fd);
+    const std::int32_t us = c.cpu_dma_latency_us;
+    if (::write(fd, &us, sizeof us) != static_cast<ssize_t>(sizeof us)) {
+      fail("write /dev/cpu_dma_latency", errno, "a kernel with PM QoS (CONFIG_CPU_IDLE)");
+    }
+    report("CPU wake-up latency held at " + std::to_string(us) + " us (/dev/cpu_dma_latency)");
+  }
+  // Ignored by the kernel for SCHED_FIFO threads (their slack is 0); it holds for rt.scheduling
+  // other, whose sleeps would otherwise end up to 50 us late.
+  if (::prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) != 0) {
+    fail("timer slack", errno, "a kernel with PR_SET_TIMERSLACK (2.6.28 and later)");
+  }
+  report("timer slack 1 ns");
   if (c.scheduling == "fifo") {
     sched_param sp{};
     sp.sched_priority = c.priority;
@@ -70,6 +110,15 @@ void enter_realtime(const RtConfig& c, const std::string& thread_name,
     fail("thread name", rc, "a name of at most 15 characters");
   }
   report("thread named '" + name + "'");
+  return hold;
+}
+
+bool keep_off_cpu(int cpu) noexcept {
+  cpu_set_t cpus;
+  if (cpu < 0 || ::sched_getaffinity(0, sizeof cpus, &cpus) != 0) return false;
+  if (CPU_COUNT(&cpus) < 2 || !CPU_ISSET(cpu, &cpus)) return false;
+  CPU_CLR(cpu, &cpus);
+  return ::sched_setaffinity(0, sizeof cpus, &cpus) == 0;
 }
 
 }  // namespace balancer

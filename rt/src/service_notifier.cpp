@@ -1,5 +1,7 @@
 #include "balancer/rt/service_notifier.hpp"
 
+#include "balancer/rt/realtime_setup.hpp"
+
 #include <pthread.h>
 #include <sched.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -112,12 +114,7 @@ void ServiceNotifier::run() {
   pthread_setname_np(pthread_self(), "balancerd-sd");
   const sched_param ordinary{};
   (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &ordinary);
-  cpu_set_t cpus;
-  if (loop_cpu_ >= 0 && sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) > 1 &&
-      CPU_ISSET(loop_cpu_, &cpus)) {
-    CPU_CLR(loop_cpu_, &cpus);
-    (void)sched_setaffinity(0, sizeof cpus, &cpus);
-  }
+  (void)keep_off_cpu(loop_cpu_);
   ServiceNotices notices(progress_cycles_);
   std::unique_lock<std::mutex> lock(mutex_);
   while (!wake_.wait_for(lock, every_, [this] { return stop_; })) {

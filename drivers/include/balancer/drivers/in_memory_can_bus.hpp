@@ -35,6 +35,9 @@ class InMemoryCanBus final : public CanBus {
   void set_now(std::int64_t t_ns) noexcept { now_ = t_ns; }
   /// Everything sent since the last call, oldest first.
   [[nodiscard]] std::vector<can_frame> take_sent();
+  /// The same without a copy (no allocation): what was sent since the last clear_sent().
+  [[nodiscard]] std::span<const can_frame> sent() const noexcept { return sent_; }
+  void clear_sent() noexcept { sent_.clear(); }
   /// The next n sends fail as on a full interface queue (ENOBUFS, counted as tx_enobufs).
   void fail_next_sends(std::size_t n) noexcept { failing_sends_ = n; }
   /// The interface goes down or comes back: while down, sends fail (counted as tx_errors).

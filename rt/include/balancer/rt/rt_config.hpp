@@ -13,6 +13,9 @@ struct RtConfig {
   int cpu = -1;  ///< -1: no affinity
   bool lock_memory = true;
   std::size_t stack_prefault_bytes = 512 * 1024;
+  /// Held on /dev/cpu_dma_latency while the loop runs (0: the CPUs stay in their shallowest idle
+  /// state, as cyclictest holds them); -1: not held.
+  int cpu_dma_latency_us = 0;
   std::string controller = "weighted";  ///< lqr | pid | switching | weighted | load-lqr
   double fall_tilt_rad = 0.8;
   double estimator_warmup_s = 1.0;  ///< all devices fresh, motors at zero duty, before balancing

@@ -1,7 +1,8 @@
 #pragma once
-// The simulator's AS5047P chip model (sim/) behind the SpiDevice interface, for the loop's tests
-// without a socket: each frame is exchanged with the chip, at the angle `angle` gives, and
-// reaches the master over a data line in the state `line` gives (healthy by default).
+// The simulator's AS5047P chip model behind the SpiDevice interface, in memory: the sibling of
+// SocketSpi (balancer-sim's socket) and LinuxSpidev (the robot's chip) for the loop's tests and
+// benchmarks in one process. Each frame is exchanged with the chip, at the angle `angle` gives,
+// and reaches the master over a data line in the state `line` gives (healthy by default).
 
 #include <cstdint>
 #include <functional>
@@ -10,7 +11,7 @@
 #include "balancer/drivers/spi_device.hpp"
 #include "balancer/sim/as5047p_server.hpp"
 
-namespace balancer::test {
+namespace balancer {
 
 class ChipSpi final : public SpiDevice {
  public:
@@ -32,4 +33,4 @@ class ChipSpi final : public SpiDevice {
   As5047pModel chip_;
 };
 
-}  // namespace balancer::test
+}  // namespace balancer

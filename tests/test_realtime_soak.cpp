@@ -1,0 +1,163 @@
+// 100,000 cycles of balancerd's loop after its real-time set-up (enter_realtime: memory locked,
+// stack prefaulted), closing the loop with the simulated robot on the in-memory bus: the real
+// drivers, estimation, every controller, the gap routine, commands, faults and the telemetry ring
+// drained as the publisher drains it. In none of those cycles does this thread allocate on the
+// heap (counted at malloc) or take a page fault (getrusage). Label "sim": the sanitizers' own
+// allocators and shadow memory are not balancerd's, so this test does not run under them.
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+
+#include <array>
+#include <cmath>
+#include <memory>
+
+#include "alloc_counter.hpp"
+#include "balancer/control/controllers.hpp"
+#include "balancer/drivers/in_memory_can_bus.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/telemetry.hpp"
+#include "balancer/sim/chip_spi.hpp"
+#include "balancer/sim/fault_plan.hpp"
+#include "balancer/sim/simulated_robot.hpp"
+
+namespace balancer {
+namespace {
+
+constexpr std::int64_t kMs = 1000000;
+constexpr std::uint64_t kCycles = 100000;
+
+struct Scheduled {
+  std::uint64_t cycle;
+  LoopCommand command;
+  bool estop = false;
+};
+
+// Every controller in turn, the gap routine under load-lqr, an e-stop and the arms after it. The
+// faults (a short IMU silence that resumes, a long one that does not, corrupt frames, bad encoder
+// replies) and the pushes come from the simulated robot.
+constexpr std::array<Scheduled, 9> kSchedule{{
+    {8000, {CommandKind::kSelectController, ControllerKind::kLqr}},
+    {16000, {CommandKind::kSelectController, ControllerKind::kPid}},
+    {24000, {CommandKind::kSelectController, ControllerKind::kSwitching}},
+    {32000, {CommandKind::kSelectController, ControllerKind::kLoadLqr}},
+    {34000, {CommandKind::kIdentifyGap, ControllerKind::kLqr}},
+    {50000, {CommandKind::kSelectController, ControllerKind::kWeighted}},
+    {90000, {CommandKind::kArm, ControllerKind::kLqr}, true},  // the e-stop, then ...
+    {95000, {CommandKind::kArm, ControllerKind::kLqr}},        // ... an arm
+    {97000, {CommandKind::kDisarm, ControllerKind::kLqr}},
+}};
+
+long page_faults() {
+  rusage u{};
+  getrusage(RUSAGE_THREAD, &u);
+  return u.ru_minflt + u.ru_majflt;
+}
+
+TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
+  const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
+  std::vector<Fault> plan;
+  for (const char* f :
+       {"imu-silent@60+0.02", "corrupt-frames:50@65", "encoder-parity:1@66", "imu-silent@75+1"}) {
+    plan.push_back(parse_fault(f));
+  }
+  std::vector<Push> pushes;
+  for (double t = 3.0; t < 58.0; t += 5.0)
+    pushes.push_back({t, (static_cast<int>(t) % 2 ? 1 : -1) * 0.4});
+  SimulatedRobot world(c, 0.05, pushes, 1, FaultPlan(plan, kMs));
+  VescMotor left(c.devices.left_controller_id, c.devices.host_id),
+      right(c.devices.right_controller_id, c.devices.host_id);
+  J1939Imu imu(c.devices.imu_source_address);
+  InMemoryCanBusConfig bc;
+  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
+    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+  InMemoryCanBus bus(bc);
+  ChipSpi spi([&world] { return world.encoder_counts(); },
+              [&world] { return world.encoder_line(); });
+  As5047pEncoder encoder(spi);
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
+  LoopControllers lc;
+  for (const ControllerKind k : kAllControllers) {
+    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
+    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+  }
+  Config config = c;
+  config.telemetry.commands_enabled = true;
+  LogRing log;
+  const auto telemetry = std::make_unique<Telemetry>();
+  const auto timing = std::make_unique<CyclicStats>();
+  ControlLoop loop(config, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get(),
+                   timing.get());
+
+  // balancerd's set-up of its loop thread, without the priority (a test must not starve the
+  // machine): memory locked with the heap kept, the stack prefaulted.
+  RtConfig rt = config.rt;
+  rt.scheduling = "other";
+  rt.cpu = -1;
+  ASSERT_TRUE(rt.lock_memory) << "the shipped robot locks its memory";
+  const RealtimeHold held = enter_realtime(rt, "soak-test", [](const std::string&) {});
+
+  std::array<std::uint64_t, 7> cycles_in_state{};
+  std::array<std::uint64_t, kAllControllers.size()> balancing_with{};
+  std::uint64_t samples = 0, diagnostics = 0, events = 0, sent = 0, nonzero_duty = 0;
+  std::array<can_frame, SimulatedRobot::kMaxFrames> frames;
+  const long faults_before = page_faults();
+  test::CountAllocations allocations;
+  for (std::uint64_t n = 1; n <= kCycles; ++n) {
+    world.step();
+    const std::int64_t t = world.time_ns();
+    const std::size_t k = world.device_frames(frames);
+    for (std::size_t i = 0; i < k; ++i) (void)bus.deliver(frames[i], t);
+    for (const Scheduled& s : kSchedule) {
+      if (s.cycle != n) continue;
+      if (s.estop) {
+        telemetry->estop.store(true);
+      } else {
+        EXPECT_TRUE(telemetry->commands.push(s.command));
+      }
+    }
+    bus.set_now(t);
+    loop.cycle(t);
+    for (const can_frame& f : bus.sent()) {
+      (void)world.on_frame(f);
+      ++sent;
+    }
+    bus.clear_sent();
+    nonzero_duty += world.applied_V() != 0.0 ? 1 : 0;
+    ++cycles_in_state[static_cast<std::size_t>(loop.state())];
+    if (loop.state() == LoopState::kBalancing)
+      ++balancing_with[static_cast<std::size_t>(loop.active_controller())];
+    for (StateSample s; telemetry->state.pop(s);) ++samples;
+    for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) ++diagnostics;
+    for (LogRecord e; log.pop(e);) ++events;
+  }
+  const std::size_t allocated = allocations.count();
+  const long faulted = page_faults() - faults_before;
+
+  EXPECT_EQ(allocated, 0u) << "heap allocations in " << kCycles << " cycles";
+  EXPECT_EQ(faulted, 0) << "page faults in " << kCycles << " cycles";
+
+  // The cycles did what balancerd's do: otherwise the counts above would prove nothing.
+  EXPECT_EQ(loop.stats().cycles, kCycles);
+  EXPECT_EQ(sent, loop.stats().cycles * 2 + loop.stats().fault_requests)
+      << "one command to each motor every cycle, and the fault-code requests";
+  for (const ControllerKind k : kAllControllers) {
+    EXPECT_GT(balancing_with[static_cast<std::size_t>(k)], 5000u)
+        << to_string(k) << " balanced the robot for at least 5 s";
+  }
+  EXPECT_FALSE(std::isnan(loop.gap_estimate().gap_rad)) << "the gap routine ran its course";
+  EXPECT_GE(loop.stats().resumes, 1u) << "the short IMU silence resumed";
+  EXPECT_GT(cycles_in_state[static_cast<std::size_t>(LoopState::kFault)], 1000u)
+      << "the long IMU silence stopped the motors";
+  EXPECT_GT(cycles_in_state[static_cast<std::size_t>(LoopState::kEstop)], 4000u);
+  EXPECT_GT(cycles_in_state[static_cast<std::size_t>(LoopState::kDisarmed)], 2000u);
+  EXPECT_GE(loop.stats().commands_applied, 8u);
+  EXPECT_GT(nonzero_duty, 50000u);
+  EXPECT_EQ(samples, kCycles) << "a state sample every cycle, none lost";
+  EXPECT_GT(diagnostics, kCycles / 100 - 1) << "diagnostics at 10 Hz";
+  EXPECT_GT(events, 10u);
+}
+
+}  // namespace
+}  // namespace balancer
