@@ -1,5 +1,6 @@
-// One 1 kHz cycle of estimation + control, per controller (target <= 1 us median), the gap
-// identifier's update during its routine, and one physics step of each plant model.
+// One 1 kHz cycle of estimation + control, per controller (target <= 1 us median); each codec of
+// the devices' frames; balancerd's whole cycle (ControlLoop::cycle) on the in-memory bus; the gap
+// identifier's update during its routine; and one physics step of each plant model.
 // Run: build/bench/balancer_bench_cycle
 #include <benchmark/benchmark.h>
 
@@ -11,9 +12,17 @@
 #include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
+#include "balancer/drivers/as5047p.hpp"
+#include "balancer/drivers/in_memory_can_bus.hpp"
+#include "balancer/drivers/j1939_imu.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/gap_identifier.hpp"
+#include "balancer/rt/control_loop.hpp"
+#include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/robot_model.hpp"
+#include "still_devices.hpp"
 
 namespace {
 
@@ -42,6 +51,108 @@ BENCHMARK_CAPTURE(BM_EstimateAndControl, pid, balancer::ControllerKind::kPid);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, switching, balancer::ControllerKind::kSwitching);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, weighted, balancer::ControllerKind::kWeighted);
 BENCHMARK_CAPTURE(BM_EstimateAndControl, load_lqr, balancer::ControllerKind::kLoadLqr);
+
+// The codecs, each on a frame that changes every call (so that nothing is computed once).
+void BM_DecodeImuAngularRate(benchmark::State& st) {
+  can_frame f = balancer::j1939::encode_angular_rate(3, 0x80, {0.1, -0.2, 0.3});
+  for (auto _ : st) {
+    ++f.data[0];
+    benchmark::DoNotOptimize(balancer::j1939::decode_angular_rate(f));
+  }
+}
+BENCHMARK(BM_DecodeImuAngularRate);
+
+void BM_DecodeImuAcceleration(benchmark::State& st) {
+  can_frame f = balancer::j1939::encode_acceleration(2, 0x80, {0.1, 0.2, 9.81});
+  for (auto _ : st) {
+    ++f.data[0];
+    benchmark::DoNotOptimize(balancer::j1939::decode_acceleration(f));
+  }
+}
+BENCHMARK(BM_DecodeImuAcceleration);
+
+void BM_DecodeVescStatus(benchmark::State& st) {
+  std::array<can_frame, 3> f{balancer::vesc::encode_status1(1, {}),
+                             balancer::vesc::encode_status4(1, {35.0, 30.0, 0.0, 0.0}),
+                             balancer::vesc::encode_status5(1, {0, 12.0})};
+  for (auto _ : st) {
+    for (can_frame& x : f) ++x.data[1];
+    benchmark::DoNotOptimize(balancer::vesc::decode_status1(f[0]));
+    benchmark::DoNotOptimize(balancer::vesc::decode_status4(f[1]));
+    benchmark::DoNotOptimize(balancer::vesc::decode_status5(f[2]));
+  }
+  st.SetLabel("STATUS, STATUS_4 and STATUS_5 each");
+}
+BENCHMARK(BM_DecodeVescStatus);
+
+void BM_EncodeVescDuty(benchmark::State& st) {
+  double duty = 0.0;
+  for (auto _ : st) {
+    duty = duty > 0.9 ? -0.9 : duty + 1e-3;
+    benchmark::DoNotOptimize(balancer::vesc::set_duty(1, duty));
+  }
+}
+BENCHMARK(BM_EncodeVescDuty);
+
+void BM_DecodeEncoderReply(benchmark::State& st) {
+  std::uint16_t angle = 0;
+  for (auto _ : st) {
+    angle = static_cast<std::uint16_t>((angle + 7) & 0x3FFF);
+    benchmark::DoNotOptimize(
+        balancer::as5047p::decode(balancer::as5047p::data_reply(angle, false)));
+  }
+  st.SetLabel("with the reply's parity made");
+}
+BENCHMARK(BM_DecodeEncoderReply);
+
+// balancerd's whole cycle, as the RT thread runs it, on the in-memory bus: the frames of a robot
+// standing still delivered, ControlLoop::cycle (receive and decode, the encoder's two SPI frames
+// through the AS5047P model, estimation, control, both commands sent, state sample and
+// diagnostics into the telemetry ring), the ring drained.
+void BM_WholeCycle(benchmark::State& st, balancer::ControllerKind kind) {
+  using namespace balancer;
+  Config c = paper();
+  c.rt.estimator_warmup_s = 0.05;
+  VescMotor left(c.devices.left_controller_id, c.devices.host_id);
+  VescMotor right(c.devices.right_controller_id, c.devices.host_id);
+  J1939Imu imu(c.devices.imu_source_address);
+  InMemoryCanBusConfig bc;
+  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
+    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+  InMemoryCanBus bus(bc);
+  std::uint16_t counts = 1000;
+  ChipSpi spi([&counts] { return counts; });
+  As5047pEncoder encoder(spi);
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
+  LoopControllers lc;
+  lc.active = kind;
+  for (const ControllerKind k : kAllControllers) {
+    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
+    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+  }
+  LogRing log;
+  auto telemetry = std::make_unique<Telemetry>();
+  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get());
+  const bench::StillDevices devices(c.devices);
+  std::int64_t now = 1'000'000'000;
+  const auto one = [&] {
+    now += 1'000'000;
+    for (std::size_t i = 0; i < devices.n; ++i) (void)bus.deliver(devices.frames[i], now);
+    counts = static_cast<std::uint16_t>(1000 + (now / 1'000'000) % 7);
+    bus.set_now(now);
+    loop.cycle(now);
+    bus.clear_sent();
+    for (StateSample s; telemetry->state.pop(s);) benchmark::DoNotOptimize(s);
+    for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) benchmark::DoNotOptimize(d);
+    for (LogRecord r; log.pop(r);) benchmark::DoNotOptimize(r);
+  };
+  while (loop.state() != LoopState::kBalancing && now < 10'000'000'000) one();
+  if (loop.state() != LoopState::kBalancing) st.SkipWithError("the loop did not reach balancing");
+  for (auto _ : st) one();
+  st.SetLabel(std::string(to_string(loop.state())) + ", 10 frames in, 2 commands out");
+}
+BENCHMARK_CAPTURE(BM_WholeCycle, lqr, balancer::ControllerKind::kLqr);
+BENCHMARK_CAPTURE(BM_WholeCycle, load_lqr, balancer::ControllerKind::kLoadLqr);
 
 // The identifier fed a rattle (its busiest case: a rebound every 15-30 ms, each measured by a
 // bisection) under the routine's dither. Every 250th update analyses the last 1000 samples; the

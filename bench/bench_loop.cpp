@@ -19,34 +19,16 @@
 #include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
-#include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
-#include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/sim/chip_spi.hpp"
+#include "still_devices.hpp"
 
 namespace {
 
 using namespace balancer;
-
-// What the devices of a robot standing still send each cycle: the IMU's two PGNs and each
-// VESC's STATUS, STATUS_4, STATUS_5 and fault-code answer.
-struct StillDevices {
-  std::array<can_frame, 10> frames{};
-  std::size_t n = 0;
-  explicit StillDevices(const DevicesConfig& d) {
-    frames[n++] = j1939::encode_angular_rate(3, d.imu_source_address, {});
-    frames[n++] = j1939::encode_acceleration(2, d.imu_source_address, {0.0, 0.0, 9.81});
-    for (const std::uint8_t id : {d.left_controller_id, d.right_controller_id}) {
-      frames[n++] = vesc::encode_status1(id, {});
-      frames[n++] = vesc::encode_status4(id, {35.0, 30.0, 0.0, 0.0});
-      frames[n++] = vesc::encode_status5(id, {0, 12.0});
-      frames[n++] = vesc::encode_fault_reply(id, d.host_id, 0);
-    }
-  }
-};
 
 void write_histogram(std::ofstream& out, const char* name, const LatencyHistogram& h) {
   for (int us = 0; us < LatencyHistogram::kBuckets; ++us) {
@@ -103,7 +85,7 @@ int main(int argc, char** argv) {
     auto stats = std::make_unique<CyclicStats>();
     ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, *log, telemetry.get(),
                      stats.get());
-    const StillDevices devices(c.devices);
+    const bench::StillDevices devices(c.devices);
 
     std::atomic<bool> stop{false};
     std::atomic<bool> draining{true};

@@ -1,11 +1,15 @@
 // Properties of the nonlinear model that follow from physics, not from the code.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstring>
 #include <numbers>
+#include <random>
 
 #include "balancer/config/config.hpp"
+#include "balancer/sim/cholesky3.hpp"
 #include "balancer/sim/robot_model.hpp"
 
 namespace balancer {
@@ -38,6 +42,29 @@ RobotState run_square_wave(const RobotParams& p, BacklashModelKind kind, double 
   const long n = std::lround(seconds / h);
   for (long i = 0; i < n; ++i) m.step(s, {square_wave(i, h), 0.0}, h);
   return s;
+}
+
+// The model's written-out Cholesky solve is Eigen's LLT to the bit (the lab's results must not
+// move with the speed-up), on random SPD matrices and on ones shaped as the mass matrix.
+TEST(Cholesky3, SolvesExactlyAsEigensLltBitForBit) {
+  std::mt19937_64 g(1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int differing = 0;
+  for (int i = 0; i < 200000; ++i) {
+    Eigen::Matrix3d a;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) a(r, c) = u(g);
+    Eigen::Matrix3d m = a * a.transpose() + 1e-3 * Eigen::Matrix3d::Identity();
+    if (i % 2) {  // the mass matrix's shape: M(1,2) = 0, M(0,2) = M(2,2) small
+      m(1, 2) = m(2, 1) = 0.0;
+      m(0, 2) = m(2, 0) = m(2, 2) = 1e-5 + 1e-3 * std::abs(u(g));
+    }
+    const Eigen::Vector3d b(100.0 * u(g), u(g), 1e3 * u(g));
+    const Eigen::Vector3d want = Eigen::LLT<Eigen::Matrix3d>(m).solve(b);
+    const Eigen::Vector3d got = Cholesky3(m).solve(b);
+    differing += std::memcmp(want.data(), got.data(), sizeof(double) * 3) != 0 ? 1 : 0;
+  }
+  EXPECT_EQ(differing, 0);
 }
 
 TEST(RobotModel, UprightAtRestIsAnEquilibrium) {

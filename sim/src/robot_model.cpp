@@ -1,5 +1,7 @@
 #include "balancer/sim/robot_model.hpp"
 
+#include "balancer/sim/cholesky3.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -58,23 +60,33 @@ RobotModel::RobotModel(const RobotParams& p, BacklashModelKind kind) : p_(p), ki
                      "shaft damping (sandwich model, eq. 6 divides by it)");
   }
   G_ << p.gear_ratio, -p.gear_ratio, 1.0;
+  // The mass matrix's constant entries, computed as mass_matrix() once computed them every call.
+  const double n = p_.motor_count;
+  const double r = p_.wheel_radius_m;
+  ir_ = n * p_.rotor_inertia_kgm2();
+  m00_ = p_.body_mass_kg * p_.com_height_m * p_.com_height_m + p_.body_inertia_kgm2 + ir_;
+  m11_ = (n * p_.wheel_mass_kg + p_.body_mass_kg) * r * r + n * p_.wheel_inertia_kgm2;
+  coupling_per_cos_ = p_.body_mass_kg * r * p_.com_height_m;
+  mgl_ = p_.body_mass_kg * p_.gravity_mps2 * p_.com_height_m;
+  n_kt_ = n * p_.torque_constant_Nm_per_A;
+  n_friction_ = n * p_.viscous_friction_Nm_s_per_rad;
+  ks_over_cs_ = cs_ > 0.0 ? ks_ / cs_ : 0.0;  // the sandwich model alone uses it
 }
 
 Eigen::Matrix3d RobotModel::mass_matrix(double tilt) const noexcept {
-  const double n = p_.motor_count;
-  const double r = p_.wheel_radius_m;
-  const double ir = n * p_.rotor_inertia_kgm2();
-  const double coupling = p_.body_mass_kg * r * p_.com_height_m * std::cos(tilt);
+  const double coupling = coupling_per_cos_ * std::cos(tilt);
   Eigen::Matrix3d m;
-  m << p_.body_mass_kg * p_.com_height_m * p_.com_height_m + p_.body_inertia_kgm2 + ir, coupling,
-      ir, coupling, (n * p_.wheel_mass_kg + p_.body_mass_kg) * r * r + n * p_.wheel_inertia_kgm2,
-      0.0, ir, 0.0, ir;
+  m(0, 0) = m00_;
+  m(1, 0) = m(0, 1) = coupling;
+  m(2, 0) = m(0, 2) = ir_;
+  m(1, 1) = m11_;
+  m(2, 1) = m(1, 2) = 0.0;
+  m(2, 2) = ir_;
   return m;
 }
 
 RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& u,
                                             Phase ph) const noexcept {
-  const double n = p_.motor_count;
   const double tilt = y[0];
   const Eigen::Vector3d qd = y.segment<3>(3);
   const double motor_rate = qd[2];
@@ -92,15 +104,13 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
   }
 
   // Right-hand side of M q'' = f (the velocity terms of d/dt dT/dq' - dT/dq moved over).
-  const double mgl = p_.body_mass_kg * p_.gravity_mps2 * p_.com_height_m;
-  const double mrl = p_.body_mass_kg * p_.wheel_radius_m * p_.com_height_m;
   Eigen::Vector3d f;
-  f[0] = mgl * std::sin(tilt) + u.disturbance_Nm;
-  f[1] = mrl * std::sin(tilt) * qd[0] * qd[0];
-  f[2] =
-      n * p_.torque_constant_Nm_per_A * current - n * p_.viscous_friction_Nm_s_per_rad * motor_rate;
+  const double sin_tilt = std::sin(tilt);
+  f[0] = mgl_ * sin_tilt + u.disturbance_Nm;
+  f[1] = coupling_per_cos_ * sin_tilt * qd[0] * qd[0];
+  f[2] = n_kt_ * current - n_friction_ * motor_rate;
 
-  const Eigen::LLT<Eigen::Matrix3d> m(mass_matrix(tilt));
+  const Cholesky3 m(mass_matrix(tilt));
   Eigen::Vector3d qdd = Eigen::Vector3d::Zero();
   double gear_torque = 0.0;
   double backlash_rate = 0.0;
@@ -122,7 +132,7 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
       const double theta_b = y[7];
       // eq. 6: inside the gap theta_b follows so that the shaft carries no torque; at a wall it
       // may only move back into the gap.
-      const double free_rate = delta_rate + ks_ / cs_ * (delta - theta_b);
+      const double free_rate = delta_rate + ks_over_cs_ * (delta - theta_b);
       if (theta_b >= alpha_) {
         backlash_rate = std::min(0.0, free_rate);
       } else if (theta_b <= -alpha_) {
@@ -136,7 +146,12 @@ RobotModel::Derivative RobotModel::evaluate(const Vector8& y, const RobotInput& 
     }
   }
   Derivative d;
-  d.dy << qd, qdd, current_rate, backlash_rate;
+  for (int i = 0; i < 3; ++i) {
+    d.dy[i] = qd[i];
+    d.dy[3 + i] = qdd[i];
+  }
+  d.dy[6] = current_rate;
+  d.dy[7] = backlash_rate;
   d.gear_torque_Nm = gear_torque;
   return d;
 }
@@ -163,7 +178,7 @@ void RobotModel::hold_contact(Vector8& y, double deflection) const noexcept {
 void RobotModel::impact(Vector8& y) const noexcept {
   // Plastic impact of the teeth (eq. 8: the load takes the motor's speed): the impulse along G
   // that makes G q' = 0, q'+ = q'- - M^-1 G (G q'-) / (G M^-1 G).
-  const Eigen::LLT<Eigen::Matrix3d> m(mass_matrix(y[0]));
+  const Cholesky3 m(mass_matrix(y[0]));
   const Eigen::Vector3d minv_g = m.solve(G_);
   const Eigen::Vector3d qd = y.segment<3>(3);
   y.segment<3>(3) = qd - minv_g * (G_.dot(qd) / G_.dot(minv_g));

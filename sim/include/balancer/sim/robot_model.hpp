@@ -108,6 +108,10 @@ class RobotModel {
   double ks_;          // shaft stiffness, motor side, n drives
   double cs_;          // shaft damping, motor side, n drives
   Eigen::Vector3d G_;  // d(delta)/dq
+  // Set-up's products, as evaluate() and mass_matrix() once computed them every call: M(0,0),
+  // M(1,1), the rotors' M(0,2) = M(2,2), M(0,1) = m r l cos(tilt); m g l; n Kt; n b; ks / cs.
+  double m00_ = 0.0, m11_ = 0.0, ir_ = 0.0, coupling_per_cos_ = 0.0;
+  double mgl_ = 0.0, n_kt_ = 0.0, n_friction_ = 0.0, ks_over_cs_ = 0.0;
 };
 
 }  // namespace balancer
