@@ -13,16 +13,12 @@
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/as5047p.hpp"
-#include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
-#include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/gap_identifier.hpp"
-#include "balancer/rt/control_loop.hpp"
-#include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/robot_model.hpp"
-#include "still_devices.hpp"
+#include "still_robot.hpp"
 
 namespace {
 
@@ -113,43 +109,22 @@ void BM_WholeCycle(benchmark::State& st, balancer::ControllerKind kind) {
   using namespace balancer;
   Config c = paper();
   c.rt.estimator_warmup_s = 0.05;
-  VescMotor left(c.devices.left_controller_id, c.devices.host_id);
-  VescMotor right(c.devices.right_controller_id, c.devices.host_id);
-  J1939Imu imu(c.devices.imu_source_address);
-  InMemoryCanBusConfig bc;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
-    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
-  InMemoryCanBus bus(bc);
-  std::uint16_t counts = 1000;
-  ChipSpi spi([&counts] { return counts; });
-  As5047pEncoder encoder(spi);
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
-  LoopControllers lc;
-  lc.active = kind;
-  for (const ControllerKind k : kAllControllers) {
-    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-  }
-  LogRing log;
-  auto telemetry = std::make_unique<Telemetry>();
-  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get());
-  const bench::StillDevices devices(c.devices);
+  bench::StillRobotLoop robot(c, kind);
   std::int64_t now = 1'000'000'000;
   const auto one = [&] {
     now += 1'000'000;
-    for (std::size_t i = 0; i < devices.n; ++i) (void)bus.deliver(devices.frames[i], now);
-    counts = static_cast<std::uint16_t>(1000 + (now / 1'000'000) % 7);
-    bus.set_now(now);
-    loop.cycle(now);
-    bus.clear_sent();
-    for (StateSample s; telemetry->state.pop(s);) benchmark::DoNotOptimize(s);
-    for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) benchmark::DoNotOptimize(d);
-    for (LogRecord r; log.pop(r);) benchmark::DoNotOptimize(r);
+    robot.cycle(now);
+    for (StateSample s; robot.telemetry().state.pop(s);) benchmark::DoNotOptimize(s);
+    for (DiagnosticsSample d; robot.telemetry().diagnostics.pop(d);) benchmark::DoNotOptimize(d);
+    for (LogRecord r; robot.log().pop(r);) benchmark::DoNotOptimize(r);
   };
-  while (loop.state() != LoopState::kBalancing && now < 10'000'000'000) one();
-  if (loop.state() != LoopState::kBalancing) st.SkipWithError("the loop did not reach balancing");
+  while (robot.loop().state() != LoopState::kBalancing && now < 10'000'000'000) one();
+  if (robot.loop().state() != LoopState::kBalancing) {
+    st.SkipWithError("the loop did not reach balancing");
+  }
   for (auto _ : st) one();
-  st.SetLabel(std::string(to_string(loop.state())) + ", 10 frames in, 2 commands out");
+  st.SetLabel(std::string(to_string(robot.loop().state())) + ", " +
+              std::to_string(robot.frames_per_cycle()) + " frames in, 2 commands out");
 }
 BENCHMARK_CAPTURE(BM_WholeCycle, lqr, balancer::ControllerKind::kLqr);
 BENCHMARK_CAPTURE(BM_WholeCycle, load_lqr, balancer::ControllerKind::kLoadLqr);

@@ -17,14 +17,9 @@
 #include <thread>
 
 #include "balancer/config/config.hpp"
-#include "balancer/control/controllers.hpp"
-#include "balancer/drivers/in_memory_can_bus.hpp"
-#include "balancer/drivers/vesc_motor.hpp"
-#include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
-#include "balancer/sim/chip_spi.hpp"
-#include "still_devices.hpp"
+#include "still_robot.hpp"
 
 namespace {
 
@@ -63,39 +58,20 @@ int main(int argc, char** argv) {
     // As balancerd: every other thread off the loop's CPU.
     (void)keep_off_cpu(c.rt.cpu);
 
-    VescMotor left(c.devices.left_controller_id, c.devices.host_id);
-    VescMotor right(c.devices.right_controller_id, c.devices.host_id);
-    J1939Imu imu(c.devices.imu_source_address);
-    InMemoryCanBusConfig bc;
-    for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
-      bc.filters.insert(bc.filters.end(), f.begin(), f.end());
-    InMemoryCanBus bus(bc);
-    std::uint16_t counts = 1000;
-    ChipSpi spi([&counts] { return counts; });
-    As5047pEncoder encoder(spi);
-    std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
-    LoopControllers lc;
-    lc.active = parse_controller(c.rt.controller);
-    for (const ControllerKind k : kAllControllers) {
-      controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-      lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-    }
-    auto log = std::make_unique<LogRing>();
-    auto telemetry = std::make_unique<Telemetry>();
     auto stats = std::make_unique<CyclicStats>();
-    ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, *log, telemetry.get(),
-                     stats.get());
-    const bench::StillDevices devices(c.devices);
+    bench::StillRobotLoop robot(c, parse_controller(c.rt.controller), stats.get());
+    Telemetry& telemetry = robot.telemetry();
+    LogRing& log = robot.log();
 
     std::atomic<bool> stop{false};
     std::atomic<bool> draining{true};
     std::uint64_t samples = 0;
     std::thread drain([&] {
       while (draining.load()) {
-        for (StateSample s; telemetry->state.pop(s);) ++samples;
-        for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) {
+        for (StateSample s; telemetry.state.pop(s);) ++samples;
+        for (DiagnosticsSample d; telemetry.diagnostics.pop(d);) {
         }
-        for (LogRecord r; log->pop(r);) {
+        for (LogRecord r; log.pop(r);) {
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
       }
@@ -104,16 +80,9 @@ int main(int argc, char** argv) {
       const RealtimeHold held = enter_realtime(c.rt, "bench-loop", [](const std::string&) {});
       run_cyclic(
           seconds_to_ns(c.control.period_s), seconds_to_ns(cycles * c.control.period_s), stop,
-          *stats,
-          [&](std::int64_t now) {
-            for (std::size_t i = 0; i < devices.n; ++i) (void)bus.deliver(devices.frames[i], now);
-            counts = static_cast<std::uint16_t>(1000 + (now / 1000000) % 7);
-            bus.set_now(now);
-            loop.cycle(now);
-            bus.clear_sent();
-          },
-          [&](std::int64_t now, std::int64_t missed) { loop.note_overrun(now, missed); });
-      loop.stop(clock_ns(CLOCK_MONOTONIC));
+          *stats, [&](std::int64_t now) { robot.cycle(now); },
+          [&](std::int64_t now, std::int64_t missed) { robot.loop().note_overrun(now, missed); });
+      robot.loop().stop(clock_ns(CLOCK_MONOTONIC));
     }
     draining.store(false);
     drain.join();
@@ -126,7 +95,7 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(stats->overruns), w.percentile_us(0.5),
         w.percentile_us(0.99), w.percentile_us(0.999), w.max_us(),
         stats->compute.percentile_us(0.5), stats->compute.percentile_us(0.99),
-        stats->compute.max_us(), c.rt.controller.c_str(), to_string(loop.state()),
+        stats->compute.max_us(), c.rt.controller.c_str(), to_string(robot.loop().state()),
         static_cast<unsigned long long>(samples));
     return 0;
   } catch (const std::exception& e) {
