@@ -67,19 +67,41 @@ void BM_DecodeImuAcceleration(benchmark::State& st) {
 }
 BENCHMARK(BM_DecodeImuAcceleration);
 
-void BM_DecodeVescStatus(benchmark::State& st) {
-  std::array<can_frame, 3> f{balancer::vesc::encode_status1(1, {}),
-                             balancer::vesc::encode_status4(1, {35.0, 30.0, 0.0, 0.0}),
-                             balancer::vesc::encode_status5(1, {0, 12.0})};
+void BM_DecodeVescStatus(benchmark::State& st, int which) {
+  can_frame f = which == 1   ? balancer::vesc::encode_status1(1, {})
+                : which == 4 ? balancer::vesc::encode_status4(1, {35.0, 30.0, 0.0, 0.0})
+                             : balancer::vesc::encode_status5(1, {0, 12.0});
   for (auto _ : st) {
-    for (can_frame& x : f) ++x.data[1];
-    benchmark::DoNotOptimize(balancer::vesc::decode_status1(f[0]));
-    benchmark::DoNotOptimize(balancer::vesc::decode_status4(f[1]));
-    benchmark::DoNotOptimize(balancer::vesc::decode_status5(f[2]));
+    ++f.data[1];
+    if (which == 1) benchmark::DoNotOptimize(balancer::vesc::decode_status1(f));
+    if (which == 4) benchmark::DoNotOptimize(balancer::vesc::decode_status4(f));
+    if (which == 5) benchmark::DoNotOptimize(balancer::vesc::decode_status5(f));
   }
-  st.SetLabel("STATUS, STATUS_4 and STATUS_5 each");
 }
-BENCHMARK(BM_DecodeVescStatus);
+BENCHMARK_CAPTURE(BM_DecodeVescStatus, status1, 1);
+BENCHMARK_CAPTURE(BM_DecodeVescStatus, status4, 4);
+BENCHMARK_CAPTURE(BM_DecodeVescStatus, status5, 5);
+
+void BM_DecodeVescFaultReply(benchmark::State& st) {
+  std::array<can_frame, 8> replies;  // codes 0..7 in turn
+  for (std::size_t i = 0; i < replies.size(); ++i)
+    replies[i] = balancer::vesc::encode_fault_reply(1, 0xFE, static_cast<std::uint8_t>(i));
+  std::size_t k = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(
+        balancer::vesc::decode_fault_reply(replies[k++ % replies.size()], 0xFE));
+  }
+}
+BENCHMARK(BM_DecodeVescFaultReply);
+
+void BM_EncodeVescFaultRequest(benchmark::State& st) {
+  std::uint8_t id = 1;
+  for (auto _ : st) {
+    id = static_cast<std::uint8_t>(id % 2 + 1);
+    benchmark::DoNotOptimize(balancer::vesc::request_fault_code(id, 0xFE));
+  }
+}
+BENCHMARK(BM_EncodeVescFaultRequest);
 
 void BM_EncodeVescDuty(benchmark::State& st) {
   double duty = 0.0;

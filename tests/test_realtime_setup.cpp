@@ -1,6 +1,7 @@
 // balancerd's real-time set-up, as far as a test may take it (no SCHED_FIFO, no memory lock):
 // the CPUs' wake-up latency request is held on /dev/cpu_dma_latency while the hold lives and
-// withdrawn with it, and the calling thread can be kept off the loop's CPU.
+// withdrawn with it (where this user may write the device; where not, the set-up refuses and
+// names the fix), and the calling thread can be kept off the loop's CPU.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sched.h>
@@ -11,6 +12,7 @@
 #include <filesystem>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "balancer/rt/realtime_setup.hpp"
 
@@ -50,6 +52,17 @@ RtConfig unprivileged() {
 TEST(RealtimeSetup, HoldsTheCpuLatencyRequestWhileItsHoldLives) {
   RtConfig c = unprivileged();
   c.cpu_dma_latency_us = 7;
+  if (::access("/dev/cpu_dma_latency", W_OK) != 0) {  // not root, no udev rule, no device
+    try {
+      (void)enter_realtime(c, "test-rt", [](const std::string&) {});
+      ADD_FAILURE() << "the set-up went on without the request it was asked for";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("rt.cpu_dma_latency_us: -1"), std::string::npos)
+          << e.what();
+    }
+    EXPECT_EQ(open_on("/dev/cpu_dma_latency"), 0);
+    return;
+  }
   std::string said;
   {
     const RealtimeHold hold =
@@ -69,22 +82,34 @@ TEST(RealtimeSetup, HoldsTheCpuLatencyRequestWhileItsHoldLives) {
   EXPECT_EQ(open_on("/dev/cpu_dma_latency"), 0);
 }
 
+// On the CPUs this process may use, whichever they are: the thread leaves the one it is kept
+// off, keeps the others, and a thread it creates inherits that; never off its last one.
 TEST(RealtimeSetup, KeepsAThreadOffTheLoopsCpuWhereThereIsAnother) {
-  if (std::thread::hardware_concurrency() < 2) GTEST_FAIL() << "needs 2 CPUs";
-  std::thread t([] {
+  cpu_set_t mine;
+  ASSERT_EQ(sched_getaffinity(0, sizeof mine, &mine), 0);
+  std::vector<int> cpus;
+  for (int i = 0; i < CPU_SETSIZE; ++i)
+    if (CPU_ISSET(i, &mine)) cpus.push_back(i);
+  ASSERT_GE(cpus.size(), 2u) << "this test needs two CPUs it may run on";
+  const int loop_cpu = cpus.back();
+  std::thread t([&] {
     EXPECT_FALSE(keep_off_cpu(-1));
-    ASSERT_TRUE(keep_off_cpu(1));
-    cpu_set_t cpus;
-    ASSERT_EQ(sched_getaffinity(0, sizeof cpus, &cpus), 0);
-    EXPECT_FALSE(CPU_ISSET(1, &cpus));
-    EXPECT_TRUE(CPU_ISSET(0, &cpus));
-    std::thread child([] {
+    ASSERT_TRUE(keep_off_cpu(loop_cpu));
+    cpu_set_t now;
+    ASSERT_EQ(sched_getaffinity(0, sizeof now, &now), 0);
+    EXPECT_FALSE(CPU_ISSET(loop_cpu, &now));
+    EXPECT_EQ(CPU_COUNT(&now), static_cast<int>(cpus.size()) - 1) << "every other CPU kept";
+    std::thread child([&] {
       cpu_set_t inherited;
       ASSERT_EQ(sched_getaffinity(0, sizeof inherited, &inherited), 0);
-      EXPECT_FALSE(CPU_ISSET(1, &inherited)) << "a thread it creates inherits it";
+      EXPECT_FALSE(CPU_ISSET(loop_cpu, &inherited)) << "a thread it creates inherits it";
     });
     child.join();
-    EXPECT_FALSE(keep_off_cpu(0)) << "never off its last CPU";
+    for (std::size_t i = 1; i + 1 < cpus.size(); ++i) ASSERT_TRUE(keep_off_cpu(cpus[i]));
+    EXPECT_FALSE(keep_off_cpu(cpus.front())) << "never off its last CPU";
+    ASSERT_EQ(sched_getaffinity(0, sizeof now, &now), 0);
+    EXPECT_EQ(CPU_COUNT(&now), 1);
+    EXPECT_TRUE(CPU_ISSET(cpus.front(), &now));
   });
   t.join();
 }

@@ -4,6 +4,8 @@
 // drained as the publisher drains it. In none of those cycles does this thread allocate on the
 // heap (counted at malloc) or take a page fault (getrusage). Label "sim": the sanitizers' own
 // allocators and shadow memory are not balancerd's, so this test does not run under them.
+// A kernel that compacts memory may migrate even locked pages and fault one back
+// (vm.compact_unevictable_allowed, off on PREEMPT_RT kernels); in the runs so far it has not.
 #include <gtest/gtest.h>
 #include <sys/resource.h>
 
@@ -49,9 +51,10 @@ constexpr std::array<Scheduled, 9> kSchedule{{
     {97000, {CommandKind::kDisarm, ControllerKind::kLqr}},
 }};
 
+// This thread's page faults so far, minor and major (-1: getrusage failed).
 long page_faults() {
   rusage u{};
-  getrusage(RUSAGE_THREAD, &u);
+  if (getrusage(RUSAGE_THREAD, &u) != 0) return -1;
   return u.ru_minflt + u.ru_majflt;
 }
 
@@ -92,9 +95,12 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
 
   // balancerd's set-up of its loop thread, without the priority (a test must not starve the
   // machine): memory locked with the heap kept, the stack prefaulted.
+  // Nor the C-state request, which is not what this test is about and would hold the machine's
+  // CPUs awake while it runs.
   RtConfig rt = config.rt;
   rt.scheduling = "other";
   rt.cpu = -1;
+  rt.cpu_dma_latency_us = -1;
   ASSERT_TRUE(rt.lock_memory) << "the shipped robot locks its memory";
   const RealtimeHold held = enter_realtime(rt, "soak-test", [](const std::string&) {});
 
@@ -103,6 +109,7 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
   std::uint64_t samples = 0, diagnostics = 0, events = 0, sent = 0, nonzero_duty = 0;
   std::array<can_frame, SimulatedRobot::kMaxFrames> frames;
   const long faults_before = page_faults();
+  ASSERT_GE(faults_before, 0) << "getrusage(RUSAGE_THREAD)";
   test::CountAllocations allocations;
   for (std::uint64_t n = 1; n <= kCycles; ++n) {
     world.step();
@@ -133,7 +140,9 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
     for (LogRecord e; log.pop(e);) ++events;
   }
   const std::size_t allocated = allocations.count();
-  const long faulted = page_faults() - faults_before;
+  const long faults_after = page_faults();
+  ASSERT_GE(faults_after, 0) << "getrusage(RUSAGE_THREAD)";
+  const long faulted = faults_after - faults_before;
 
   EXPECT_EQ(allocated, 0u) << "heap allocations in " << kCycles << " cycles";
   EXPECT_EQ(faulted, 0) << "page faults in " << kCycles << " cycles";

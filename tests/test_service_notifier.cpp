@@ -144,7 +144,7 @@ TEST(ServiceNotifier, TellsSystemdOverItsSocketAndStopsTheKeepAliveWhenTheLoopSt
   LoopHeartbeat heartbeat;
   heartbeat.state = static_cast<std::uint8_t>(LoopState::kBalancing);
   heartbeat.unheard = 0;
-  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log, 1000000, 0.5, -1);
+  std::optional<ServiceNotifier> notifier(std::in_place, heartbeat, *log, 1000000, 0.5);
   EXPECT_TRUE(notifier->active());
   EXPECT_EQ(notifier->watchdog_usec(), 20000u);
   EXPECT_EQ(notifier->look_every(), std::chrono::milliseconds(10)) << "half the watchdog period";
@@ -191,7 +191,7 @@ TEST(ServiceNotifier, TheProgressItWantsIsTheConfiguredShareOfALooksCycles) {
   const LoopHeartbeat heartbeat;
   for (const auto& [share, cycles] :
        {std::pair{0.5, 5u}, std::pair{1.0, 10u}, std::pair{0.3, 3u}, std::pair{0.001, 1u}}) {
-    const ServiceNotifier n(heartbeat, *log, 1000000, share, -1);
+    const ServiceNotifier n(heartbeat, *log, 1000000, share);
     EXPECT_EQ(n.progress_cycles(), cycles) << share;
   }
 }
@@ -202,7 +202,7 @@ TEST(ServiceNotifier, OutsideSystemdNothingRuns) {
   const auto log = std::make_shared<spdlog::logger>(
       "notifier-off-test", std::make_shared<spdlog::sinks::null_sink_mt>());
   LoopHeartbeat heartbeat;
-  const ServiceNotifier notifier(heartbeat, *log, 1000000, 0.5, -1);
+  const ServiceNotifier notifier(heartbeat, *log, 1000000, 0.5);
   EXPECT_FALSE(notifier.active());
 }
 

@@ -207,7 +207,7 @@ int run(const Options& o, spdlog::logger& log) {
   // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
   // keep-alive stops (its cycles do not move), and the stall is still reported.
   std::optional<balancer::ServiceNotifier> notifier(
-      std::in_place, *heartbeat, log, simulated ? 0 : period_ns, c.rt.watchdog_progress, c.rt.cpu);
+      std::in_place, *heartbeat, log, simulated ? 0 : period_ns, c.rt.watchdog_progress);
 
   if (o.wait_for_subscriber_s > 0.0) {
     log.info("waiting up to {} s for a subscriber of {}", o.wait_for_subscriber_s,

@@ -65,14 +65,19 @@ RealtimeHold enter_realtime(const RtConfig& c, const std::string& thread_name,
     // adds its exit latency to the loop's.
     const int fd = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
     if (fd < 0) {
-      fail("open /dev/cpu_dma_latency", errno,
-           "give the service write access (the package's udev rule 60-balancer.rules and "
-           "DeviceAllow=/dev/cpu_dma_latency w), run as root, or set rt.cpu_dma_latency_us: -1");
+      const int err = errno;
+      fail("open /dev/cpu_dma_latency", err,
+           err == ENOENT ? "this system has no such device: set rt.cpu_dma_latency_us: -1"
+                         : "give the service write access (the package's udev rule "
+                           "60-balancer.rules and DeviceAllow=/dev/cpu_dma_latency w), run as "
+                           "root, or set rt.cpu_dma_latency_us: -1");
     }
     hold = RealtimeHold(fd);
     const std::int32_t us = c.cpu_dma_latency_us;
     if (::write(fd, &us, sizeof us) != static_cast<ssize_t>(sizeof us)) {
-      fail("write /dev/cpu_dma_latency", errno, "a kernel with PM QoS (CONFIG_CPU_IDLE)");
+      fail("write /dev/cpu_dma_latency", errno,
+           "the kernel refused the request " + std::to_string(us) +
+               " us: set rt.cpu_dma_latency_us to another value, or -1");
     }
     report("CPU wake-up latency held at " + std::to_string(us) + " us (/dev/cpu_dma_latency)");
   }

@@ -1,7 +1,5 @@
 #include "balancer/rt/service_notifier.hpp"
 
-#include "balancer/rt/realtime_setup.hpp"
-
 #include <pthread.h>
 #include <sched.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -66,8 +64,8 @@ std::string ServiceNotices::look(std::uint64_t cycles, LoopState state, std::uin
 }
 
 ServiceNotifier::ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
-                                 std::int64_t control_period_ns, double progress, int loop_cpu)
-    : heartbeat_(heartbeat), log_(log), loop_cpu_(loop_cpu) {
+                                 std::int64_t control_period_ns, double progress)
+    : heartbeat_(heartbeat), log_(log) {
   const char* socket = std::getenv("NOTIFY_SOCKET");
   if (socket == nullptr || *socket == '\0') return;
   std::uint64_t usec = 0;
@@ -109,12 +107,10 @@ ServiceNotifier::~ServiceNotifier() {
 }
 
 void ServiceNotifier::run() {
-  // Whatever the process was started with (a unit's CPUSchedulingPolicy=, CPUAffinity=): an
-  // ordinary thread, on any CPU but the loop's where there is one.
+  // Whatever the process was started with (a unit's CPUSchedulingPolicy=): an ordinary thread.
   pthread_setname_np(pthread_self(), "balancerd-sd");
   const sched_param ordinary{};
   (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &ordinary);
-  (void)keep_off_cpu(loop_cpu_);
   ServiceNotices notices(progress_cycles_);
   std::unique_lock<std::mutex> lock(mutex_);
   while (!wake_.wait_for(lock, every_, [this] { return stop_; })) {

@@ -20,10 +20,11 @@ class LatencyHistogram {
   [[nodiscard]] std::uint64_t count() const noexcept { return n_; }
   [[nodiscard]] double max_us() const noexcept { return n_ ? max_ns_ / 1000.0 : 0.0; }
   [[nodiscard]] std::int64_t max_ns() const noexcept { return max_ns_; }
-  /// The samples in [us, us + 1) microseconds (0 <= us < kBuckets), and those beyond.
+  /// The samples in [us, us + 1) microseconds; us must be within 0..kBuckets-1.
   [[nodiscard]] std::uint64_t bucket(int us) const noexcept {
     return counts_[static_cast<std::size_t>(us)];
   }
+  /// The samples of kBuckets microseconds and more.
   [[nodiscard]] std::uint64_t overflow() const noexcept { return overflow_; }
   /// The smallest bucket (us) below which at least fraction p of the samples lie; overflow
   /// samples read as the maximum.

@@ -51,9 +51,10 @@ class ServiceNotifier {
   /// looks at the heartbeat every half watchdog period ($WATCHDOG_USEC), at most every 100 ms.
   /// control_period_ns: the loop's period on the wall clock (0: simulated time, where any cycle
   /// is progress); progress: the share of a look's cycles that counts as progress
-  /// (rt.watchdog_progress); loop_cpu: the CPU the loop runs on (-1: none).
+  /// (rt.watchdog_progress). The thread runs on the CPUs of the thread that creates it
+  /// (balancerd's main thread: off the loop's).
   ServiceNotifier(const LoopHeartbeat& heartbeat, spdlog::logger& log,
-                  std::int64_t control_period_ns, double progress, int loop_cpu);
+                  std::int64_t control_period_ns, double progress);
   ~ServiceNotifier();  ///< STOPPING=1, and the thread ends
   ServiceNotifier(const ServiceNotifier&) = delete;
   ServiceNotifier& operator=(const ServiceNotifier&) = delete;
@@ -70,7 +71,6 @@ class ServiceNotifier {
 
   const LoopHeartbeat& heartbeat_;
   spdlog::logger& log_;
-  int loop_cpu_;
   std::uint64_t watchdog_usec_ = 0;
   std::chrono::microseconds every_{100000};
   std::uint64_t progress_cycles_ = 1;

@@ -4,9 +4,11 @@
 // benchmarks in one process. Each frame is exchanged with the chip, at the angle `angle` gives,
 // and reaches the master over a data line in the state `line` gives (healthy by default).
 
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <span>
+#include <utility>
 
 #include "balancer/drivers/spi_device.hpp"
 #include "balancer/sim/as5047p_server.hpp"
