@@ -7,6 +7,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <climits>
 #include <cstdint>
 #include <filesystem>
@@ -53,12 +54,17 @@ TEST(RealtimeSetup, HoldsTheCpuLatencyRequestWhileItsHoldLives) {
   RtConfig c = unprivileged();
   c.cpu_dma_latency_us = 7;
   if (::access("/dev/cpu_dma_latency", W_OK) != 0) {  // not root, no udev rule, no device
+    const bool missing = errno == ENOENT;
     try {
       (void)enter_realtime(c, "test-rt", [](const std::string&) {});
       ADD_FAILURE() << "the set-up went on without the request it was asked for";
     } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find("rt.cpu_dma_latency_us: -1"), std::string::npos)
-          << e.what();
+      const std::string what = e.what();
+      EXPECT_NE(
+          what.find(missing ? "this system has no such device" : "give the service write access"),
+          std::string::npos)
+          << what;
+      EXPECT_NE(what.find("rt.cpu_dma_latency_us: -1"), std::string::npos) << what;
     }
     EXPECT_EQ(open_on("/dev/cpu_dma_latency"), 0);
     return;

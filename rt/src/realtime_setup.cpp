@@ -74,10 +74,10 @@ RealtimeHold enter_realtime(const RtConfig& c, const std::string& thread_name,
     }
     hold = RealtimeHold(fd);
     const std::int32_t us = c.cpu_dma_latency_us;
-    if (::write(fd, &us, sizeof us) != static_cast<ssize_t>(sizeof us)) {
-      fail("write /dev/cpu_dma_latency", errno,
-           "the kernel refused the request " + std::to_string(us) +
-               " us: set rt.cpu_dma_latency_us to another value, or -1");
+    if (const ssize_t n = ::write(fd, &us, sizeof us); n != static_cast<ssize_t>(sizeof us)) {
+      fail("write /dev/cpu_dma_latency", n < 0 ? errno : EIO,
+           "a kernel whose /dev/cpu_dma_latency takes a 32-bit request; or set "
+           "rt.cpu_dma_latency_us: -1");
     }
     report("CPU wake-up latency held at " + std::to_string(us) + " us (/dev/cpu_dma_latency)");
   }
