@@ -150,6 +150,9 @@ rt:                              # balancerd's loop: priority, CPU, memory, stat
                                  # off long after it was armed. 0: never
   latch_file: /run/balancer/abnormal-exit  # left by a run that did not end cleanly: the next
                                  # start is disarmed until armed (or balancerd --clear-latch)
+  record: ""                     # an absolute path: every frame received and sent, in can-utils'
+                                 # log format, and FILE.companion for balancer-lab replay
+                                 # (balancerd --record FILE overrides it); "": no recording
   watchdog_progress: 0.5         # under systemd's WatchdogSec=: the keep-alive only while the loop
                                  # runs at least half its cycles (a starved loop is restarted)
   clock: wall                    # wall on a robot; simulation only for a lockstep run against

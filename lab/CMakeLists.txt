@@ -16,13 +16,15 @@ add_library(balancer_lab
   src/servo_report.cpp
   src/servo_results.cpp
   src/ball_screw_study.cpp
-  src/data_file.cpp)
+  src/data_file.cpp
+  src/replay.cpp
+  src/replay_command.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_compile_definitions(balancer_lab PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(balancer_lab
-  PUBLIC balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
+  PUBLIC balancer::rt balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11 Threads::Threads
   PRIVATE balancer::warnings)
 

@@ -20,7 +20,10 @@ add_library(balancer_rt
   src/exit_latch.cpp
   src/events.cpp
   src/realtime_setup.cpp
-  src/loop_thread.cpp)
+  src/loop_thread.cpp
+  src/recording.cpp
+  src/recording_file.cpp
+  src/record_writer.cpp)
 add_library(balancer::rt ALIAS balancer_rt)
 target_include_directories(balancer_rt PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -83,7 +83,7 @@ target_link_libraries(balancer_vcan_tests PRIVATE balancer::drivers GTest::gtest
 gtest_discover_tests(balancer_vcan_tests PROPERTIES LABELS vcan TIMEOUT 120 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 
-add_executable(balancer_e2e_tests test_e2e_vcan.cpp test_security_vcan.cpp)
+add_executable(balancer_e2e_tests test_e2e_vcan.cpp test_security_vcan.cpp test_record_vcan.cpp)
 target_link_libraries(balancer_e2e_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json
   GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_e2e_tests PRIVATE
@@ -91,8 +91,9 @@ target_compile_definitions(balancer_e2e_tests PRIVATE
   BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCERD_EXE="$<TARGET_FILE:balancerd>"
   BALANCER_SIM_EXE="$<TARGET_FILE:balancer-sim>"
-  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
-add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo)
+  BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>"
+  BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")
+add_dependencies(balancer_e2e_tests balancerd balancer-sim balancer-echo balancer-lab)
 gtest_discover_tests(balancer_e2e_tests PROPERTIES LABELS vcan TIMEOUT 1500 RESOURCE_LOCK vcan0
   DISCOVERY_MODE PRE_TEST)
 

@@ -109,6 +109,14 @@ TEST(LabCli, BadArgumentsAreNamed) {
   EXPECT_NE(o.text.find("--duration"), std::string::npos) << o.text;
   o = run("frobnicate");
   EXPECT_NE(o.status, 0);
+  // A recording without its companion, and a controller that does not exist.
+  o = run("replay /nonexistent/frames.log");
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("/nonexistent/frames.log.companion: cannot read"), std::string::npos)
+      << o.text;
+  o = run("replay /nonexistent/frames.log --controller fuzzy");
+  EXPECT_NE(o.status, 0);
+  EXPECT_NE(o.text.find("fuzzy"), std::string::npos) << o.text;
 }
 
 TEST(LabCli, IdentifyGapJsonHasTheGapAndTheSeconds) {

@@ -11,19 +11,25 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
 #include <thread>
 
+#include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
+#include "balancer/lab/replay.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/lockstep.hpp"
+#include "balancer/rt/record_writer.hpp"
+#include "balancer/rt/recording.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/rt/telemetry.hpp"
 #include "balancer/sim/chip_spi.hpp"
@@ -255,7 +261,7 @@ struct TimedCommand {
 // frames then SYNC(n) onto balancerd's bus; one cycle; its two commands back to the VESCs; step.
 LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind controller,
                          const std::vector<std::string>& faults = {}, std::vector<Push> pushes = {},
-                         std::vector<TimedCommand> commands = {}) {
+                         std::vector<TimedCommand> commands = {}, Recorder* recorder = nullptr) {
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   std::vector<Fault> plan;
   for (const std::string& f : faults) plan.push_back(parse_fault(f));
@@ -271,7 +277,15 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   SimTimeBus bus(wire, kMs);
   ChipSpi spi([&world] { return world.encoder_counts(); },
               [&world] { return world.encoder_line(); });
-  As5047pEncoder encoder(spi);
+  // balancerd --record: the loop's bus and SPI recorded, as balancerd wraps them.
+  std::optional<RecordingBus> recording_bus;
+  std::optional<RecordingSpi> recording_spi;
+  if (recorder != nullptr) {
+    recording_bus.emplace(bus, *recorder);
+    recording_spi.emplace(spi, *recorder);
+  }
+  CanBus& loop_bus = recorder != nullptr ? static_cast<CanBus&>(*recording_bus) : bus;
+  As5047pEncoder encoder(recorder != nullptr ? static_cast<SpiDevice&>(*recording_spi) : spi);
   std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
   LoopControllers lc;
   for (const ControllerKind k : kAllControllers) {
@@ -281,8 +295,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   lc.active = controller;
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
-  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
+  ControlLoop loop(c, LoopDevices{loop_bus, left, right, imu, encoder}, lc, log,
                    commands.empty() ? nullptr : telemetry.get());
+  loop.record_to(recorder);
   LockstepRun r;
   const auto periods = static_cast<std::uint64_t>(std::llround(seconds / c.control.period_s));
   for (std::uint64_t n = 0; n <= periods; ++n) {
@@ -300,6 +315,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
         EXPECT_TRUE(telemetry->commands.push(tc.command));
       }
     }
+    // As balancerd --sim-time does: the recording is lossless, simulated time waits for it.
+    while (recorder != nullptr && recorder->backlog() > Recorder::kCapacity / 2)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     EXPECT_TRUE(wire.deliver(sim_sync::encode(n), 0));
     EXPECT_TRUE(bus.next_period());
     EXPECT_EQ(bus.now_ns(), static_cast<std::int64_t>(n) * kMs);
@@ -318,6 +336,10 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
     r.stopped.push_back(stops == 2);
     for (LogRecord e; log.pop(e);) r.events.emplace_back(n, e);
     for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) r.diagnostics = d;
+  }
+  if (recorder != nullptr) {  // balancerd's exit stop, recorded with the rest
+    loop.stop(bus.now_ns());
+    for (const can_frame& f : wire.take_sent()) r.duty_frames.push_back(text(f));
   }
   r.state = loop.state();
   r.fault_causes = loop.stats().fault_causes;
@@ -581,6 +603,192 @@ TEST(LockstepFault, TwoBadEncoderReadsAndMalformedFramesAreCountedOnly) {
   EXPECT_EQ(r.rejected_frames, 20u);
   EXPECT_EQ(r.imu_rejected, 20u);
   EXPECT_EQ(r.unknown_frames, 10u);
+}
+
+// balancerd --record, then balancer-lab replay: the lockstep run above, recorded through the
+// RecordingBus and RecordingSpi and written by the writer thread, replayed through a new loop
+// from its files alone. Its frames must be those the run put on the wire, bit for bit: the duty
+// frames the test took off the wire itself, the requests and the exit stops with them.
+class Replay : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("balancer-replay-" + std::to_string(getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  // 6 s: LQR balances, the IMU is silent for 50 ms (a resume), encoder parity errors and corrupt
+  // frames; load-lqr by command, its gap routine asked for, an e-stop, an arm, balancing again.
+  LockstepRun record(const std::string& path) {
+    const auto recorder = std::make_unique<Recorder>();
+    RecordingHeader h;
+    h.clock = "simulation";
+    h.interface = "vcan0";
+    h.controller = "lqr";
+    h.commands = true;
+    h.config_yaml = merged_config_text({BALANCER_CONFIG_DIR "/paper-robot.yaml"});
+    RecordWriter writer(*recorder, path, h);
+    LockstepRun run =
+        lockstep_run(1, 6.0, ControllerKind::kLqr,
+                     {"imu-silent@2.3+0.05", "encoder-parity:2@2.4", "corrupt-frames:20@2.45"}, {},
+                     {{2500, {CommandKind::kSelectController, ControllerKind::kLoadLqr}},
+                      {3600, {CommandKind::kIdentifyGap}},
+                      {4000, {CommandKind::kEstop}},
+                      {4100, {CommandKind::kArm}}},
+                     recorder.get());
+    writer.finish();
+    EXPECT_FALSE(writer.write_failed());
+    EXPECT_EQ(recorder->dropped(), 0u) << "simulated time waits for the writer";
+    return run;
+  }
+  std::filesystem::path dir_;
+};
+
+std::vector<std::string> duty_texts(const std::vector<ReplayedFrame>& frames) {
+  std::vector<std::string> out;
+  for (const ReplayedFrame& f : frames) {
+    if (vesc::decode_duty(f.frame)) out.push_back(text(f.frame));
+  }
+  return out;
+}
+
+TEST_F(Replay, ALockstepRecordingReplaysBitForBit) {
+  const std::string path = (dir_ / "frames.log").string();
+  const LockstepRun run = record(path);
+  const Recording rec = read_recording(path);
+  EXPECT_EQ(rec.lost, 0u);
+  const ReplayResult r = replay(rec, {});
+  EXPECT_EQ(r.mismatched_entry_points, 0u) << r.first_mismatch;
+  EXPECT_EQ(r.spi_mismatches, 0u);
+  EXPECT_EQ(r.cycles, 6001u) << "periods 0 to 6000";
+  EXPECT_EQ(r.entry_points, 6002u) << "and the exit stop";
+  EXPECT_EQ(r.frames_sent, r.recorded_frames_sent);
+  // The replayed duties are what went onto the wire (taken off it by the run, not recorded).
+  EXPECT_EQ(duty_texts(r.frames), run.duty_frames);
+  EXPECT_EQ(r.final_state, run.state);
+  EXPECT_EQ(r.controller, ControllerKind::kLqr) << "it starts with the recorded controller";
+  // The run did what the recording is to cover: a resume, the routine, the e-stop, balancing.
+  EXPECT_EQ(run.state, LoopState::kBalancing);
+  EXPECT_GT(r.balancing_cycles, 3000u);
+  int estops = 0, resumes = 0, routines = 0;
+  for (const auto& [period, e] : run.events) {
+    estops += e.event == LoopEvent::kEmergencyStop;
+    resumes += e.event == LoopEvent::kResumed;
+    routines += e.event == LoopEvent::kGapRoutine &&
+                e.a == static_cast<std::int64_t>(GapRoutineStep::kStarted);
+  }
+  EXPECT_EQ(estops, 1);
+  EXPECT_EQ(resumes, 1);
+  EXPECT_EQ(routines, 1);
+  // FILE itself: one can-utils log line per frame received or sent, in the recorded order.
+  std::vector<std::string> expected;
+  for (const RecordEntry& e : rec.entries) {
+    if (e.kind == RecordKind::kReceived || e.kind == RecordKind::kSent)
+      expected.push_back(can_log_line(e.frame, e.t_ns, "vcan0"));
+  }
+  std::ifstream log(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(log, line);) lines.push_back(line);
+  EXPECT_EQ(lines, expected);
+  EXPECT_GT(lines.size(), 2 * r.frames_sent) << "the devices' frames and the loop's";
+}
+
+TEST_F(Replay, AnotherControllerOrOneChangedFrameIsSeen) {
+  const std::string path = (dir_ / "frames.log").string();
+  (void)record(path);
+  const Recording rec = read_recording(path);
+  ReplayOptions pid;
+  pid.controller = ControllerKind::kPid;
+  const ReplayResult other = replay(rec, pid);
+  EXPECT_GT(other.mismatched_entry_points, 1000u) << "PID commands other duties";
+  EXPECT_EQ(other.cycles, 6001u);
+  EXPECT_EQ(other.controller, ControllerKind::kPid);
+  // One IMU rate sample changed, while LQR balances (2 s): the estimate differs from there on,
+  // and so do the duties.
+  Recording changed = rec;
+  bool balancing = false, found = false;
+  for (RecordEntry& e : changed.entries) {
+    balancing |= e.kind == RecordKind::kCycle && e.t_ns == 2'000'000'000;
+    if (balancing && e.kind == RecordKind::kReceived &&
+        (e.frame.can_id & 0x3FFFF00u) == 0x0F02A00u) {  // ARI, PGN 0xF02A
+      e.frame.data[1] ^= 0x40;
+      found = true;
+      break;
+    }
+  }
+  ASSERT_TRUE(found) << "the recording holds the IMU's ARI frames";
+  const ReplayResult r = replay(changed, {});
+  EXPECT_GT(r.mismatched_entry_points, 0u);
+  EXPECT_NE(r.first_mismatch, "");
+}
+
+TEST_F(Replay, ARecordingWithALossIsReplayedUpToIt) {
+  const std::string path = (dir_ / "frames.log").string();
+  (void)record(path);
+  std::string companion;
+  {
+    std::ifstream in(path + ".companion");
+    companion.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  // A loss noted after the 2000th cycle, as the writer notes one.
+  std::size_t at = 0;
+  for (int cycles = 0; cycles <= 2000; ++cycles) at = companion.find("\ncycle ", at + 1);
+  companion.insert(at + 1, "lost 7\n");
+  std::ofstream(path + ".companion", std::ios::trunc) << companion;
+  const Recording rec = read_recording(path);
+  EXPECT_EQ(rec.lost, 7u);
+  const ReplayResult r = replay(rec, {});
+  EXPECT_EQ(r.mismatched_entry_points, 0u) << r.first_mismatch;
+  EXPECT_EQ(r.entry_points, 1999u)
+      << "the 2000 cycles before the loss, less the last, which the loss may have cut short";
+}
+
+TEST(RecordingFile, ABadLineIsNamedWithItsNumber) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("balancer-recording-bad-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "frames.log").string();
+  {
+    std::ofstream out(path + ".companion");
+    write_companion_header(out, {"wall", "can0", "lqr", false, "a: 1\nb: 2"});
+    out << "cycle 1000\nrx 5 00000B01 9 00\n";
+  }
+  try {
+    (void)read_recording(path);
+    ADD_FAILURE() << "a frame of 9 bytes was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(
+        std::string(e.what()).find("frames.log.companion:10: a frame's length must be at most 8"),
+        std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
+  EXPECT_THROW((void)read_recording(path), std::runtime_error) << "no companion";
+}
+
+TEST(RecordingFile, LinesAreInCanUtilsLogFormat) {
+  can_frame eff{};
+  eff.can_id = 0x00000B01u | CAN_EFF_FLAG;
+  eff.len = 4;
+  eff.data[0] = 0x00;
+  eff.data[1] = 0x01;
+  eff.data[2] = 0xAB;
+  eff.data[3] = 0xFF;
+  EXPECT_EQ(can_log_line(eff, 12'345'678'901, "can0"), "(12.345678) can0 00000B01#0001ABFF");
+  can_frame sff{};
+  sff.can_id = 0x123;
+  EXPECT_EQ(can_log_line(sff, 1'000, "vcan0"), "(0.000001) vcan0 123#");
+  sff.can_id |= CAN_RTR_FLAG;
+  EXPECT_EQ(can_log_line(sff, 0, "vcan0"), "(0.000000) vcan0 123#R");
+  // Every kind of companion line reads back as it was written.
+  RecordEntry spi;
+  spi.kind = RecordKind::kSpi;
+  spi.ok = true;
+  spi.words = 2;
+  spi.spi_tx = {0xFFFF, 0x0000};
+  spi.spi_rx = {0x1234, 0x8001};
+  EXPECT_EQ(companion_line(spi), "spi 1 2 FFFF 0000 1234 8001");
 }
 
 }  // namespace

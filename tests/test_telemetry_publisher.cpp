@@ -292,6 +292,7 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   g.gap_measurements = 457;
   g.gap_routine = 3;
   g.gap_routine_s = 4.5;
+  g.record_dropped = 461;
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
@@ -303,7 +304,8 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
            x.left_temp_age_s == 0.375 && x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 &&
            x.right_battery_v == 11.5 && x.left_battery_age_s == 0.0625 &&
            x.right_battery_age_s == 0.5 && x.gap_estimate_rad == 0.375 && x.gap_method == 2 &&
-           x.gap_measurements == 457u && x.gap_routine == 3 && x.gap_routine_s == 4.5;
+           x.gap_measurements == 457u && x.gap_routine == 3 && x.gap_routine_s == 4.5 &&
+           x.record_dropped == 461u;
   }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }

@@ -221,6 +221,9 @@ RtConfig read_rt(Section s, const Problems& problems) {
   if (problems.none() && r.resume_tilt_rad >= r.fall_tilt_rad)
     s.fail_key("resume_tilt_rad", "must be below fall_tilt_rad");
   r.latch_file = absolute_path(s, "latch_file", 4096);
+  r.record = s.text("record", 4096);
+  if (!r.record.empty() && r.record.front() != '/')
+    s.fail_key("record", "must be \"\" (no recording) or an absolute path");
   r.watchdog_progress = s.number("watchdog_progress", 0.001, 1.0);
   r.clock = s.choice("clock", {"wall", "simulation"});
   s.finish();
@@ -391,10 +394,11 @@ Config load_config(const std::string& path) {
   return load_config(std::vector<std::string>{path});
 }
 
-Config load_config(const std::vector<std::string>& paths) {
+namespace {
+
+YAML::Node merged_files(const std::vector<std::string>& paths, std::string& source) {
   if (paths.empty()) throw std::invalid_argument("load_config: no configuration file given");
   YAML::Node merged;
-  std::string source;
   for (const std::string& path : paths) {
     YAML::Node root = yaml_section::load_yaml(path, "configuration");
     if (!root.IsMap()) throw ConfigError({path + ": the file must be a YAML map"});
@@ -407,7 +411,33 @@ Config load_config(const std::vector<std::string>& paths) {
       source += " + " + path;
     }
   }
+  return merged;
+}
+
+}  // namespace
+
+Config load_config(const std::vector<std::string>& paths) {
+  std::string source;
+  const YAML::Node merged = merged_files(paths, source);
   return read(merged, source);
+}
+
+std::string merged_config_text(const std::vector<std::string>& paths) {
+  std::string source;
+  YAML::Emitter out;
+  out << merged_files(paths, source);
+  return out.c_str();
+}
+
+Config parse_recorded_config(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root = yaml_section::parse_yaml(yaml_text, source);
+  if (root.IsMap() && root["telemetry"].IsMap()) {
+    YAML::Node t = root["telemetry"];
+    t["cyclone_config"] = "";
+    t["security"] = "plain";
+    t["enclave"] = "";
+  }
+  return read(root, source);
 }
 
 GapIdentifierParams gap_identifier_params(const Config& c) {

@@ -78,3 +78,4 @@ uint8 gap_method
 uint32 gap_measurements
 uint8 gap_routine
 float64 gap_routine_s
+uint64 record_dropped

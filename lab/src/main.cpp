@@ -15,6 +15,7 @@
 #include "balancer/lab/data_file.hpp"
 #include "balancer/lab/identify_gap.hpp"
 #include "balancer/lab/metrics.hpp"
+#include "balancer/lab/replay_command.hpp"
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
 #include "balancer/lab/servo_commands.hpp"
@@ -320,6 +321,8 @@ int main(int argc, char** argv) {
        {"--plant", "--seed", "--plant-config", "--dither-V", "--dither-hz", "--duration", "--json"})
     table->excludes(identify->get_option(one_run));
 
+  balancer::ReplayArgs ra;
+  const CLI::App* replay = balancer::add_replay_command(app, ra);
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =
       app.add_subcommand("servo-results", "the generated part of docs/servo-results.md (Markdown)");
@@ -342,6 +345,7 @@ int main(int argc, char** argv) {
       std::cout << balancer::servo_results_markdown(figures);
       return 0;
     }
+    if (*replay) return balancer::run_replay(ra);
     if (*lqr) return cmd_lqr(balancer::load_config(config_path), lqr_json);
     const SimulationSetup c = balancer::load_simulation({config_path}, sim_config_path);
     if (*results) {

@@ -28,6 +28,8 @@
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/loop_thread.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/record_writer.hpp"
+#include "balancer/rt/recording.hpp"
 #include "balancer/rt/service_notifier.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"
@@ -55,6 +57,7 @@ struct Options {
   std::string can;
   std::string spi_socket;
   std::string controller;
+  std::string record;
   bool commands = false;
   bool clear_latch = false;
 };
@@ -95,6 +98,7 @@ int run(const Options& o, spdlog::logger& log) {
     c.devices.spi_socket_path = o.spi_socket;
   }
   if (!o.controller.empty()) c.rt.controller = o.controller;
+  if (!o.record.empty()) c.rt.record = o.record;
   if (o.commands) {
     if (!c.telemetry.enabled)
       throw std::runtime_error("--commands needs telemetry.enabled: true in " + c.source);
@@ -149,7 +153,15 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::arm_emergency_stop(bus.fd(), left.stop_command(), right.stop_command());
   std::optional<balancer::SimTimeBus> sim_bus;
   if (simulated) sim_bus.emplace(bus, period_ns);
-  balancer::CanBus& loop_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
+  balancer::CanBus& unrecorded_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
+  // --record: what the loop reads and sends, from a writer thread of its own (off the loop's CPU).
+  std::unique_ptr<balancer::Recorder> recorder;
+  std::optional<balancer::RecordingBus> recording_bus;
+  if (!c.rt.record.empty()) {
+    recorder = std::make_unique<balancer::Recorder>();
+    recording_bus.emplace(unrecorded_bus, *recorder);
+  }
+  balancer::CanBus& loop_bus = recorder ? *recording_bus : unrecorded_bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
   std::unique_ptr<balancer::SpiDevice> spi;
@@ -168,7 +180,10 @@ int run(const Options& o, spdlog::logger& log) {
     spi = std::make_unique<balancer::LinuxSpidev>(sc);
     log.info("encoder: AS5047P on {}", sc.device);
   }
-  balancer::As5047pEncoder encoder(*spi);
+  std::optional<balancer::RecordingSpi> recording_spi;
+  if (recorder) recording_spi.emplace(*spi, *recorder);
+  balancer::As5047pEncoder encoder(recorder ? *recording_spi
+                                            : static_cast<balancer::SpiDevice&>(*spi));
   // All of them, so that a command can switch live; the configured one starts.
   std::array<std::unique_ptr<balancer::Controller>, balancer::kAllControllers.size()> controllers;
   balancer::LoopControllers lc;
@@ -204,6 +219,19 @@ int run(const Options& o, spdlog::logger& log) {
   auto loop = std::make_unique<balancer::ControlLoop>(
       c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
       c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
+  std::optional<balancer::RecordWriter> record_writer;
+  if (recorder) {
+    balancer::RecordingHeader h;
+    h.clock = c.rt.clock;
+    h.interface = dc.can_interface;
+    h.controller = c.rt.controller;
+    h.commands = c.telemetry.commands_enabled;
+    h.config_yaml = balancer::merged_config_text(o.configs);
+    record_writer.emplace(*recorder, c.rt.record, h);
+    loop->record_to(recorder.get());
+    log.info("recording every frame to {} (and {}{})", c.rt.record, c.rt.record,
+             balancer::kCompanionSuffix);
+  }
   // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
   // keep-alive stops (its cycles do not move), and the stall is still reported.
   std::optional<balancer::ServiceNotifier> notifier(
@@ -247,15 +275,17 @@ int run(const Options& o, spdlog::logger& log) {
     if (simulated) {
       log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",
                balancer::sim_sync::kId, dc.can_interface);
-      // Telemetry is lossless here: the loop waits while the state ring is half full (simulated
-      // time does not pass meanwhile); the robot's loop never waits, it overwrites the oldest.
+      // Telemetry and the recording are lossless here: the loop waits while the state ring or the
+      // recorder's is half full (simulated time does not pass meanwhile); the robot's loop never
+      // waits: it overwrites the oldest state and counts the recording's losses.
       const bool watch_ring = c.telemetry.enabled;
       const bool gone = balancer::run_lockstep(
           *sim_bus, bus.fd(), duration_ns, g_stop, *timing, telemetry_waits,
           [&](std::int64_t t) { loop->cycle(t); },
           [&] {
-            return !watch_ring ||
-                   telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2;
+            return (!watch_ring ||
+                    telemetry->state.backlog() < decltype(telemetry->state)::capacity() / 2) &&
+                   (!recorder || recorder->backlog() < balancer::Recorder::kCapacity / 2);
           },
           [&] { return simulator->connected(); });
       if (gone) log.info("the simulator closed its encoder socket: the simulated run is over");
@@ -275,7 +305,14 @@ int run(const Options& o, spdlog::logger& log) {
   });
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
   const double elapsed = timing->elapsed_s;
-  notifier.reset();    // STOPPING=1: the motors have their stops
+  notifier.reset();  // STOPPING=1: the motors have their stops
+  if (record_writer) {
+    record_writer->finish();  // the rest of the ring, then both files closed
+    if (record_writer->write_failed())
+      log.error("{}: a write failed: the recording is cut short", c.rt.record);
+    log.info("recorded {} frames to {}, {} entries lost", record_writer->frames(), c.rt.record,
+             recorder->dropped());
+  }
   log_thread.reset();  // the last records, also to the event topic
   if (publisher) publisher->stop();
 
@@ -314,6 +351,12 @@ int run(const Options& o, spdlog::logger& log) {
   }
   j["started_disarmed_after_abnormal_exit"] = latch.was_left();
   j["controller"] = balancer::to_string(loop->active_controller());
+  if (recorder) {
+    j["record"] = {{"file", c.rt.record},
+                   {"frames", record_writer->frames()},
+                   {"entries_lost", recorder->dropped()},
+                   {"write_failed", record_writer->write_failed()}};
+  }
   if (simulated) {
     const balancer::SimTimeBus::Counters& lc = sim_bus->sync_counters();
     j["lockstep"] = {{"syncs", lc.syncs},
@@ -407,6 +450,9 @@ int main(int argc, char** argv) {
   app.add_option("--controller", o.controller,
                  "lqr, pid, switching, weighted or load-lqr (overrides rt.controller)")
       ->check(CLI::IsMember(balancer::controller_names()));
+  app.add_option("--record", o.record,
+                 "write every frame received and sent to FILE (can-utils' log format) and "
+                 "FILE.companion, for balancer-lab replay (overrides rt.record)");
   app.add_flag("--commands", o.commands,
                "accept rt/balancer/command (overrides telemetry.commands.enabled)");
   app.add_flag("--clear-latch", o.clear_latch,

@@ -118,12 +118,14 @@ void ControlLoop::stop_non_finite(std::int64_t mono_ns) noexcept {
 }
 
 void ControlLoop::stop(std::int64_t mono_ns) noexcept {
+  if (recorder_ != nullptr) recorder_->mark(RecordKind::kStop, mono_ns);
   now_ns_ = mono_ns;
   send_stop();
   log(mono_ns, LoopEvent::kStopSent, 2);
 }
 
 void ControlLoop::note_overrun(std::int64_t mono_ns, std::int64_t missed) noexcept {
+  if (recorder_ != nullptr) recorder_->mark(RecordKind::kOverrun, mono_ns, missed);
   // One log line per second at most, with the cycles missed since the last one.
   overruns_unlogged_ += missed;
   if (mono_ns - last_overrun_log_ns_ >= 1000000000LL) {
@@ -205,6 +207,7 @@ void ControlLoop::poll_driver_faults() noexcept {
 }
 
 void ControlLoop::disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept {
+  if (recorder_ != nullptr) recorder_->mark(RecordKind::kStartDisarmed, mono_ns);
   (void)sm_.command(LoopStateMachine::Command::kDisarm);
   log(mono_ns, LoopEvent::kStartedDisarmed);
 }
@@ -214,6 +217,7 @@ double ControlLoop::battery_V() const noexcept {
 }
 
 void ControlLoop::cycle(std::int64_t mono_ns) noexcept {
+  if (recorder_ != nullptr) recorder_->mark(RecordKind::kCycle, mono_ns);
   if (stats_.cycles == 0) first_cycle_ns_ = last_diagnostics_ns_ = mono_ns;
   now_ns_ = mono_ns;
   apply_commands(mono_ns);
@@ -241,10 +245,15 @@ std::uint32_t ControlLoop::unheard_devices() const noexcept {
 
 void ControlLoop::apply_commands(std::int64_t mono_ns) noexcept {
   if (telemetry_ == nullptr) return;
-  if (telemetry_->estop.exchange(false, std::memory_order_acq_rel))
+  if (telemetry_->estop.exchange(false, std::memory_order_acq_rel)) {
+    if (recorder_ != nullptr) recorder_->mark(RecordKind::kEstop, mono_ns);
     apply({CommandKind::kEstop, active_}, mono_ns);
+  }
   LoopCommand cmd;
-  while (telemetry_->commands.pop(cmd)) apply(cmd, mono_ns);
+  while (telemetry_->commands.pop(cmd)) {
+    if (recorder_ != nullptr) recorder_->command(cmd);
+    apply(cmd, mono_ns);
+  }
 }
 
 void ControlLoop::apply(const LoopCommand& cmd, std::int64_t mono_ns) noexcept {
@@ -484,6 +493,7 @@ void ControlLoop::publish(std::int64_t mono_ns, std::int64_t rx_now_ns) noexcept
   last_bus_bits_ = bits;
   last_diagnostics_ns_ = mono_ns;
   g.log_records_dropped = stats_.log_dropped;
+  g.record_dropped = recorder_ != nullptr ? recorder_->dropped() : 0;
   g.unknown_frames = stats_.unknown_frames;
   g.send_failures = stats_.send_failures;
   g.can_rx_errors = cc.rx_errors;

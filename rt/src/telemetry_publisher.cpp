@@ -113,6 +113,7 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.gap_measurements = g.gap_measurements;
   d.gap_routine = g.gap_routine;
   d.gap_routine_s = g.gap_routine_s;
+  d.record_dropped = g.record_dropped;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
   return d;

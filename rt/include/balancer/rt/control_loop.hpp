@@ -20,6 +20,7 @@
 #include "balancer/rt/heartbeat.hpp"
 #include "balancer/rt/latency_histogram.hpp"
 #include "balancer/rt/loop_state_machine.hpp"
+#include "balancer/rt/recording.hpp"
 #include "balancer/rt/telemetry.hpp"
 
 namespace balancer {
@@ -77,6 +78,9 @@ class ControlLoop {
   /// Set-up, before the first cycle: the last run ended abnormally (rt.latch_file was left), so
   /// the loop starts disarmed, whatever telemetry.commands.start_armed says.
   void disarm_after_abnormal_exit(std::int64_t mono_ns) noexcept;
+  /// Set-up: each entry point above, and each command applied, also goes to `r` (balancerd
+  /// --record; the devices' traffic is recorded by the RecordingBus and RecordingSpi it is given).
+  void record_to(Recorder* r) noexcept { recorder_ = r; }
 
   [[nodiscard]] LoopState state() const noexcept { return sm_.state(); }
   [[nodiscard]] const LoopStats& stats() const noexcept { return stats_; }
@@ -120,6 +124,7 @@ class ControlLoop {
   Telemetry* telemetry_;
   const CyclicStats* timing_;
   LoopHeartbeat* heartbeat_;
+  Recorder* recorder_ = nullptr;
   StateEstimator estimator_;
   EstimatedState estimate_;
   // The gap routine: while it runs, its dither is added to load-lqr's command.

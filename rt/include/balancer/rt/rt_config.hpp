@@ -29,6 +29,9 @@ struct RtConfig {
   double arm_timeout_s = 30.0;
   /// Left by a run that did not end cleanly (crash, signal, watchdog): the next start is disarmed.
   std::string latch_file = "/run/balancer/abnormal-exit";
+  /// balancerd --record's file ("": none): every frame in can-utils' log format, and beside it
+  /// a companion for balancer-lab replay (rt/recording_file.hpp).
+  std::string record;
   /// Under systemd's WatchdogSec=: the share of its cycles the loop must have run since the last
   /// look for the keep-alive (WATCHDOG=1); fewer is a stalled or starved loop.
   double watchdog_progress = 0.5;

@@ -32,6 +32,10 @@ class SpscRing {
     return true;
   }
   static constexpr std::size_t capacity() noexcept { return N; }
+  /// Either side: how many are queued (a moment's view).
+  [[nodiscard]] std::size_t backlog() const noexcept {
+    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
+  }
 
  private:
   alignas(64) std::atomic<std::size_t> head_{0};

@@ -1,0 +1,271 @@
+#include "balancer/lab/replay.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <memory>
+#include <span>
+#include <stdexcept>
+
+#include "balancer/drivers/as5047p.hpp"
+#include "balancer/drivers/can_bus.hpp"
+#include "balancer/drivers/j1939_imu_driver.hpp"
+#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/rt/control_loop.hpp"
+
+namespace balancer {
+namespace {
+
+using Entries = std::span<const RecordEntry>;
+
+bool is_entry_point(RecordKind k) {
+  return k == RecordKind::kCycle || k == RecordKind::kStop || k == RecordKind::kOverrun ||
+         k == RecordKind::kStartDisarmed;
+}
+
+bool same_frame(const can_frame& a, const can_frame& b) {
+  return a.can_id == b.can_id && a.len == b.len && std::memcmp(a.data, b.data, a.len) == 0;
+}
+
+// The bus as one entry point of the recording saw it: each receive() gets the frames of the
+// recorded call in its place, each now_ns() the recorded value in its place (the last one
+// after), and the link and error level follow the recorded calls. What is sent is kept.
+class ReplayBus final : public CanBus {
+ public:
+  explicit ReplayBus(double bitrate_bps) : load_(bitrate_bps) {}
+
+  void begin(Entries group) {
+    calls_.clear();
+    frames_.clear();
+    nows_.clear();
+    recorded_sends_.clear();
+    sent_.clear();
+    call_ = now_ = send_ = 0;
+    std::size_t first = 0;
+    for (const RecordEntry& e : group) {
+      switch (e.kind) {
+        case RecordKind::kReceived:
+          frames_.push_back({e.frame, e.t_ns});
+          break;
+        case RecordKind::kReceiveEnd:
+          calls_.push_back({first, frames_.size(), e.link_up, e.level});
+          first = frames_.size();
+          break;
+        case RecordKind::kBusNow:
+          nows_.push_back(e.t_ns);
+          break;
+        case RecordKind::kSent:
+          recorded_sends_.push_back(e);
+          break;
+        default:
+          break;
+      }
+    }
+  }
+  [[nodiscard]] const std::vector<RecordEntry>& recorded_sends() const { return recorded_sends_; }
+  [[nodiscard]] const std::vector<can_frame>& sent() const { return sent_; }
+  [[nodiscard]] std::int64_t last_now() const { return last_now_; }
+
+  std::size_t receive(std::span<RxFrame> out) noexcept override {
+    if (call_ >= calls_.size()) return 0;
+    const Call& c = calls_[call_++];
+    const std::size_t n = std::min(out.size(), c.end - c.first);
+    std::copy_n(frames_.begin() + static_cast<std::ptrdiff_t>(c.first), n, out.begin());
+    counters_.rx_frames += n;
+    set_state(c.link_up, c.level);
+    return n;
+  }
+  bool send(const can_frame& f) noexcept override {
+    sent_.push_back(f);
+    load_.add(f);
+    ++counters_.tx_frames;
+    if (send_ >= recorded_sends_.size()) return true;
+    const RecordEntry& e = recorded_sends_[send_++];
+    set_state(e.link_up, e.level);
+    return e.ok;
+  }
+  [[nodiscard]] std::int64_t now_ns() const noexcept override {
+    if (now_ < nows_.size()) last_now_ = nows_[now_++];
+    return last_now_;
+  }
+  [[nodiscard]] const CanCounters& counters() const noexcept override { return counters_; }
+  [[nodiscard]] const CanErrorState& errors() const noexcept override { return errors_; }
+  [[nodiscard]] const BusLoadMeter& load() const noexcept override { return load_; }
+  [[nodiscard]] bool link_up() const noexcept override { return link_up_; }
+
+ private:
+  struct Call {
+    std::size_t first, end;
+    bool link_up;
+    std::uint8_t level;
+  };
+  void set_state(bool link_up, std::uint8_t level) {
+    link_up_ = link_up;
+    errors_.level = static_cast<CanErrorState::Level>(level);
+  }
+
+  std::vector<Call> calls_;
+  std::vector<RxFrame> frames_;
+  std::vector<std::int64_t> nows_;
+  std::vector<RecordEntry> recorded_sends_;
+  std::vector<can_frame> sent_;
+  std::size_t call_ = 0, send_ = 0;
+  mutable std::size_t now_ = 0;
+  mutable std::int64_t last_now_ = 0;
+  bool link_up_ = true;
+  CanErrorState errors_;
+  CanCounters counters_;
+  BusLoadMeter load_;
+};
+
+// The encoder's SPI as the entry point saw it: each transfer gets the recorded reply in its place
+// (none after: a failed transfer). Words out that differ from the recorded ones are counted.
+class ReplaySpi final : public SpiDevice {
+ public:
+  void begin(Entries group) {
+    transfers_.clear();
+    next_ = 0;
+    for (const RecordEntry& e : group) {
+      if (e.kind == RecordKind::kSpi) transfers_.push_back(e);
+    }
+  }
+  bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override {
+    if (next_ >= transfers_.size()) return false;
+    const RecordEntry& e = transfers_[next_++];
+    if (tx.size() != e.words || !std::equal(tx.begin(), tx.end(), e.spi_tx.begin())) ++mismatches;
+    std::copy_n(e.spi_rx.begin(), std::min<std::size_t>(rx.size(), e.words), rx.begin());
+    return e.ok;
+  }
+  std::uint64_t mismatches = 0;
+
+ private:
+  std::vector<RecordEntry> transfers_;
+  std::size_t next_ = 0;
+};
+
+std::string frame_text(const can_frame& f) {
+  return can_log_line(f, 0, "").substr(std::strlen("(0.000000)  "));
+}
+
+std::string describe(std::size_t index, const RecordEntry& point,
+                     const std::vector<RecordEntry>& recorded, const std::vector<can_frame>& sent) {
+  std::string s = "entry point " + std::to_string(index) + " (" + companion_line(point) + "): ";
+  const std::size_t n = std::min(recorded.size(), sent.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!same_frame(recorded[i].frame, sent[i]))
+      return s + "frame " + std::to_string(i) + " recorded " + frame_text(recorded[i].frame) +
+             ", replayed " + frame_text(sent[i]);
+  }
+  return s + std::to_string(recorded.size()) + " frame(s) recorded, " +
+         std::to_string(sent.size()) + " replayed";
+}
+
+RunMetrics balancing_metrics(const std::string& name, const std::vector<StateSample>& states,
+                             double period_s) {
+  RunResult run;
+  for (const StateSample& s : states) {
+    if (s.loop_state != static_cast<std::uint8_t>(LoopState::kBalancing)) continue;
+    TraceSample t;
+    t.t_s = static_cast<double>(run.trace.size()) * period_s;
+    t.tilt_rad = s.tilt_rad;
+    t.tilt_rate_rad_s = s.tilt_rate_rad_s;
+    t.wheel_rad = s.wheel_rad;
+    t.est_backlash_mode = s.backlash_mode;
+    t.voltage_applied_V = s.voltage_cmd_V;
+    run.trace.push_back(t);
+  }
+  return summarize(name, run, 1.0, 1.0 / period_s);
+}
+
+}  // namespace
+
+ReplayResult replay(const Recording& r, const ReplayOptions& o) {
+  Config c = parse_recorded_config(r.header.config_yaml, "the recording's configuration");
+  c.rt.controller = r.header.controller;
+  c.telemetry.commands_enabled = r.header.commands;
+  const DevicesConfig& dc = c.devices;
+  VescMotor left(dc.left_controller_id, dc.host_id);
+  VescMotor right(dc.right_controller_id, dc.host_id);
+  J1939Imu imu(dc.imu_source_address);
+  ReplayBus bus(dc.can_bitrate_bps);
+  ReplaySpi spi;
+  As5047pEncoder encoder(spi);
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
+  LoopControllers lc;
+  lc.active = o.controller ? *o.controller : parse_controller(c.rt.controller);
+  for (const ControllerKind k : kAllControllers) {
+    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
+    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
+  }
+  LogRing log;
+  auto telemetry = std::make_unique<Telemetry>();
+  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get());
+
+  ReplayResult out;
+  out.controller = lc.active;
+  out.recording_lost = r.lost;
+  std::vector<StateSample> states;
+  const Entries entries(r.entries.data(), r.complete_entries);
+  std::size_t i = 0;
+  while (i < entries.size() && !is_entry_point(entries[i].kind)) ++i;  // nothing comes before one
+  while (i < entries.size()) {
+    std::size_t next = i + 1;
+    while (next < entries.size() && !is_entry_point(entries[next].kind)) ++next;
+    // A loss cuts the last entry point short: it is not a complete account.
+    if (next == entries.size() && r.lost != 0) break;
+    const RecordEntry& point = entries[i];
+    const Entries group = entries.subspan(i + 1, next - i - 1);
+    bus.begin(group);
+    spi.begin(group);
+    for (const RecordEntry& e : group) {
+      if (e.kind == RecordKind::kEstop) telemetry->estop.store(true);
+      const auto kind = static_cast<CommandKind>(e.command);
+      if (e.kind == RecordKind::kCommand &&
+          !(o.controller && kind == CommandKind::kSelectController)) {
+        (void)telemetry->commands.push({kind, static_cast<ControllerKind>(e.controller)});
+      }
+    }
+    switch (point.kind) {
+      case RecordKind::kCycle:
+        loop.cycle(point.t_ns);
+        ++out.cycles;
+        break;
+      case RecordKind::kStop:
+        loop.stop(point.t_ns);
+        break;
+      case RecordKind::kOverrun:
+        loop.note_overrun(point.t_ns, point.n);
+        break;
+      default:
+        loop.disarm_after_abnormal_exit(point.t_ns);
+        break;
+    }
+    ++out.entry_points;
+    const std::vector<RecordEntry>& recorded = bus.recorded_sends();
+    const std::vector<can_frame>& sent = bus.sent();
+    bool same = recorded.size() == sent.size();
+    for (std::size_t k = 0; same && k < sent.size(); ++k)
+      same = same_frame(recorded[k].frame, sent[k]);
+    if (!same) {
+      if (out.mismatched_entry_points++ == 0)
+        out.first_mismatch = describe(i, point, recorded, sent);
+    }
+    out.recorded_frames_sent += recorded.size();
+    out.frames_sent += sent.size();
+    for (std::size_t k = 0; k < sent.size(); ++k)
+      out.frames.push_back({k < recorded.size() ? recorded[k].t_ns : bus.last_now(), sent[k]});
+    for (StateSample s; telemetry->state.pop(s);) states.push_back(s);
+    for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) {
+    }
+    for (LogRecord e; log.pop(e);) {
+    }
+    i = next;
+  }
+  out.spi_mismatches = spi.mismatches;
+  out.final_state = loop.state();
+  out.balancing_cycles = loop.stats().balancing_cycles;
+  out.metrics = balancing_metrics(to_string(out.controller), states, c.control.period_s);
+  return out;
+}
+
+}  // namespace balancer

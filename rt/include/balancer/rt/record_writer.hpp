@@ -1,0 +1,51 @@
+#pragma once
+// balancerd --record's writer: a thread of its own (never the loop's) that drains the recorder's
+// ring into FILE (can-utils' log format) and its companion (recording_file.hpp), and notes in the
+// companion every loss the ring counted.
+
+#include <atomic>
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include "balancer/rt/recording.hpp"
+#include "balancer/rt/recording_file.hpp"
+
+namespace balancer {
+
+class RecordWriter {
+ public:
+  /// Set-up: creates both files and writes the companion's header; throws std::runtime_error
+  /// naming a file it cannot write.
+  RecordWriter(Recorder& r, const std::string& path, const RecordingHeader& header);
+  /// Drains what is left and closes both files (at once if finish() has not).
+  ~RecordWriter();
+  /// Set-up: after the loop's last entry, drains what is left and closes both files.
+  void finish();
+  RecordWriter(const RecordWriter&) = delete;
+  RecordWriter& operator=(const RecordWriter&) = delete;
+  /// Frames written to FILE so far (received and sent).
+  [[nodiscard]] std::uint64_t frames() const noexcept {
+    return frames_.load(std::memory_order_relaxed);
+  }
+  /// A write to either file failed (a full disk): the recording is incomplete from there.
+  [[nodiscard]] bool write_failed() const noexcept {
+    return write_failed_.load(std::memory_order_relaxed);
+  }
+
+ private:
+  void drain();
+
+  Recorder& r_;
+  std::string interface_;
+  std::ofstream log_;
+  std::ofstream companion_;
+  std::uint64_t lost_written_ = 0;
+  std::atomic<std::uint64_t> frames_{0};
+  std::atomic<bool> write_failed_{false};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace balancer

@@ -1,0 +1,119 @@
+#pragma once
+// balancerd --record: everything the loop reads and sends, in the order it does, so that
+// balancer-lab replay can run the same ControlLoop over it and compare its frames with these.
+// The loop thread pushes fixed-size entries into a ring (realtime: never blocks, a full ring is
+// counted); RecordWriter (record_writer.hpp) writes them from a thread of its own. The entry
+// points (a cycle, the exit stop, an overrun, the start disarmed) are written by ControlLoop; the
+// device traffic by RecordingBus and RecordingSpi, which wrap the loop's bus and encoder SPI.
+
+#include <linux/can.h>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <span>
+
+#include "balancer/drivers/can_bus.hpp"
+#include "balancer/drivers/spi_device.hpp"
+#include "balancer/rt/spsc_ring.hpp"
+#include "balancer/rt/telemetry.hpp"
+
+namespace balancer {
+
+enum class RecordKind : std::uint8_t {
+  // Entry points of the loop: what follows, up to the next one, happened inside it.
+  kCycle,          ///< ControlLoop::cycle(t_ns)
+  kStop,           ///< ControlLoop::stop(t_ns): the exit stop
+  kOverrun,        ///< ControlLoop::note_overrun(t_ns, n)
+  kStartDisarmed,  ///< ControlLoop::disarm_after_abnormal_exit(t_ns)
+  // Inside one.
+  kReceived,    ///< a frame receive() returned, stamped t_ns
+  kReceiveEnd,  ///< a receive() call returned n frames; link and level after it
+  kSent,        ///< send(frame) at bus time t_ns returned ok; link and level after it
+  kBusNow,      ///< now_ns() returned t_ns
+  kSpi,         ///< a transfer of `words` words: ok, spi_tx, spi_rx
+  kCommand,     ///< a DDS command applied: command, controller
+  kEstop,       ///< the e-stop flag was found set
+};
+
+struct RecordEntry {
+  RecordKind kind = RecordKind::kCycle;
+  bool ok = false;
+  bool link_up = true;
+  std::uint8_t level = 0;       ///< CanErrorState::Level
+  std::uint8_t words = 0;       ///< kSpi
+  std::uint8_t command = 0;     ///< kCommand: CommandKind
+  std::uint8_t controller = 0;  ///< kCommand: ControllerKind
+  std::int64_t t_ns = 0;
+  std::int64_t n = 0;
+  can_frame frame{};
+  std::array<std::uint16_t, SpiDevice::kMaxFrames> spi_tx{};
+  std::array<std::uint16_t, SpiDevice::kMaxFrames> spi_rx{};
+};
+
+/// The ring between the loop thread (the only producer) and RecordWriter.
+class Recorder {
+ public:
+  static constexpr std::size_t kCapacity = 1u << 16;  ///< about 4 s of a busy bus's cycles
+  /// Realtime: false when the ring is full (the entry is lost and counted).
+  bool push(const RecordEntry& e) noexcept {
+    if (ring_.push(e)) return true;
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  void mark(RecordKind k, std::int64_t t_ns, std::int64_t n = 0) noexcept {
+    RecordEntry e;
+    e.kind = k;
+    e.t_ns = t_ns;
+    e.n = n;
+    push(e);
+  }
+  void command(const LoopCommand& c) noexcept {
+    RecordEntry e;
+    e.kind = RecordKind::kCommand;
+    e.command = static_cast<std::uint8_t>(c.kind);
+    e.controller = static_cast<std::uint8_t>(c.controller);
+    push(e);
+  }
+  bool pop(RecordEntry& e) noexcept { return ring_.pop(e); }
+  /// Entries queued for the writer (a lockstep run waits while half the ring is).
+  [[nodiscard]] std::size_t backlog() const noexcept { return ring_.backlog(); }
+  /// Entries lost to a full ring since start (diagnostics' record_dropped).
+  [[nodiscard]] std::uint64_t dropped() const noexcept {
+    return dropped_.load(std::memory_order_relaxed);
+  }
+
+ private:
+  SpscRing<RecordEntry, kCapacity> ring_;
+  std::atomic<std::uint64_t> dropped_{0};
+};
+
+/// The loop's bus, recorded: every call's result goes to the recorder as it is returned.
+class RecordingBus final : public CanBus {
+ public:
+  RecordingBus(CanBus& inner, Recorder& r) noexcept : inner_(inner), r_(r) {}
+  std::size_t receive(std::span<RxFrame> out) noexcept override;
+  bool send(const can_frame& f) noexcept override;
+  [[nodiscard]] std::int64_t now_ns() const noexcept override;
+  [[nodiscard]] const CanCounters& counters() const noexcept override { return inner_.counters(); }
+  [[nodiscard]] const CanErrorState& errors() const noexcept override { return inner_.errors(); }
+  [[nodiscard]] const BusLoadMeter& load() const noexcept override { return inner_.load(); }
+  [[nodiscard]] bool link_up() const noexcept override { return inner_.link_up(); }
+
+ private:
+  CanBus& inner_;
+  Recorder& r_;
+};
+
+/// The encoder's SPI, recorded: each transfer with what went out and what came back.
+class RecordingSpi final : public SpiDevice {
+ public:
+  RecordingSpi(SpiDevice& inner, Recorder& r) noexcept : inner_(inner), r_(r) {}
+  bool transfer(std::span<const std::uint16_t> tx, std::span<std::uint16_t> rx) noexcept override;
+
+ private:
+  SpiDevice& inner_;
+  Recorder& r_;
+};
+
+}  // namespace balancer
