@@ -30,7 +30,8 @@ class StillRobotLoop {
         imu_(c.devices.imu_source_address),
         bus_(bus_config()),
         spi_([this] { return counts_; }),
-        encoder_(spi_) {
+        encoder_(spi_),
+        controllers_(c.robot, c.control) {
     const DevicesConfig& d = c.devices;
     frames_[n_++] = j1939::encode_angular_rate(3, d.imu_source_address, {});
     frames_[n_++] = j1939::encode_acceleration(2, d.imu_source_address, {0.0, 0.0, 9.81});
@@ -40,14 +41,9 @@ class StillRobotLoop {
       frames_[n_++] = vesc::encode_status5(id, {0, 12.0});
       frames_[n_++] = vesc::encode_fault_reply(id, d.host_id, 0);
     }
-    LoopControllers lc;
-    lc.active = active;
-    for (const ControllerKind k : kAllControllers) {
-      controllers_[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-      lc.by_kind[static_cast<std::size_t>(k)] = controllers_[static_cast<std::size_t>(k)].get();
-    }
-    loop_ = std::make_unique<ControlLoop>(c, LoopDevices{bus_, left_, right_, imu_, encoder_}, lc,
-                                          *log_, telemetry_.get(), timing);
+    loop_ =
+        std::make_unique<ControlLoop>(c, LoopDevices{bus_, left_, right_, imu_, encoder_},
+                                      controllers_.loop(active), *log_, telemetry_.get(), timing);
   }
 
   /// One cycle at now_ns: the devices' frames received then, the loop's cycle, what it sent
@@ -68,8 +64,7 @@ class StillRobotLoop {
  private:
   InMemoryCanBusConfig bus_config() const {
     InMemoryCanBusConfig bc;
-    for (const std::span<const can_filter> f : {left_.filters(), right_.filters(), imu_.filters()})
-      bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+    bc.filters = device_filters(left_, right_, imu_);
     return bc;
   }
 
@@ -79,7 +74,7 @@ class StillRobotLoop {
   std::uint16_t counts_ = 1000;
   ChipSpi spi_;
   As5047pEncoder encoder_;
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers_;
+  ControllerSet controllers_;
   std::unique_ptr<LogRing> log_ = std::make_unique<LogRing>();
   std::unique_ptr<Telemetry> telemetry_ = std::make_unique<Telemetry>();
   std::unique_ptr<ControlLoop> loop_;

@@ -30,9 +30,7 @@ constexpr std::int64_t kMs = 1000000;
 InMemoryCanBusConfig bus_for(const MotorDriver& left, const MotorDriver& right, const J1939Imu& imu,
                              int mirror_fd = -1) {
   InMemoryCanBusConfig bc;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
-    bc.filters.insert(bc.filters.end(), f.begin(), f.end());  // the loop's own, as balancerd's
-  }
+  bc.filters = device_filters(left, right, imu);  // the loop's own, as balancerd's
   bc.mirror_fd = mirror_fd;
   return bc;
 }
@@ -52,7 +50,7 @@ struct Rig {
   std::uint16_t counts = 1000;  // the encoder's angle within the turn
   ChipSpi spi{[this] { return counts; }};
   As5047pEncoder encoder{spi};
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
+  ControllerSet controllers{c.robot, c.control};
   LogRing log;
   Telemetry telemetry;
   CyclicStats timing;
@@ -66,15 +64,9 @@ struct Rig {
     c.rt.estimator_warmup_s = 0.05;
     c.telemetry.commands_enabled = with_telemetry;
     c.telemetry.start_armed = start_armed;
-    LoopControllers lc;
-    for (const ControllerKind k : kAllControllers) {
-      controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-      lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-    }
-    lc.active = ControllerKind::kWeighted;
-    loop =
-        std::make_unique<ControlLoop>(c, LoopDevices{bus, left, right, imu, encoder}, lc, log,
-                                      with_telemetry ? &telemetry : nullptr, &timing, &heartbeat);
+    loop = std::make_unique<ControlLoop>(
+        c, LoopDevices{bus, left, right, imu, encoder}, controllers.loop(ControllerKind::kWeighted),
+        log, with_telemetry ? &telemetry : nullptr, &timing, &heartbeat);
     bus.set_now(now);
   }
   // What each VESC reports: its fault code (answered every cycle unless `answers` is off: the
@@ -579,11 +571,8 @@ class NanController final : public Controller {
 TEST(ControlLoop, ANonFiniteCommandIsAFaultAndNeverAFrame) {
   Rig r(true);
   NanController nan;
-  LoopControllers lc;
-  for (const ControllerKind k : kAllControllers)
-    lc.by_kind[static_cast<std::size_t>(k)] = r.controllers[static_cast<std::size_t>(k)].get();
+  LoopControllers lc = r.controllers.loop(ControllerKind::kWeighted);
   lc.by_kind[static_cast<std::size_t>(ControllerKind::kPid)] = &nan;
-  lc.active = ControllerKind::kWeighted;
   r.loop = std::make_unique<ControlLoop>(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
                                          lc, r.log, &r.telemetry, &r.timing);
   r.warm_up();

@@ -270,8 +270,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
       right(c.devices.right_controller_id, c.devices.host_id);
   J1939Imu imu(c.devices.imu_source_address);
   InMemoryCanBusConfig bc;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
-    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+  bc.filters = device_filters(left, right, imu);
   bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
@@ -286,13 +285,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   }
   CanBus& loop_bus = recorder != nullptr ? static_cast<CanBus&>(*recording_bus) : bus;
   As5047pEncoder encoder(recorder != nullptr ? static_cast<SpiDevice&>(*recording_spi) : spi);
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
-  LoopControllers lc;
-  for (const ControllerKind k : kAllControllers) {
-    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-  }
-  lc.active = controller;
+  const ControllerSet controllers(c.robot, c.control);
+  const LoopControllers lc = controllers.loop(controller);
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
   ControlLoop loop(c, LoopDevices{loop_bus, left, right, imu, encoder}, lc, log,

@@ -73,25 +73,19 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
       right(c.devices.right_controller_id, c.devices.host_id);
   J1939Imu imu(c.devices.imu_source_address);
   InMemoryCanBusConfig bc;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
-    bc.filters.insert(bc.filters.end(), f.begin(), f.end());
+  bc.filters = device_filters(left, right, imu);
   InMemoryCanBus bus(bc);
   ChipSpi spi([&world] { return world.encoder_counts(); },
               [&world] { return world.encoder_line(); });
   As5047pEncoder encoder(spi);
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
-  LoopControllers lc;
-  for (const ControllerKind k : kAllControllers) {
-    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-  }
+  const ControllerSet controllers(c.robot, c.control);
   Config config = c;
   config.telemetry.commands_enabled = true;
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
   const auto timing = std::make_unique<CyclicStats>();
-  ControlLoop loop(config, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get(),
-                   timing.get());
+  ControlLoop loop(config, LoopDevices{bus, left, right, imu, encoder},
+                   controllers.loop(ControllerKind::kWeighted), log, telemetry.get(), timing.get());
 
   // balancerd's set-up of its loop thread, without the priority (a test must not starve the
   // machine): memory locked with the heap kept, the stack prefaulted.

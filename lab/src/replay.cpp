@@ -190,13 +190,9 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
   ReplayBus bus(dc.can_bitrate_bps);
   ReplaySpi spi;
   As5047pEncoder encoder(spi);
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> controllers;
-  LoopControllers lc;
-  lc.active = o.controller ? *o.controller : parse_controller(c.rt.controller);
-  for (const ControllerKind k : kAllControllers) {
-    controllers[static_cast<std::size_t>(k)] = make_controller(k, c.robot, c.control);
-    lc.by_kind[static_cast<std::size_t>(k)] = controllers[static_cast<std::size_t>(k)].get();
-  }
+  const ControllerSet controllers(c.robot, c.control);
+  const LoopControllers lc =
+      controllers.loop(o.controller ? *o.controller : parse_controller(c.rt.controller));
   LogRing log;
   auto telemetry = std::make_unique<Telemetry>();
   ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get());

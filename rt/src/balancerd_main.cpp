@@ -135,9 +135,7 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::CanBusConfig bus_config;
   bus_config.interface = dc.can_interface;
   bus_config.bitrate_bps = dc.can_bitrate_bps;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()}) {
-    bus_config.filters.insert(bus_config.filters.end(), f.begin(), f.end());
-  }
+  bus_config.filters = balancer::device_filters(left, right, imu);
   if (simulated) bus_config.filters.push_back(balancer::sim_sync::kFilter);
   // A bus at another bitrate than the devices' is not broken but silent: every device would
   // look gone. A missing interface is refused here, as the socket below would refuse it too.
@@ -185,14 +183,9 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::As5047pEncoder encoder(recorder ? *recording_spi
                                             : static_cast<balancer::SpiDevice&>(*spi));
   // All of them, so that a command can switch live; the configured one starts.
-  std::array<std::unique_ptr<balancer::Controller>, balancer::kAllControllers.size()> controllers;
-  balancer::LoopControllers lc;
-  lc.active = balancer::parse_controller(c.rt.controller);
-  for (const balancer::ControllerKind k : balancer::kAllControllers) {
-    const auto i = static_cast<std::size_t>(k);
-    controllers[i] = balancer::make_controller(k, c.robot, c.control);
-    lc.by_kind[i] = controllers[i].get();
-  }
+  const balancer::ControllerSet controllers(c.robot, c.control);
+  const balancer::LoopControllers lc =
+      controllers.loop(balancer::parse_controller(c.rt.controller));
   log.info("controller: {}", c.rt.controller);
 
   auto timing = std::make_unique<balancer::CyclicStats>();

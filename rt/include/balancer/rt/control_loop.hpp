@@ -4,6 +4,8 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <vector>
 
 #include "balancer/config/config.hpp"
 #include "balancer/control/controller.hpp"
@@ -38,6 +40,21 @@ struct LoopControllers {
   std::array<Controller*, kAllControllers.size()> by_kind{};  ///< none may be null
   ControllerKind active = ControllerKind::kWeighted;
 };
+
+/// Set-up: every controller designed from one configuration, and owned; loop() is the loop's
+/// view of them (balancerd, balancer-lab replay, the tests and benchmarks build theirs so).
+class ControllerSet {
+ public:
+  ControllerSet(const RobotParams& robot, const ControlConfig& control);
+  [[nodiscard]] LoopControllers loop(ControllerKind active) const noexcept;
+
+ private:
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> owned_;
+};
+
+/// Set-up: the receive filters of the loop's devices (both motors, the IMU), for its bus.
+[[nodiscard]] std::vector<can_filter> device_filters(const MotorDriver& left,
+                                                     const MotorDriver& right, const J1939Imu& imu);
 
 struct LoopStats {
   std::uint64_t cycles = 0;
