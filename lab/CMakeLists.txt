@@ -18,7 +18,8 @@ add_library(balancer_lab
   src/ball_screw_study.cpp
   src/data_file.cpp
   src/replay.cpp
-  src/replay_command.cpp)
+  src/replay_command.cpp
+  src/plot_command.cpp)
 add_library(balancer::lab ALIAS balancer_lab)
 target_include_directories(balancer_lab PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -20,6 +20,7 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/emergency_stop.hpp"
+#include "balancer/rt/recording.hpp"
 #include "balancer/sim/chip_spi.hpp"
 
 namespace balancer {
@@ -1033,6 +1034,23 @@ TEST(ControlLoop, AnExceptionInTheLoopStillStopsTheMotors) {
   EXPECT_EQ(duties[duties.size() - 1], 0.0);
   EXPECT_EQ(duties[duties.size() - 2], 0.0);
   EXPECT_NE(duties[duties.size() - 3], 0.0) << "the stops came after the last drive";
+}
+
+// balancerd --record whose writer cannot keep up: the ring is full, what the loop pushes is
+// lost, and Diagnostics says how much (record_dropped), as the recorder counts it.
+TEST(ControlLoop, EntriesTheRecorderLosesReachTheDiagnostics) {
+  Rig r(true);
+  const auto recorder = std::make_unique<Recorder>();
+  while (recorder->push({})) {
+  }
+  const std::uint64_t before = recorder->dropped();
+  EXPECT_EQ(before, 1u) << "the push that found it full";
+  r.loop->record_to(recorder.get());
+  r.run(200);
+  DiagnosticsSample g, last;
+  while (r.telemetry.diagnostics.pop(g)) last = g;
+  EXPECT_EQ(last.record_dropped, before + 200) << "one entry point a cycle (its bus unrecorded)";
+  EXPECT_EQ(last.cycles, 200u);
 }
 
 }  // namespace

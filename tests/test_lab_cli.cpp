@@ -1,5 +1,9 @@
 // balancer-lab as a user runs it: its JSON contracts and its errors.
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <array>
 #include <cmath>
@@ -117,6 +121,50 @@ TEST(LabCli, BadArgumentsAreNamed) {
   o = run("replay /nonexistent/frames.log --controller fuzzy");
   EXPECT_NE(o.status, 0);
   EXPECT_NE(o.text.find("fuzzy"), std::string::npos) << o.text;
+}
+
+// plot: compare's time series drawn again; the figures' data is the input's, sample for sample.
+TEST(LabCli, PlotDrawsCompareCsvAndNamesWhatItCannotRead) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("balancer-plot-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  Output o = run("compare --duration 3 --csv " + (dir / "csv").string());
+  ASSERT_EQ(o.status, 0) << o.text;
+  o = run("plot " + (dir / "csv/lqr.csv").string() + " " + (dir / "csv/load-lqr.csv").string() +
+          " --out " + (dir / "png").string());
+  ASSERT_EQ(o.status, 0) << o.text;
+  for (const char* png : {"lqr.png", "load-lqr.png", "overlay.png"}) {
+    std::ifstream in(dir / "png" / png, std::ios::binary);
+    char magic[4] = {};
+    in.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG") << png;
+  }
+  const auto column = [](const std::filesystem::path& file, std::size_t index) {
+    std::ifstream in(file);
+    std::vector<std::string> out;
+    std::string line;
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      std::stringstream cells(line);
+      std::string cell;
+      for (std::size_t i = 0; i <= index; ++i) std::getline(cells, cell, ',');
+      out.push_back(cell);
+    }
+    return out;
+  };
+  const auto tilt_in = column(dir / "csv/lqr.csv", 1);
+  EXPECT_EQ(tilt_in.size(), 3000u);
+  EXPECT_EQ(column(dir / "png/data/lqr.csv", 1), tilt_in) << "the tilt drawn is the input's";
+  std::ofstream(dir / "other.csv") << "time,angle\n0,1\n";
+  o = run("plot " + (dir / "other.csv").string());
+  EXPECT_EQ(o.status, 2);
+  EXPECT_NE(o.text.find("other.csv: neither balancer-echo's state CSV"), std::string::npos)
+      << o.text;
+  o = run("plot " + (dir / "nothing.csv").string());
+  EXPECT_NE(o.text.find("nothing.csv: cannot read it"), std::string::npos) << o.text;
+  o = run("plot " + (dir / "run.mcap").string());
+  EXPECT_NE(o.text.find("run.mcap: MCAP is not read yet"), std::string::npos) << o.text;
+  std::filesystem::remove_all(dir);
 }
 
 TEST(LabCli, IdentifyGapJsonHasTheGapAndTheSeconds) {

@@ -309,6 +309,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
         EXPECT_TRUE(telemetry->commands.push(tc.command));
       }
     }
+    // An overrun noted as the wall-clock loop notes one (in a recording, an entry point of its
+    // own).
+    if (recorder != nullptr && n == 1234) loop.note_overrun(bus.now_ns(), 3);
     // As balancerd --sim-time does: the recording is lossless, simulated time waits for it.
     while (recorder != nullptr && recorder->backlog() > Recorder::kCapacity / 2)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
@@ -621,7 +624,7 @@ class Replay : public ::testing::Test {
     h.interface = "vcan0";
     h.controller = "lqr";
     h.commands = true;
-    h.config_yaml = merged_config_text({BALANCER_CONFIG_DIR "/paper-robot.yaml"});
+    (void)load_config({BALANCER_CONFIG_DIR "/paper-robot.yaml"}, h.config_yaml);
     RecordWriter writer(*recorder, path, h);
     LockstepRun run =
         lockstep_run(1, 6.0, ControllerKind::kLqr,
@@ -656,12 +659,15 @@ TEST_F(Replay, ALockstepRecordingReplaysBitForBit) {
   EXPECT_EQ(r.mismatched_entry_points, 0u) << r.first_mismatch;
   EXPECT_EQ(r.spi_mismatches, 0u);
   EXPECT_EQ(r.cycles, 6001u) << "periods 0 to 6000";
-  EXPECT_EQ(r.entry_points, 6002u) << "and the exit stop";
+  EXPECT_EQ(r.entry_points, 6003u) << "an overrun and the exit stop";
+  EXPECT_TRUE(r.complete);
   EXPECT_EQ(r.frames_sent, r.recorded_frames_sent);
   // The replayed duties are what went onto the wire (taken off it by the run, not recorded).
   EXPECT_EQ(duty_texts(r.frames), run.duty_frames);
   EXPECT_EQ(r.final_state, run.state);
   EXPECT_EQ(r.controller, ControllerKind::kLqr) << "it starts with the recorded controller";
+  ASSERT_EQ(r.trace.trace.size(), 6001u) << "a state sample each cycle, for the figures";
+  EXPECT_DOUBLE_EQ(r.trace.trace.back().t_s, 6.0);
   // The run did what the recording is to cover: a resume, the routine, the e-stop, balancing.
   EXPECT_EQ(run.state, LoopState::kBalancing);
   EXPECT_GT(r.balancing_cycles, 3000u);
@@ -729,13 +735,69 @@ TEST_F(Replay, ARecordingWithALossIsReplayedUpToIt) {
   std::size_t at = 0;
   for (int cycles = 0; cycles <= 2000; ++cycles) at = companion.find("\ncycle ", at + 1);
   companion.insert(at + 1, "lost 7\n");
+  ASSERT_EQ(companion.substr(companion.size() - 6), "end 0\n");
+  companion.replace(companion.size() - 6, 6, "end 7\n");
   std::ofstream(path + ".companion", std::ios::trunc) << companion;
   const Recording rec = read_recording(path);
   EXPECT_EQ(rec.lost, 7u);
   const ReplayResult r = replay(rec, {});
   EXPECT_EQ(r.mismatched_entry_points, 0u) << r.first_mismatch;
-  EXPECT_EQ(r.entry_points, 1999u)
-      << "the 2000 cycles before the loss, less the last, which the loss may have cut short";
+  EXPECT_EQ(r.entry_points, 2000u) << "the 2000 cycles and the overrun before the loss, less the "
+                                      "last, which the loss may have cut short";
+  EXPECT_FALSE(r.complete);
+}
+
+// A recording cut off (a crash, a kill): no end line, and its last line without its newline.
+TEST_F(Replay, ARecordingCutOffIsReplayedUpToItsLastWholeEntryPoint) {
+  const std::string path = (dir_ / "frames.log").string();
+  (void)record(path);
+  std::string companion;
+  {
+    std::ifstream in(path + ".companion");
+    companion.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const std::size_t end = companion.rfind("end 0\n");
+  ASSERT_EQ(end + 6, companion.size()) << "a finished recording ends so";
+  companion.resize(end - 3);  // and the last entry cut short
+  std::ofstream(path + ".companion", std::ios::trunc) << companion;
+  const Recording rec = read_recording(path);
+  EXPECT_FALSE(rec.ended);
+  const ReplayResult r = replay(rec, {});
+  EXPECT_EQ(r.mismatched_entry_points, 0u) << r.first_mismatch;
+  EXPECT_EQ(r.entry_points, 6002u) << "all but the exit stop, whose last send is cut";
+  EXPECT_FALSE(r.complete);
+}
+
+// The writer's side of a loss: a ring that filled before it ran. The loss is noted before the
+// first entry it writes after it (early, never late), so nothing is claimed complete.
+TEST(RecordWriter, ALossIsNotedBeforeTheEntriesThatFollowIt) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("balancer-record-loss-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "frames.log").string();
+  const auto recorder = std::make_unique<Recorder>();
+  RecordEntry cycle;
+  cycle.kind = RecordKind::kCycle;
+  for (std::size_t i = 0; i < Recorder::kCapacity + 5; ++i) {
+    cycle.t_ns = static_cast<std::int64_t>(i);
+    (void)recorder->push(cycle);
+  }
+  EXPECT_EQ(recorder->dropped(), 5u);
+  {
+    RecordWriter writer(*recorder, path, {});
+    writer.finish();
+    EXPECT_FALSE(writer.write_failed());
+  }
+  const Recording rec = read_recording(path);
+  EXPECT_EQ(rec.lost, 5u);
+  EXPECT_TRUE(rec.ended);
+  EXPECT_EQ(rec.entries.size(), Recorder::kCapacity);
+  EXPECT_EQ(rec.complete_entries, 0u);
+  // A second recording to the same file keeps the first as frames.log.1.
+  { RecordWriter writer(*recorder, path, {}); }
+  EXPECT_EQ(read_recording(path + ".1").entries.size(), Recorder::kCapacity);
+  EXPECT_TRUE(read_recording(path).entries.empty());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(RecordingFile, ABadLineIsNamedWithItsNumber) {
@@ -745,7 +807,7 @@ TEST(RecordingFile, ABadLineIsNamedWithItsNumber) {
   const std::string path = (dir / "frames.log").string();
   {
     std::ofstream out(path + ".companion");
-    write_companion_header(out, {"wall", "can0", "lqr", false, "a: 1\nb: 2"});
+    write_companion_header(out, {"wall", "can0", "lqr", false, "a: 1\nb: 2", "x86_64 test"});
     out << "cycle 1000\nrx 5 00000B01 9 00\n";
   }
   try {
@@ -753,7 +815,7 @@ TEST(RecordingFile, ABadLineIsNamedWithItsNumber) {
     ADD_FAILURE() << "a frame of 9 bytes was read";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(
-        std::string(e.what()).find("frames.log.companion:10: a frame's length must be at most 8"),
+        std::string(e.what()).find("frames.log.companion:11: a frame's length must be at most 8"),
         std::string::npos)
         << e.what();
   }

@@ -422,11 +422,14 @@ Config load_config(const std::vector<std::string>& paths) {
   return read(merged, source);
 }
 
-std::string merged_config_text(const std::vector<std::string>& paths) {
+Config load_config(const std::vector<std::string>& paths, std::string& merged_yaml) {
   std::string source;
+  const YAML::Node merged = merged_files(paths, source);
+  Config c = read(merged, source);
   YAML::Emitter out;
-  out << merged_files(paths, source);
-  return out.c_str();
+  out << merged;
+  merged_yaml = out.c_str();
+  return c;
 }
 
 Config parse_recorded_config(const std::string& yaml_text, const std::string& source) {

@@ -15,6 +15,7 @@
 #include "balancer/lab/data_file.hpp"
 #include "balancer/lab/identify_gap.hpp"
 #include "balancer/lab/metrics.hpp"
+#include "balancer/lab/plot_command.hpp"
 #include "balancer/lab/replay_command.hpp"
 #include "balancer/lab/report.hpp"
 #include "balancer/lab/results.hpp"
@@ -323,6 +324,8 @@ int main(int argc, char** argv) {
 
   balancer::ReplayArgs ra;
   const CLI::App* replay = balancer::add_replay_command(app, ra);
+  balancer::PlotArgs pa;
+  const CLI::App* plot = balancer::add_plot_command(app, pa);
   const std::vector<CLI::App*> servo = balancer::add_servo_commands(app);
   auto* servo_results =
       app.add_subcommand("servo-results", "the generated part of docs/servo-results.md (Markdown)");
@@ -346,6 +349,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*replay) return balancer::run_replay(ra);
+    if (*plot) return balancer::run_plot(pa);
     if (*lqr) return cmd_lqr(balancer::load_config(config_path), lqr_json);
     const SimulationSetup c = balancer::load_simulation({config_path}, sim_config_path);
     if (*results) {

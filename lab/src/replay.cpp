@@ -147,9 +147,9 @@ std::string frame_text(const can_frame& f) {
   return can_log_line(f, 0, "").substr(std::strlen("(0.000000)  "));
 }
 
-std::string describe(std::size_t index, const RecordEntry& point,
+std::string describe(std::uint64_t ordinal, const RecordEntry& point,
                      const std::vector<RecordEntry>& recorded, const std::vector<can_frame>& sent) {
-  std::string s = "entry point " + std::to_string(index) + " (" + companion_line(point) + "): ";
+  std::string s = "entry point " + std::to_string(ordinal) + " (" + companion_line(point) + "): ";
   const std::size_t n = std::min(recorded.size(), sent.size());
   for (std::size_t i = 0; i < n; ++i) {
     if (!same_frame(recorded[i].frame, sent[i]))
@@ -160,19 +160,29 @@ std::string describe(std::size_t index, const RecordEntry& point,
          std::to_string(sent.size()) + " replayed";
 }
 
+TraceSample trace_sample(const StateSample& s, double t_s) {
+  TraceSample t;
+  t.t_s = t_s;
+  t.tilt_rad = t.est_tilt_rad = s.tilt_rad;
+  t.tilt_rate_rad_s = t.est_tilt_rate_rad_s = s.tilt_rate_rad_s;
+  t.wheel_rad = s.wheel_rad;
+  t.wheel_rate_rad_s = t.est_wheel_rate_rad_s = s.wheel_rate_rad_s;
+  t.motor_rad = t.meas_motor_rad = s.motor_rad;
+  t.est_backlash_mode = s.backlash_mode;
+  t.est_backlash_rad = s.backlash_rad;
+  t.voltage_cmd_V = t.voltage_applied_V = s.voltage_cmd_V;
+  t.backlash_weight = s.tilt_weight;
+  t.law = static_cast<ControlLaw>(s.law);
+  return t;
+}
+
+// compare's metrics over the cycles it balanced, one after the other as if without a break.
 RunMetrics balancing_metrics(const std::string& name, const std::vector<StateSample>& states,
                              double period_s) {
   RunResult run;
   for (const StateSample& s : states) {
     if (s.loop_state != static_cast<std::uint8_t>(LoopState::kBalancing)) continue;
-    TraceSample t;
-    t.t_s = static_cast<double>(run.trace.size()) * period_s;
-    t.tilt_rad = s.tilt_rad;
-    t.tilt_rate_rad_s = s.tilt_rate_rad_s;
-    t.wheel_rad = s.wheel_rad;
-    t.est_backlash_mode = s.backlash_mode;
-    t.voltage_applied_V = s.voltage_cmd_V;
-    run.trace.push_back(t);
+    run.trace.push_back(trace_sample(s, static_cast<double>(run.trace.size()) * period_s));
   }
   return summarize(name, run, 1.0, 1.0 / period_s);
 }
@@ -180,7 +190,7 @@ RunMetrics balancing_metrics(const std::string& name, const std::vector<StateSam
 }  // namespace
 
 ReplayResult replay(const Recording& r, const ReplayOptions& o) {
-  Config c = parse_recorded_config(r.header.config_yaml, "the recording's configuration");
+  Config c = parse_recorded_config(r.header.config_yaml, r.companion + " (its configuration)");
   c.rt.controller = r.header.controller;
   c.telemetry.commands_enabled = r.header.commands;
   const DevicesConfig& dc = c.devices;
@@ -200,6 +210,7 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
   ReplayResult out;
   out.controller = lc.active;
   out.recording_lost = r.lost;
+  out.complete = r.lost == 0 && r.ended;
   std::vector<StateSample> states;
   const Entries entries(r.entries.data(), r.complete_entries);
   std::size_t i = 0;
@@ -207,8 +218,9 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
   while (i < entries.size()) {
     std::size_t next = i + 1;
     while (next < entries.size() && !is_entry_point(entries[next].kind)) ++next;
-    // A loss cuts the last entry point short: it is not a complete account.
-    if (next == entries.size() && r.lost != 0) break;
+    // A loss, or an end that is not the writer's (a crash, a kill), may have cut the last entry
+    // point short: it is not a complete account.
+    if (next == entries.size() && (r.lost != 0 || !r.ended)) break;
     const RecordEntry& point = entries[i];
     const Entries group = entries.subspan(i + 1, next - i - 1);
     bus.begin(group);
@@ -237,6 +249,7 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
         break;
     }
     ++out.entry_points;
+    out.last_entry_point_ns = point.t_ns;
     const std::vector<RecordEntry>& recorded = bus.recorded_sends();
     const std::vector<can_frame>& sent = bus.sent();
     bool same = recorded.size() == sent.size();
@@ -244,12 +257,15 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
       same = same_frame(recorded[k].frame, sent[k]);
     if (!same) {
       if (out.mismatched_entry_points++ == 0)
-        out.first_mismatch = describe(i, point, recorded, sent);
+        out.first_mismatch = describe(out.entry_points, point, recorded, sent);
     }
     out.recorded_frames_sent += recorded.size();
     out.frames_sent += sent.size();
-    for (std::size_t k = 0; k < sent.size(); ++k)
-      out.frames.push_back({k < recorded.size() ? recorded[k].t_ns : bus.last_now(), sent[k]});
+    for (std::size_t k = 0; k < sent.size(); ++k) {
+      const bool in_place = k < recorded.size();
+      out.frames.push_back(
+          {in_place ? recorded[k].t_ns : bus.last_now(), sent[k], !in_place || recorded[k].ok});
+    }
     for (StateSample s; telemetry->state.pop(s);) states.push_back(s);
     for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) {
     }
@@ -261,6 +277,9 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
   out.final_state = loop.state();
   out.balancing_cycles = loop.stats().balancing_cycles;
   out.metrics = balancing_metrics(to_string(out.controller), states, c.control.period_s);
+  for (const StateSample& s : states)
+    out.trace.trace.push_back(trace_sample(s, (s.stamp_ns - states.front().stamp_ns) * 1e-9));
+  out.trace.simulated_s = out.trace.trace.empty() ? 0.0 : out.trace.trace.back().t_s;
   return out;
 }
 

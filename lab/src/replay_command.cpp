@@ -33,6 +33,8 @@ nlohmann::json to_json(const ReplayResult& r) {
           {"mismatched_entry_points", r.mismatched_entry_points},
           {"first_mismatch", r.first_mismatch},
           {"spi_mismatches", r.spi_mismatches},
+          {"complete", r.complete},
+          {"last_entry_point_ns", r.last_entry_point_ns},
           {"final_state", to_string(r.final_state)},
           {"balancing_cycles", r.balancing_cycles},
           {"metrics", estimate_metrics(r.metrics)}};
@@ -44,21 +46,34 @@ void print_text(const ReplayResult& r, bool recorded) {
             << ": " << r.entry_points << " entry points, " << r.cycles << " cycles, "
             << r.frames_sent << " frames sent (" << r.recorded_frames_sent << " recorded), "
             << r.balancing_cycles << " cycles balancing, ends " << to_string(r.final_state) << '\n';
-  if (r.mismatched_entry_points == 0) {
-    std::cout << "  every frame as recorded, bit for bit\n";
+  if (r.entry_points == 0) {
+    std::cout << "  nothing to compare: no complete entry point\n";
+  } else if (r.mismatched_entry_points == 0) {
+    std::cout << "  every frame as recorded, bit for bit"
+              << (r.complete ? ""
+                             : ", up to the loss or the cut (compared to " +
+                                   std::to_string(r.last_entry_point_ns * 1e-9) + " s)")
+              << '\n';
   } else {
     std::cout << "  " << r.mismatched_entry_points
               << " entry points differ; the first: " << r.first_mismatch << '\n';
   }
+  if (r.spi_mismatches != 0)
+    std::cout << "  " << r.spi_mismatches << " encoder transfers sent other words than recorded\n";
   const RunMetrics& m = r.metrics;
-  if (std::isfinite(m.tilt_p2p_rad)) {
+  if (!recorded && std::isfinite(m.tilt_p2p_rad)) {
+    std::printf(
+        "  its command while balancing: control rms %.2f V (the tilt is the recorded "
+        "robot's: open loop)\n",
+        m.control_rms_v);
+  } else if (std::isfinite(m.tilt_p2p_rad)) {
     std::printf(
         "  estimate while balancing: tilt p2p %.4f rad, rms %.4f rad, rate rms %.3f rad/s, "
         "resonance %.1f Hz, control rms %.2f V, backlash mode %.0f %%\n",
         m.tilt_p2p_rad, m.tilt_rms_rad, m.rate_rms_rad_s, m.resonance_hz, m.control_rms_v,
         100.0 * m.backlash_mode_fraction);
   } else {
-    std::cout << "  less than 1 s balancing: no metrics\n";
+    std::cout << "  less than 1 s of balancing after its first second: no metrics\n";
   }
 }
 
@@ -94,11 +109,14 @@ int run_replay(const ReplayArgs& a) {
   if (!a.emit.empty()) {
     std::ofstream out(a.emit, std::ios::trunc);
     if (!out) throw std::runtime_error(a.emit + ": cannot write the --emit file");
-    for (const ReplayedFrame& f : shown.frames)
-      out << can_log_line(f.frame, f.t_ns, rec.header.interface) << '\n';
+    for (const ReplayedFrame& f : shown.frames) {
+      if (f.on_bus) out << can_log_line(f.frame, f.t_ns, rec.header.interface) << '\n';
+    }
     if (!out.flush()) throw std::runtime_error(a.emit + ": write failed");
   }
-  const bool bit_exact = recorded.mismatched_entry_points == 0 && recorded.spi_mismatches == 0;
+  const bool bit_exact = recorded.entry_points > 0 && recorded.mismatched_entry_points == 0 &&
+                         recorded.spi_mismatches == 0;
+  const std::string this_build = RecordingHeader::this_build();
   if (a.json) {
     nlohmann::json j;
     j["file"] = a.file;
@@ -106,9 +124,16 @@ int run_replay(const ReplayArgs& a) {
     j["recorded_controller"] = rec.header.controller;
     j["recording_lost"] = rec.lost;
     j["recorded_entries"] = rec.entries.size();
+    j["ended"] = rec.ended;
+    j["recorded_build"] = rec.header.build;
+    j["replay_build"] = this_build;
     j["bit_exact"] = bit_exact;
     j["recorded"] = to_json(recorded);
-    if (other) j["replayed"] = to_json(chosen);
+    if (other) {
+      j["replayed"] = to_json(chosen);
+      // From the same measurements: only its commands are its own, the tilt is the robot's.
+      j["replayed"]["open_loop"] = true;
+    }
     std::cout << j.dump(2) << '\n';
   } else {
     std::cout << a.file << ": clock " << rec.header.clock << ", controller "
@@ -117,6 +142,11 @@ int run_replay(const ReplayArgs& a) {
                                       " lost by the recorder (replayed up to the first loss)"
                                 : ", none lost")
               << '\n';
+    if (!rec.ended)
+      std::cout << "  no end line: the recording was cut off (a crash, a kill, a full disk)\n";
+    if (rec.header.build != this_build)
+      std::cout << "  recorded by " << rec.header.build << ", replayed by " << this_build
+                << ": floating point may differ\n";
     print_text(recorded, true);
     if (other) print_text(chosen, false);
   }

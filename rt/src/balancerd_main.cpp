@@ -85,7 +85,8 @@ int check_config(const std::vector<std::string>& files) {
 }
 
 int run(const Options& o, spdlog::logger& log) {
-  balancer::Config c = balancer::load_config(o.configs);
+  std::string merged_yaml;  // for a recording: the configuration as it was read
+  balancer::Config c = balancer::load_config(o.configs, merged_yaml);
   if (o.clear_latch) {
     const bool removed = balancer::ExitLatch::clear(c.rt.latch_file);
     std::cout << (removed ? "removed the abnormal-exit latch " : "no abnormal-exit latch at ")
@@ -219,8 +220,12 @@ int run(const Options& o, spdlog::logger& log) {
     h.interface = dc.can_interface;
     h.controller = c.rt.controller;
     h.commands = c.telemetry.commands_enabled;
-    h.config_yaml = balancer::merged_config_text(o.configs);
-    record_writer.emplace(*recorder, c.rt.record, h);
+    h.config_yaml = merged_yaml;
+    try {
+      record_writer.emplace(*recorder, c.rt.record, h);
+    } catch (const std::runtime_error& e) {  // a person must fix it: EX_CONFIG, no restart
+      throw balancer::ConfigError({c.source + ": rt.record (or --record): " + e.what()});
+    }
     loop->record_to(recorder.get());
     log.info("recording every frame to {} (and {}{})", c.rt.record, c.rt.record,
              balancer::kCompanionSuffix);

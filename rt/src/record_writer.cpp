@@ -1,12 +1,42 @@
 #include "balancer/rt/record_writer.hpp"
 
 #include <chrono>
+#include <exception>
+#include <filesystem>
 #include <stdexcept>
+#include <system_error>
 
 namespace balancer {
+namespace {
+
+bool exists(const std::string& path) {
+  std::error_code ignored;
+  return std::filesystem::exists(path, ignored);
+}
+
+// An earlier recording at `path` (after a crash, the one worth keeping) becomes path.N.
+void keep_earlier(const std::string& path) {
+  const std::string companion(kCompanionSuffix);
+  if (!exists(path) && !exists(path + companion)) return;
+  for (int n = 1;; ++n) {
+    const std::string to = path + "." + std::to_string(n);
+    if (exists(to) || exists(to + companion)) continue;
+    for (const std::string& suffix : {std::string(), companion}) {
+      std::error_code ec;
+      if (exists(path + suffix)) std::filesystem::rename(path + suffix, to + suffix, ec);
+      if (ec)
+        throw std::runtime_error(path + suffix + ": cannot move the earlier recording to " + to +
+                                 suffix + ": " + ec.message());
+    }
+    return;
+  }
+}
+
+}  // namespace
 
 RecordWriter::RecordWriter(Recorder& r, const std::string& path, const RecordingHeader& header)
     : r_(r), interface_(header.interface) {
+  keep_earlier(path);
   const std::string companion = path + std::string(kCompanionSuffix);
   log_.open(path, std::ios::trunc);
   if (!log_) throw std::runtime_error(path + ": cannot write the recording (--record / rt.record)");
@@ -30,28 +60,50 @@ void RecordWriter::finish() {
   if (!thread_.joinable()) return;
   stop_.store(true, std::memory_order_release);
   thread_.join();
+  if (!write_failed()) companion_ << "end " << r_.dropped() << '\n';
   log_.close();
   companion_.close();
   if (!log_ || !companion_) write_failed_.store(true, std::memory_order_relaxed);
 }
 
-void RecordWriter::drain() {
-  for (RecordEntry e; r_.pop(e);) {
-    // A loss is noted where it is found: before the first entry that follows it.
-    if (const std::uint64_t lost = r_.dropped(); lost != lost_written_) {
-      companion_ << "lost " << lost << '\n';
-      lost_written_ = lost;
-    }
-    companion_ << companion_line(e) << '\n';
-    if (e.kind == RecordKind::kReceived || e.kind == RecordKind::kSent) {
-      log_ << can_log_line(e.frame, e.t_ns, interface_) << '\n';
-      frames_.fetch_add(1, std::memory_order_relaxed);
-    }
-  }
+void RecordWriter::write(const RecordEntry& e) {
+  // A loss is noted where it is found: before the first entry that follows it.
   if (const std::uint64_t lost = r_.dropped(); lost != lost_written_) {
     companion_ << "lost " << lost << '\n';
     lost_written_ = lost;
   }
+  companion_ << companion_line(e) << '\n';
+  // FILE holds what was on the bus: a send the bus refused was not.
+  if (e.kind == RecordKind::kReceived || (e.kind == RecordKind::kSent && e.ok)) {
+    log_ << can_log_line(e.frame, e.t_ns, interface_) << '\n';
+    frames_.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (!log_ || !companion_) {
+    write_failed_.store(true, std::memory_order_relaxed);
+    r_.lose(1);
+  }
+}
+
+void RecordWriter::drain() {
+  for (RecordEntry e; r_.pop(e);) {
+    if (write_failed()) {  // nothing more is written: what is taken is counted lost
+      r_.lose(1);
+      continue;
+    }
+    try {
+      write(e);
+    } catch (const std::exception&) {  // never std::terminate: that would stop the robot
+      write_failed_.store(true, std::memory_order_relaxed);
+      r_.lose(1);
+    }
+  }
+  if (write_failed()) return;
+  if (const std::uint64_t lost = r_.dropped(); lost != lost_written_) {
+    companion_ << "lost " << lost << '\n';
+    lost_written_ = lost;
+  }
+  log_.flush();
+  companion_.flush();  // a crash loses at most the ring and the last 2 ms
   if (!log_ || !companion_) write_failed_.store(true, std::memory_order_relaxed);
 }
 

@@ -70,6 +70,11 @@ class Fields {
       fail("'" + std::string(w) + "' is not a number");
     return v;
   }
+  std::uint8_t level() {
+    const auto v = number<unsigned>();
+    if (v > static_cast<unsigned>(CanErrorState::Level::kBusOff)) fail("no such CAN error level");
+    return static_cast<std::uint8_t>(v);
+  }
   bool flag() {
     const auto v = number<int>();
     if (v != 0 && v != 1) fail("a flag must be 0 or 1");
@@ -134,14 +139,14 @@ RecordEntry parse_entry(std::string_view line, const std::string& where) {
     case RecordKind::kReceiveEnd:
       e.n = in.number<std::int64_t>();
       e.link_up = in.flag();
-      e.level = in.number<std::uint8_t>();
+      e.level = in.level();
       break;
     case RecordKind::kSent:
       e.t_ns = in.number<std::int64_t>();
       e.frame = in.frame();
       e.ok = in.flag();
       e.link_up = in.flag();
-      e.level = in.number<std::uint8_t>();
+      e.level = in.level();
       break;
     case RecordKind::kSpi: {
       e.ok = in.flag();
@@ -249,12 +254,26 @@ std::string companion_line(const RecordEntry& e) {
   return s;
 }
 
+std::string RecordingHeader::this_build() {
+#if defined(__x86_64__)
+  const char* arch = "x86_64";
+#elif defined(__aarch64__)
+  const char* arch = "aarch64";
+#elif defined(__arm__)
+  const char* arch = "arm";
+#else
+  const char* arch = "other";
+#endif
+  return std::string(arch) + " " + __VERSION__;
+}
+
 void write_companion_header(std::ostream& out, const RecordingHeader& h) {
   out << kRecordingMagic << '\n'
       << "clock " << h.clock << '\n'
       << "interface " << h.interface << '\n'
       << "controller " << h.controller << '\n'
       << "commands " << (h.commands ? 1 : 0) << '\n'
+      << "build " << h.build << '\n'
       << "config " << h.config_yaml.size() << '\n'
       << h.config_yaml << '\n';
 }
@@ -262,36 +281,67 @@ void write_companion_header(std::ostream& out, const RecordingHeader& h) {
 Recording read_recording(const std::string& path) {
   const std::string companion =
       path.ends_with(kCompanionSuffix) ? path : path + std::string(kCompanionSuffix);
-  std::ifstream in(companion);
+  std::ifstream in(companion, std::ios::binary);
   if (!in) throw std::runtime_error(companion + ": cannot read the recording's companion file");
+  in.seekg(0, std::ios::end);
+  const auto file_bytes = static_cast<std::size_t>(in.tellg());
+  in.seekg(0);
   Recording r;
+  r.companion = companion;
   std::string line;
   int line_no = 1;
+  const auto fail = [&](const std::string& what) -> void {
+    throw std::runtime_error(companion + ":" + std::to_string(line_no) + ": " + what);
+  };
   if (!std::getline(in, line) || line != kRecordingMagic)
-    throw std::runtime_error(companion + ":1: not a recording (expected '" +
-                             std::string(kRecordingMagic) + "')");
+    fail("not a recording (expected '" + std::string(kRecordingMagic) + "')");
   r.header.clock = header_value(in, "clock", companion, line_no);
+  if (r.header.clock != "wall" && r.header.clock != "simulation") fail("clock: wall or simulation");
   r.header.interface = header_value(in, "interface", companion, line_no);
   r.header.controller = header_value(in, "controller", companion, line_no);
-  r.header.commands = header_value(in, "commands", companion, line_no) == "1";
+  const std::string commands = header_value(in, "commands", companion, line_no);
+  if (commands != "0" && commands != "1") fail("commands: 0 or 1");
+  r.header.commands = commands == "1";
+  r.header.build = header_value(in, "build", companion, line_no);
   const std::string size = header_value(in, "config", companion, line_no);
   std::size_t bytes = 0;
-  if (std::from_chars(size.data(), size.data() + size.size(), bytes).ec != std::errc())
-    throw std::runtime_error(companion + ":" + std::to_string(line_no) + ": bad config size");
+  const auto [end, ec] = std::from_chars(size.data(), size.data() + size.size(), bytes);
+  if (ec != std::errc() || end != size.data() + size.size() || bytes > file_bytes)
+    fail("config: '" + size + "' is not the size of the configuration that follows");
   r.header.config_yaml.resize(bytes);
   in.read(r.header.config_yaml.data(), static_cast<std::streamsize>(bytes));
   if (static_cast<std::size_t>(in.gcount()) != bytes || in.get() != '\n')
-    throw std::runtime_error(companion + ": the configuration is cut short");
-  for (char c : r.header.config_yaml) line_no += c == '\n' ? 1 : 0;
+    fail("the configuration is cut short");
+  for (const char c : r.header.config_yaml) line_no += c == '\n' ? 1 : 0;
   ++line_no;
+  std::int64_t received = 0;  // rx lines since the last rx-end
   while (std::getline(in, line)) {
     ++line_no;
-    if (line.rfind("lost ", 0) == 0) {
-      if (r.lost == 0) r.complete_entries = r.entries.size();
-      r.lost = std::stoull(line.substr(5));
+    if (in.eof()) break;  // a last line without its newline: cut off as it was written
+    if (r.ended) fail("an entry after the end line");
+    if (line.rfind("lost ", 0) == 0 || line.rfind("end ", 0) == 0) {
+      // "lost N": N entries lost so far, from here; "end N": the recording's end, N lost in all.
+      Fields f(line, companion + ":" + std::to_string(line_no));
+      const bool end_line = f.word() == "end";
+      const auto lost = f.number<std::uint64_t>();
+      f.end();
+      if (lost < r.lost || (!end_line && lost == r.lost))
+        fail("the count of entries lost only grows");
+      if (lost > r.lost) {
+        if (r.lost == 0) r.complete_entries = r.entries.size();
+        r.lost = lost;
+      }
+      r.ended = end_line;
       continue;
     }
-    r.entries.push_back(parse_entry(line, companion + ":" + std::to_string(line_no)));
+    const RecordEntry e = parse_entry(line, companion + ":" + std::to_string(line_no));
+    if (e.kind == RecordKind::kReceived) ++received;
+    if (e.kind == RecordKind::kReceiveEnd) {
+      if (e.n != received && r.lost == 0)
+        fail("rx-end counts frames the rx lines before it do not");
+      received = 0;
+    }
+    r.entries.push_back(e);
   }
   if (r.lost == 0) r.complete_entries = r.entries.size();
   return r;

@@ -44,11 +44,11 @@ struct Config {
 [[nodiscard]] Config load_config(const std::vector<std::string>& paths);
 /// The same from YAML text (tests); `source` names it in messages and places relative paths.
 [[nodiscard]] Config parse_config(const std::string& yaml_text, const std::string& source);
-/// Set-up: the files merged as load_config merges them, as YAML text (paths made absolute, each
-/// scalar as written): what a recording keeps of the configuration in force.
-[[nodiscard]] std::string merged_config_text(const std::vector<std::string>& paths);
-/// A recording's configuration, for replay on another machine: as parse_config, but without the
-/// DDS transport's files (no Cyclone file, no security), which need not exist there.
+/// The same, and the files merged as YAML text (paths made absolute, each scalar as written) in
+/// `merged_yaml`: what a recording keeps of the configuration in force.
+[[nodiscard]] Config load_config(const std::vector<std::string>& paths, std::string& merged_yaml);
+/// A recording's configuration (merged_yaml), for replay on another machine: as parse_config, but
+/// without the DDS transport's files (no Cyclone file, no security), which need not exist there.
 [[nodiscard]] Config parse_recorded_config(const std::string& yaml_text, const std::string& source);
 
 /// The gap identifier of a configuration's robot: a turning point of the gear's deflection is

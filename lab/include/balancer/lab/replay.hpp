@@ -29,6 +29,7 @@ struct ReplayOptions {
 struct ReplayedFrame {
   std::int64_t t_ns = 0;  ///< the recorded send's stamp (the entry point's bus time past them)
   can_frame frame{};
+  bool on_bus = true;  ///< the bus took the recorded send in its place (a refused one was not)
 };
 
 struct ReplayResult {
@@ -41,10 +42,16 @@ struct ReplayResult {
   std::uint64_t mismatched_entry_points = 0;
   std::string first_mismatch;        ///< where and how ("" when none)
   std::uint64_t recording_lost = 0;  ///< entries the recorder lost (none: a complete account)
+  /// Nothing lost and the writer's end line there: every entry point was replayed.
+  bool complete = false;
+  std::int64_t last_entry_point_ns = 0;  ///< the time of the last entry point replayed
   std::uint64_t spi_mismatches = 0;  ///< transfers whose words out differ from the recorded ones
   LoopState final_state = LoopState::kWaiting;
   std::uint64_t balancing_cycles = 0;
   RunMetrics metrics;  ///< from the estimate, over the cycles it balanced (compare's, less truth)
+  /// Every cycle's state sample as a trace for the lab's figures: the estimate in the truth's
+  /// fields (tilt, rates, wheel), the command as the applied voltage; t_s from the first cycle.
+  RunResult trace;
   std::vector<ReplayedFrame> frames;  ///< every frame the loop sent, in order
 };
 

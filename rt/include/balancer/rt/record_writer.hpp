@@ -1,7 +1,9 @@
 #pragma once
 // balancerd --record's writer: a thread of its own (never the loop's) that drains the recorder's
-// ring into FILE (can-utils' log format) and its companion (recording_file.hpp), and notes in the
-// companion every loss the ring counted.
+// ring into FILE (can-utils' log format: the frames the bus took) and its companion
+// (recording_file.hpp), flushed every drain, and notes in the companion every loss the ring
+// counted. A recording already at FILE is kept: it becomes FILE.1 (or the first free FILE.N), so
+// that a restart after a crash does not erase the crash's recording.
 
 #include <atomic>
 #include <cstdint>
@@ -16,12 +18,13 @@ namespace balancer {
 
 class RecordWriter {
  public:
-  /// Set-up: creates both files and writes the companion's header; throws std::runtime_error
-  /// naming a file it cannot write.
+  /// Set-up: moves an earlier recording aside, creates both files and writes the companion's
+  /// header; throws std::runtime_error naming a file it cannot write.
   RecordWriter(Recorder& r, const std::string& path, const RecordingHeader& header);
   /// Drains what is left and closes both files (at once if finish() has not).
   ~RecordWriter();
-  /// Set-up: after the loop's last entry, drains what is left and closes both files.
+  /// Set-up: after the loop's last entry, drains what is left, ends the companion ("end" line:
+  /// a complete recording) and closes both files.
   void finish();
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;
@@ -29,13 +32,15 @@ class RecordWriter {
   [[nodiscard]] std::uint64_t frames() const noexcept {
     return frames_.load(std::memory_order_relaxed);
   }
-  /// A write to either file failed (a full disk): the recording is incomplete from there.
+  /// A write to either file failed (a full disk): from there what the writer takes is counted
+  /// lost (Recorder::dropped), not written.
   [[nodiscard]] bool write_failed() const noexcept {
     return write_failed_.load(std::memory_order_relaxed);
   }
 
  private:
   void drain();
+  void write(const RecordEntry& e);
 
   Recorder& r_;
   std::string interface_;

@@ -78,7 +78,9 @@ class Recorder {
   bool pop(RecordEntry& e) noexcept { return ring_.pop(e); }
   /// Entries queued for the writer (a lockstep run waits while half the ring is).
   [[nodiscard]] std::size_t backlog() const noexcept { return ring_.backlog(); }
-  /// Entries lost to a full ring since start (diagnostics' record_dropped).
+  /// The writer's side: n entries it took but could not write (a failed write).
+  void lose(std::uint64_t n) noexcept { dropped_.fetch_add(n, std::memory_order_relaxed); }
+  /// Entries lost since start, to a full ring or a failed write (diagnostics' record_dropped).
   [[nodiscard]] std::uint64_t dropped() const noexcept {
     return dropped_.load(std::memory_order_relaxed);
   }

@@ -25,6 +25,10 @@ struct RecordingHeader {
   std::string controller;      ///< the controller in force at the start (rt.controller)
   bool commands = false;       ///< telemetry.commands.enabled, as the run had it
   std::string config_yaml;     ///< the robot's files merged, as balancerd read them
+  /// The build that recorded (compiler, architecture): a replay is bit for bit only by the same
+  /// floating-point code (no other libm, no fused multiply-add where the recorder had none).
+  std::string build = this_build();
+  [[nodiscard]] static std::string this_build();
 };
 
 /// One line of FILE: "(1.000001) can0 0000000A#0102" (extended ids with 8 digits, standard ones
@@ -37,12 +41,16 @@ struct RecordingHeader {
 void write_companion_header(std::ostream& out, const RecordingHeader& h);
 
 struct Recording {
+  std::string companion;  ///< its path, for messages
   RecordingHeader header;
   std::vector<RecordEntry> entries;
   /// Entries the recorder lost to a full ring (a "lost" line): the entries after the first loss
   /// are not a complete account, and replay compares up to it.
   std::uint64_t lost = 0;
   std::size_t complete_entries = 0;  ///< entries before the first loss (all, without one)
+  /// The writer's "end" line was there: the recording was finished, not cut off (a crash, a
+  /// kill, a full disk). Without it the last entry point may be incomplete.
+  bool ended = false;
 };
 /// Set-up: reads FILE's companion (the name FILE + kCompanionSuffix, or the companion itself).
 /// Throws std::runtime_error naming the file, the line and what is wrong with it.

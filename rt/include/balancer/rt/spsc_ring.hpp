@@ -32,7 +32,7 @@ class SpscRing {
     return true;
   }
   static constexpr std::size_t capacity() noexcept { return N; }
-  /// Either side: how many are queued (a moment's view).
+  /// The producer or the consumer (not a third thread): how many are queued, a moment's view.
   [[nodiscard]] std::size_t backlog() const noexcept {
     return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
   }
