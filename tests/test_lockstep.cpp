@@ -639,6 +639,10 @@ class Replay : public ::testing::Test {
     EXPECT_EQ(recorder->dropped(), 0u) << "simulated time waits for the writer";
     return run;
   }
+  static std::string companion_text(const std::string& path) {
+    std::ifstream in(path + ".companion");
+    return {std::istreambuf_iterator<char>(in), {}};
+  }
   std::filesystem::path dir_;
 };
 
@@ -726,11 +730,7 @@ TEST_F(Replay, AnotherControllerOrOneChangedFrameIsSeen) {
 TEST_F(Replay, ARecordingWithALossIsReplayedUpToIt) {
   const std::string path = (dir_ / "frames.log").string();
   (void)record(path);
-  std::string companion;
-  {
-    std::ifstream in(path + ".companion");
-    companion.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string companion = companion_text(path);
   // A loss noted after the 2000th cycle, as the writer notes one.
   std::size_t at = 0;
   for (int cycles = 0; cycles <= 2000; ++cycles) at = companion.find("\ncycle ", at + 1);
@@ -751,11 +751,7 @@ TEST_F(Replay, ARecordingWithALossIsReplayedUpToIt) {
 TEST_F(Replay, ARecordingCutOffIsReplayedUpToItsLastWholeEntryPoint) {
   const std::string path = (dir_ / "frames.log").string();
   (void)record(path);
-  std::string companion;
-  {
-    std::ifstream in(path + ".companion");
-    companion.assign(std::istreambuf_iterator<char>(in), {});
-  }
+  std::string companion = companion_text(path);
   const std::size_t end = companion.rfind("end 0\n");
   ASSERT_EQ(end + 6, companion.size()) << "a finished recording ends so";
   companion.resize(end - 3);  // and the last entry cut short

@@ -187,3 +187,20 @@ TEST(Record, AWallClockRunReplaysBitForBit) {
 }
 
 }  // namespace
+
+namespace {
+
+// A recording that cannot be written is a mistake a person must fix: balancerd refuses to start
+// (EX_CONFIG, which its unit does not restart on) before its loop sends anything.
+TEST(Record, AnUnwritableRecordingStopsBalancerdAtStartWithExit78) {
+  RobotRun robot("record-unwritable");
+  DutyRecorder bus;
+  ASSERT_TRUE(bus.ok());
+  ASSERT_TRUE(robot.start_simulator(0.0, 1));
+  robot.start_balancerd({"--controller", "lqr", "--record", "/proc/balancer/frames.log"});
+  EXPECT_EQ(robot.wait_balancerd(), 78);
+  robot.stop_simulator();
+  EXPECT_TRUE(bus.stop().empty()) << "no command went out";
+}
+
+}  // namespace
