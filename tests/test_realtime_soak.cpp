@@ -19,6 +19,7 @@
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/recording.hpp"
 #include "balancer/rt/telemetry.hpp"
 #include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/fault_plan.hpp"
@@ -77,15 +78,20 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
   InMemoryCanBus bus(bc);
   ChipSpi spi([&world] { return world.encoder_counts(); },
               [&world] { return world.encoder_line(); });
-  As5047pEncoder encoder(spi);
+  // Recorded, as balancerd --record records its loop: the test takes the writer's place.
+  const auto recorder = std::make_unique<Recorder>();
+  RecordingBus recording_bus(bus, *recorder);
+  RecordingSpi recording_spi(spi, *recorder);
+  As5047pEncoder encoder(recording_spi);
   const ControllerSet controllers(c.robot, c.control);
   Config config = c;
   config.telemetry.commands_enabled = true;
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
   const auto timing = std::make_unique<CyclicStats>();
-  ControlLoop loop(config, LoopDevices{bus, left, right, imu, encoder},
+  ControlLoop loop(config, LoopDevices{recording_bus, left, right, imu, encoder},
                    controllers.loop(ControllerKind::kWeighted), log, telemetry.get(), timing.get());
+  loop.record_to(recorder.get());
 
   // balancerd's set-up of its loop thread, without the priority (a test must not starve the
   // machine): memory locked with the heap kept, the stack prefaulted.
@@ -100,7 +106,7 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
 
   std::array<std::uint64_t, 7> cycles_in_state{};
   std::array<std::uint64_t, kAllControllers.size()> balancing_with{};
-  std::uint64_t samples = 0, diagnostics = 0, events = 0, sent = 0, nonzero_duty = 0;
+  std::uint64_t samples = 0, diagnostics = 0, events = 0, sent = 0, nonzero_duty = 0, recorded = 0;
   std::array<can_frame, SimulatedRobot::kMaxFrames> frames;
   const long faults_before = page_faults();
   ASSERT_GE(faults_before, 0) << "getrusage(RUSAGE_THREAD)";
@@ -132,11 +138,14 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
     for (StateSample s; telemetry->state.pop(s);) ++samples;
     for (DiagnosticsSample d; telemetry->diagnostics.pop(d);) ++diagnostics;
     for (LogRecord e; log.pop(e);) ++events;
+    for (RecordEntry e; recorder->pop(e);) ++recorded;
   }
   const std::size_t allocated = allocations.count();
   const long faults_after = page_faults();
   ASSERT_GE(faults_after, 0) << "getrusage(RUSAGE_THREAD)";
   const long faulted = faults_after - faults_before;
+  EXPECT_EQ(recorder->dropped(), 0u);
+  EXPECT_GT(recorded, 5 * kCycles) << "the cycles' entry points, frames, clock readings, SPI";
 
   EXPECT_EQ(allocated, 0u) << "heap allocations in " << kCycles << " cycles";
   EXPECT_EQ(faulted, 0) << "page faults in " << kCycles << " cycles";

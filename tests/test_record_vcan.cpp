@@ -3,18 +3,16 @@
 // frames the test's own socket took off the bus; the recording played onto a bus by canplayer.
 #include <gtest/gtest.h>
 #include <linux/can.h>
-#include <linux/can/raw.h>
-#include <net/if.h>
-#include <poll.h>
-#include <sys/ioctl.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
-#include <map>
+#include <iostream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "e2e_harness.hpp"
@@ -185,10 +183,6 @@ TEST(Record, AWallClockRunReplaysBitForBit) {
   EXPECT_EQ(r.report["recorded"]["final_state"], rt["state"]);
   EXPECT_EQ(r.report["clock"], "wall");
 }
-
-}  // namespace
-
-namespace {
 
 // A recording that cannot be written is a mistake a person must fix: balancerd refuses to start
 // (EX_CONFIG, which its unit does not restart on) before its loop sends anything.

@@ -1,6 +1,7 @@
 #include "balancer/lab/plot_command.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -99,6 +100,13 @@ CLI::App* add_plot_command(CLI::App& app, PlotArgs& a) {
 }
 
 int run_plot(const PlotArgs& a) {
+  const bool any_recording = std::any_of(a.files.begin(), a.files.end(), [](const std::string& f) {
+    return !f.ends_with(".csv") && !f.ends_with(".mcap");
+  });
+  if (!a.controller.empty() && !any_recording)
+    throw std::runtime_error(
+        "--controller needs a balancerd recording among the files (a CSV "
+        "holds no measurements to replay)");
   std::vector<std::string> names;
   std::vector<RunResult> runs;
   std::vector<std::string> command_names;  // a recording's controller beside another's, open loop
@@ -127,6 +135,12 @@ int run_plot(const PlotArgs& a) {
     fs = fs == 0.0 ? rate : std::min(fs, rate);
   }
   const std::filesystem::path dir(a.out_dir);
+  // Two inputs of the same name (a/frames.log, b/frames.log) get figures of their own.
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    int copies = 0;
+    for (std::size_t k = 0; k < i; ++k) copies += names[k] == names[i] ? 1 : 0;
+    if (copies > 0) names[i] += "-" + std::to_string(copies + 1);
+  }
   plot_runs(dir, names, runs, 1.0, fs);
   for (const std::string& n : names) std::cout << (dir / (n + ".png")).string() << '\n';
   std::cout << (dir / "overlay.png").string() << '\n';

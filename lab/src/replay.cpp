@@ -1,7 +1,6 @@
 #include "balancer/lab/replay.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cstring>
 #include <memory>
 #include <span>
@@ -209,7 +208,6 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
 
   ReplayResult out;
   out.controller = lc.active;
-  out.recording_lost = r.lost;
   out.complete = r.lost == 0 && r.ended;
   std::vector<StateSample> states;
   const Entries entries(r.entries.data(), r.complete_entries);
@@ -230,7 +228,9 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
       const auto kind = static_cast<CommandKind>(e.command);
       if (e.kind == RecordKind::kCommand &&
           !(o.controller && kind == CommandKind::kSelectController)) {
-        (void)telemetry->commands.push({kind, static_cast<ControllerKind>(e.controller)});
+        if (!telemetry->commands.push({kind, static_cast<ControllerKind>(e.controller)}))
+          throw std::runtime_error(r.companion +
+                                   ": more commands in one cycle than the loop takes");
       }
     }
     switch (point.kind) {
@@ -261,7 +261,7 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
     }
     out.recorded_frames_sent += recorded.size();
     out.frames_sent += sent.size();
-    for (std::size_t k = 0; k < sent.size(); ++k) {
+    for (std::size_t k = 0; o.keep_frames && k < sent.size(); ++k) {
       const bool in_place = k < recorded.size();
       out.frames.push_back(
           {in_place ? recorded[k].t_ns : bus.last_now(), sent[k], !in_place || recorded[k].ok});

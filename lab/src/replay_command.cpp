@@ -97,12 +97,14 @@ CLI::App* add_replay_command(CLI::App& app, ReplayArgs& a) {
 int run_replay(const ReplayArgs& a) {
   const Recording rec = read_recording(a.file);
   ReplayOptions own;
+  own.keep_frames = !a.emit.empty();
   const ReplayResult recorded = replay(rec, own);
   const bool other = !a.controller.empty() && parse_controller(a.controller) != recorded.controller;
   ReplayResult chosen;
   if (other) {
     ReplayOptions o;
     o.controller = parse_controller(a.controller);
+    o.keep_frames = !a.emit.empty();
     chosen = replay(rec, o);
   }
   const ReplayResult& shown = other ? chosen : recorded;

@@ -127,6 +127,26 @@ int run(const Options& o, spdlog::logger& log) {
   // thread's CPUs: none of them shares the loop's CPU, where it would be preempted every cycle.
   if (balancer::keep_off_cpu(c.rt.cpu))
     log.info("threads other than the loop's off CPU {}", c.rt.cpu);
+  // --record: what the loop reads and sends, from a writer thread of its own (off the loop's CPU,
+  // as it is created after the line above), set up before any device is opened.
+  std::unique_ptr<balancer::Recorder> recorder;
+  std::optional<balancer::RecordWriter> record_writer;
+  if (!c.rt.record.empty()) {
+    recorder = std::make_unique<balancer::Recorder>();
+    balancer::RecordingHeader h;
+    h.clock = c.rt.clock;
+    h.interface = c.devices.can_interface;
+    h.controller = c.rt.controller;
+    h.commands = c.telemetry.commands_enabled;
+    h.config_yaml = merged_yaml;
+    try {
+      record_writer.emplace(*recorder, c.rt.record, h);
+    } catch (const balancer::RecordFileError& e) {  // a person must fix it: EX_CONFIG, no restart
+      throw balancer::ConfigError({c.source + ": rt.record (or --record): " + e.what()});
+    }
+    log.info("recording every frame to {} (and {}{})", c.rt.record, c.rt.record,
+             balancer::kCompanionSuffix);
+  }
   const balancer::DevicesConfig& dc = c.devices;
   const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
 
@@ -153,13 +173,8 @@ int run(const Options& o, spdlog::logger& log) {
   std::optional<balancer::SimTimeBus> sim_bus;
   if (simulated) sim_bus.emplace(bus, period_ns);
   balancer::CanBus& unrecorded_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
-  // --record: what the loop reads and sends, from a writer thread of its own (off the loop's CPU).
-  std::unique_ptr<balancer::Recorder> recorder;
   std::optional<balancer::RecordingBus> recording_bus;
-  if (!c.rt.record.empty()) {
-    recorder = std::make_unique<balancer::Recorder>();
-    recording_bus.emplace(unrecorded_bus, *recorder);
-  }
+  if (recorder) recording_bus.emplace(unrecorded_bus, *recorder);
   balancer::CanBus& loop_bus = recorder ? *recording_bus : unrecorded_bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
@@ -213,23 +228,7 @@ int run(const Options& o, spdlog::logger& log) {
   auto loop = std::make_unique<balancer::ControlLoop>(
       c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
       c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
-  std::optional<balancer::RecordWriter> record_writer;
-  if (recorder) {
-    balancer::RecordingHeader h;
-    h.clock = c.rt.clock;
-    h.interface = dc.can_interface;
-    h.controller = c.rt.controller;
-    h.commands = c.telemetry.commands_enabled;
-    h.config_yaml = merged_yaml;
-    try {
-      record_writer.emplace(*recorder, c.rt.record, h);
-    } catch (const std::runtime_error& e) {  // a person must fix it: EX_CONFIG, no restart
-      throw balancer::ConfigError({c.source + ": rt.record (or --record): " + e.what()});
-    }
-    loop->record_to(recorder.get());
-    log.info("recording every frame to {} (and {}{})", c.rt.record, c.rt.record,
-             balancer::kCompanionSuffix);
-  }
+  if (recorder) loop->record_to(recorder.get());
   // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
   // keep-alive stops (its cycles do not move), and the stall is still reported.
   std::optional<balancer::ServiceNotifier> notifier(

@@ -1,5 +1,7 @@
 #include "balancer/rt/record_writer.hpp"
 
+#include <pthread.h>
+
 #include <chrono>
 #include <exception>
 #include <filesystem>
@@ -11,7 +13,7 @@ namespace {
 
 bool exists(const std::string& path) {
   std::error_code ignored;
-  return std::filesystem::exists(path, ignored);
+  return std::filesystem::exists(std::filesystem::symlink_status(path, ignored));
 }
 
 // An earlier recording at `path` (after a crash, the one worth keeping) becomes path.N.
@@ -39,11 +41,12 @@ RecordWriter::RecordWriter(Recorder& r, const std::string& path, const Recording
   keep_earlier(path);
   const std::string companion = path + std::string(kCompanionSuffix);
   log_.open(path, std::ios::trunc);
-  if (!log_) throw std::runtime_error(path + ": cannot write the recording (--record / rt.record)");
+  if (!log_) throw RecordFileError(path + ": cannot write the recording (--record / rt.record)");
   companion_.open(companion, std::ios::trunc);
-  if (!companion_) throw std::runtime_error(companion + ": cannot write the recording's companion");
+  if (!companion_) throw RecordFileError(companion + ": cannot write the recording's companion");
   write_companion_header(companion_, header);
   thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "balancer-rec");
     while (!stop_.load(std::memory_order_acquire)) {
       drain();
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -73,29 +76,34 @@ void RecordWriter::write(const RecordEntry& e) {
     lost_written_ = lost;
   }
   companion_ << companion_line(e) << '\n';
+  ++unflushed_;
   // FILE holds what was on the bus: a send the bus refused was not.
   if (e.kind == RecordKind::kReceived || (e.kind == RecordKind::kSent && e.ok)) {
     log_ << can_log_line(e.frame, e.t_ns, interface_) << '\n';
-    frames_.fetch_add(1, std::memory_order_relaxed);
+    ++unflushed_frames_;
   }
-  if (!log_ || !companion_) {
-    write_failed_.store(true, std::memory_order_relaxed);
-    r_.lose(1);
-  }
+}
+
+void RecordWriter::fail() noexcept {
+  // What is not known to be on disk is lost, and counted once: from here nothing is written.
+  write_failed_.store(true, std::memory_order_relaxed);
+  r_.lose(unflushed_);
+  unflushed_ = unflushed_frames_ = 0;
 }
 
 void RecordWriter::drain() {
   for (RecordEntry e; r_.pop(e);) {
-    if (write_failed()) {  // nothing more is written: what is taken is counted lost
+    if (write_failed()) {
       r_.lose(1);
       continue;
     }
     try {
       write(e);
     } catch (const std::exception&) {  // never std::terminate: that would stop the robot
-      write_failed_.store(true, std::memory_order_relaxed);
-      r_.lose(1);
+      ++unflushed_;                    // this one, whatever part of it was written
+      fail();
     }
+    if (!write_failed() && (!log_ || !companion_)) fail();
   }
   if (write_failed()) return;
   if (const std::uint64_t lost = r_.dropped(); lost != lost_written_) {
@@ -103,8 +111,13 @@ void RecordWriter::drain() {
     lost_written_ = lost;
   }
   log_.flush();
-  companion_.flush();  // a crash loses at most the ring and the last 2 ms
-  if (!log_ || !companion_) write_failed_.store(true, std::memory_order_relaxed);
+  companion_.flush();  // a crash loses the ring and what was drained since the last flush
+  if (!log_ || !companion_) {
+    fail();
+    return;
+  }
+  frames_.fetch_add(unflushed_frames_, std::memory_order_relaxed);
+  unflushed_ = unflushed_frames_ = 0;
 }
 
 }  // namespace balancer

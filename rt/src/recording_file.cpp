@@ -1,13 +1,16 @@
 #include "balancer/rt/recording_file.hpp"
 
+#include <gnu/libc-version.h>
+
+#include <algorithm>
 #include <charconv>
 #include <cinttypes>
 #include <cstdio>
 #include <fstream>
 #include <istream>
 #include <ostream>
-#include <sstream>
 #include <stdexcept>
+#include <utility>
 
 namespace balancer {
 namespace {
@@ -52,7 +55,7 @@ std::string frame_fields(const can_frame& f) {
 // The fields of one companion line, parsed in order; the first failure names the line.
 class Fields {
  public:
-  Fields(std::string_view line, const std::string& where) : rest_(line), where_(where) {}
+  Fields(std::string_view line, std::string where) : rest_(line), where_(std::move(where)) {}
   std::string_view word() {
     while (!rest_.empty() && rest_.front() == ' ') rest_.remove_prefix(1);
     const std::size_t end = rest_.find(' ');
@@ -106,7 +109,7 @@ class Fields {
 
  private:
   std::string_view rest_;
-  const std::string& where_;
+  std::string where_;
 };
 
 RecordEntry parse_entry(std::string_view line, const std::string& where) {
@@ -256,15 +259,25 @@ std::string companion_line(const RecordEntry& e) {
 
 std::string RecordingHeader::this_build() {
 #if defined(__x86_64__)
-  const char* arch = "x86_64";
+  std::string b = "x86_64";
 #elif defined(__aarch64__)
-  const char* arch = "aarch64";
+  std::string b = "aarch64";
 #elif defined(__arm__)
-  const char* arch = "arm";
+  std::string b = "arm";
 #else
-  const char* arch = "other";
+  std::string b = "other";
 #endif
-  return std::string(arch) + " " + __VERSION__;
+  b += std::string(" gcc ") + __VERSION__ + " glibc " + gnu_get_libc_version();
+#if defined(__FMA__) || defined(__ARM_FEATURE_FMA)
+  b += " fma";
+#endif
+#if defined(__FAST_MATH__)
+  b += " fast-math";
+#endif
+#if !defined(__OPTIMIZE__)
+  b += " -O0";
+#endif
+  return b;
 }
 
 void write_companion_header(std::ostream& out, const RecordingHeader& h) {
@@ -299,6 +312,11 @@ Recording read_recording(const std::string& path) {
   if (r.header.clock != "wall" && r.header.clock != "simulation") fail("clock: wall or simulation");
   r.header.interface = header_value(in, "interface", companion, line_no);
   r.header.controller = header_value(in, "controller", companion, line_no);
+  {
+    const std::vector<std::string> names = controller_names();
+    if (std::find(names.begin(), names.end(), r.header.controller) == names.end())
+      fail("controller: no such controller '" + r.header.controller + "'");
+  }
   const std::string commands = header_value(in, "commands", companion, line_no);
   if (commands != "0" && commands != "1") fail("commands: 0 or 1");
   r.header.commands = commands == "1";
@@ -341,8 +359,13 @@ Recording read_recording(const std::string& path) {
         fail("rx-end counts frames the rx lines before it do not");
       received = 0;
     }
+    const bool entry_point = e.kind == RecordKind::kCycle || e.kind == RecordKind::kStop ||
+                             e.kind == RecordKind::kOverrun || e.kind == RecordKind::kStartDisarmed;
+    if (entry_point && received != 0 && r.lost == 0) fail("rx lines without their rx-end");
+    if (entry_point) received = 0;
     r.entries.push_back(e);
   }
+  if (in.bad()) fail("a read failed");
   if (r.lost == 0) r.complete_entries = r.entries.size();
   return r;
 }

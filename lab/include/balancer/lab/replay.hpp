@@ -21,6 +21,7 @@
 namespace balancer {
 
 struct ReplayOptions {
+  bool keep_frames = false;  ///< fill ReplayResult::frames (--emit)
   /// Another controller than the recorded one: it starts, and the recorded switches are not
   /// applied (every other command is).
   std::optional<ControllerKind> controller;
@@ -40,8 +41,7 @@ struct ReplayResult {
   std::uint64_t frames_sent = 0;
   /// Entry points whose frames differ from the recorded ones in number, id, length or a byte.
   std::uint64_t mismatched_entry_points = 0;
-  std::string first_mismatch;        ///< where and how ("" when none)
-  std::uint64_t recording_lost = 0;  ///< entries the recorder lost (none: a complete account)
+  std::string first_mismatch;  ///< where and how ("" when none)
   /// Nothing lost and the writer's end line there: every entry point was replayed.
   bool complete = false;
   std::int64_t last_entry_point_ns = 0;  ///< the time of the last entry point replayed
@@ -52,11 +52,12 @@ struct ReplayResult {
   /// Every cycle's state sample as a trace for the lab's figures: the estimate in the truth's
   /// fields (tilt, rates, wheel), the command as the applied voltage; t_s from the first cycle.
   RunResult trace;
-  std::vector<ReplayedFrame> frames;  ///< every frame the loop sent, in order
+  std::vector<ReplayedFrame> frames;  ///< with keep_frames: every frame the loop sent, in order
 };
 
-/// Set-up and replay, in one thread. Throws std::runtime_error for a recording whose
-/// configuration does not load or whose controller is unknown.
+/// Set-up and replay, in one thread; the recording is held in memory (72 bytes an entry, some
+/// 9000 entries a second of a run). Throws std::runtime_error for a recording whose
+/// configuration does not load or that applies more commands in a cycle than the loop takes.
 [[nodiscard]] ReplayResult replay(const Recording& r, const ReplayOptions& o);
 
 }  // namespace balancer

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdint>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 
@@ -16,10 +17,17 @@
 
 namespace balancer {
 
+/// FILE cannot be made a recording (not a regular file, no folder, no permission): a mistake in
+/// rt.record or --record for a person to fix.
+class RecordFileError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class RecordWriter {
  public:
   /// Set-up: moves an earlier recording aside, creates both files and writes the companion's
-  /// header; throws std::runtime_error naming a file it cannot write.
+  /// header; throws RecordFileError naming a file it cannot write.
   RecordWriter(Recorder& r, const std::string& path, const RecordingHeader& header);
   /// Drains what is left and closes both files (at once if finish() has not).
   ~RecordWriter();
@@ -28,12 +36,12 @@ class RecordWriter {
   void finish();
   RecordWriter(const RecordWriter&) = delete;
   RecordWriter& operator=(const RecordWriter&) = delete;
-  /// Frames written to FILE so far (received and sent).
+  /// Frames flushed to FILE so far (received, and sent that the bus took).
   [[nodiscard]] std::uint64_t frames() const noexcept {
     return frames_.load(std::memory_order_relaxed);
   }
-  /// A write to either file failed (a full disk): from there what the writer takes is counted
-  /// lost (Recorder::dropped), not written.
+  /// A write to either file failed (a full disk): what was written since the last good flush,
+  /// and from there everything the writer takes, is counted lost (Recorder::dropped).
   [[nodiscard]] bool write_failed() const noexcept {
     return write_failed_.load(std::memory_order_relaxed);
   }
@@ -41,12 +49,15 @@ class RecordWriter {
  private:
   void drain();
   void write(const RecordEntry& e);
+  void fail() noexcept;
 
   Recorder& r_;
   std::string interface_;
   std::ofstream log_;
   std::ofstream companion_;
   std::uint64_t lost_written_ = 0;
+  std::uint64_t unflushed_ = 0;         ///< entries written since the last good flush
+  std::uint64_t unflushed_frames_ = 0;  ///< of them, FILE's lines
   std::atomic<std::uint64_t> frames_{0};
   std::atomic<bool> write_failed_{false};
   std::atomic<bool> stop_{false};

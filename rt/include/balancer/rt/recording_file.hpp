@@ -44,8 +44,8 @@ struct Recording {
   std::string companion;  ///< its path, for messages
   RecordingHeader header;
   std::vector<RecordEntry> entries;
-  /// Entries the recorder lost to a full ring (a "lost" line): the entries after the first loss
-  /// are not a complete account, and replay compares up to it.
+  /// Entries the recorder lost to a full ring or a failed write (a "lost" or "end" line): the
+  /// entries after the first loss are not a complete account, and replay compares up to it.
   std::uint64_t lost = 0;
   std::size_t complete_entries = 0;  ///< entries before the first loss (all, without one)
   /// The writer's "end" line was there: the recording was finished, not cut off (a crash, a

@@ -74,7 +74,8 @@ struct DiagnosticsSample {
   std::uint8_t can_error_level = 0;
   double bus_load = 0.0;
   std::uint64_t log_records_dropped = 0;
-  std::uint64_t record_dropped = 0;  ///< balancerd --record's entries lost to a full ring
+  std::uint64_t record_dropped =
+      0;  ///< balancerd --record's entries lost (full ring, failed write)
   // Everything dropped or refused, as counted (the publisher fills the last two).
   std::uint64_t unknown_frames = 0, send_failures = 0;
   std::uint64_t can_rx_errors = 0, can_rx_short = 0, can_tx_eagain = 0, can_tx_errors = 0;
