@@ -498,6 +498,56 @@ TEST(ControlLoop, ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded) {
   EXPECT_EQ(last.can_reopens, 1u);
 }
 
+// The bus as SocketCanBus finds an interface that went down between a cycle's receive and its
+// sends: the first send fails and the link is down from there.
+class LinkGoesOnSend final : public CanBus {
+ public:
+  explicit LinkGoesOnSend(InMemoryCanBus& inner) : inner_(inner) {}
+  bool armed = false;
+  std::size_t receive(std::span<RxFrame> out) noexcept override { return inner_.receive(out); }
+  bool send(const can_frame& f) noexcept override {
+    if (armed) {
+      armed = false;
+      inner_.set_link_up(false);
+    }
+    return inner_.send(f);
+  }
+  [[nodiscard]] std::int64_t now_ns() const noexcept override { return inner_.now_ns(); }
+  [[nodiscard]] const CanCounters& counters() const noexcept override { return inner_.counters(); }
+  [[nodiscard]] const CanErrorState& errors() const noexcept override { return inner_.errors(); }
+  [[nodiscard]] const BusLoadMeter& load() const noexcept override { return inner_.load(); }
+  [[nodiscard]] bool link_up() const noexcept override { return inner_.link_up(); }
+
+ private:
+  InMemoryCanBus& inner_;
+};
+
+// However the loop finds the link gone, in its receive or in a send, the CAN_LINK event comes
+// before the FAULT that names it (an operator reads the cause first).
+TEST(ControlLoop, ALinkFoundGoneByASendIsNamedBeforeItsFault) {
+  Rig r(true);
+  LinkGoesOnSend bus(r.bus);
+  r.loop = std::make_unique<ControlLoop>(r.c, LoopDevices{bus, r.left, r.right, r.imu, r.encoder},
+                                         r.controllers.loop(ControllerKind::kWeighted), r.log,
+                                         &r.telemetry, &r.timing);
+  r.warm_up();
+  ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
+  // Up to the cycle before a fault-code request (every 100 cycles from the first).
+  while (r.loop->stats().cycles % 100 != 0) r.run(1);
+  LogRecord e;
+  while (r.log.pop(e)) {
+  }
+  bus.armed = true;
+  r.run(1);
+  std::vector<LoopEvent> events;
+  while (r.log.pop(e)) events.push_back(e.event);
+  const auto link = std::find(events.begin(), events.end(), LoopEvent::kCanLink);
+  const auto fault = std::find(events.begin(), events.end(), LoopEvent::kFault);
+  ASSERT_NE(link, events.end());
+  ASSERT_NE(fault, events.end()) << "a link that went is a fault";
+  EXPECT_LT(link, fault);
+}
+
 // The tilt filter skips its accelerometer correction while the body accelerates (|f| far from g,
 // estimation.kalman.accel_gate_mps2): counted, and the count reaches the diagnostics, across the
 // estimator's resets too.

@@ -97,6 +97,12 @@ void ControlLoop::note(const LoopTransition& t, std::int64_t mono_ns) noexcept {
   log(mono_ns, t.event, t.a, t.x);
 }
 
+void ControlLoop::note_link(std::int64_t mono_ns) noexcept {
+  if (d_.bus.link_up() == link_up_) return;
+  link_up_ = d_.bus.link_up();
+  log(mono_ns, LoopEvent::kCanLink, link_up_ ? 1 : 0);
+}
+
 void ControlLoop::send_stop() noexcept {
   abort_gap_routine();  // the routine runs only while the robot balances
   out_ = ControlOutput{};
@@ -337,10 +343,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
     if (n < rx.size()) break;
   }
   rx_now_ns_ = d_.bus.now_ns();  // after the receive: no stamp is later than it
-  if (d_.bus.link_up() != link_up_) {
-    link_up_ = d_.bus.link_up();
-    log(mono_ns, LoopEvent::kCanLink, link_up_ ? 1 : 0);
-  }
+  note_link(mono_ns);
   if (d_.bus.errors().level != can_level_) {
     can_level_ = d_.bus.errors().level;
     log(mono_ns, LoopEvent::kCanErrorLevel, static_cast<std::int64_t>(can_level_));
@@ -358,6 +361,7 @@ void ControlLoop::control(std::int64_t mono_ns) noexcept {
   // The request goes out before this cycle's commands: in a lockstep run the simulated VESC
   // then has it by the time it takes its command, and answers in the next period.
   poll_driver_faults();
+  note_link(mono_ns);  // a request's send may be what found the link gone: named before its fault
   // A driver's own fault, and a CAN interface that went down or away (however short: a
   // controller that was unplugged may come back reset), are faults only an arm clears.
   const std::uint32_t latched =

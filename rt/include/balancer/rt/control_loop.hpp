@@ -124,6 +124,8 @@ class ControlLoop {
   /// Both drivers are asked for their fault code at fault_poll_hz, from the first cycle on.
   void poll_driver_faults() noexcept;
   void send_stop() noexcept;
+  /// A CAN_LINK event when the bus's link state changed since the last look.
+  void note_link(std::int64_t mono_ns) noexcept;
   /// unheard:: bits of what has not been heard from once since start: the IMU's two PGNs, each
   /// driver's STATUS, STATUS_4, STATUS_5 and fault-code answer, a valid encoder angle.
   [[nodiscard]] std::uint32_t unheard_devices() const noexcept;
