@@ -131,6 +131,21 @@ TEST(Config, AnOverlayWhoseMapContainsItselfIsRefusedByName) {
   EXPECT_NE(e.find("a map that contains itself"), std::string::npos) << e;
 }
 
+// Found by fuzz/fuzz_config (fuzz/corpus/config/crash-alias-that-an-overlay-replaces-by-a-scalar):
+// a robot file whose map contains itself, and an overlay that replaces that map's alias by a
+// scalar, threw yaml-cpp's BadSubscript out of the merge instead of a ConfigError.
+TEST(Config, AnOverlayThatTurnsASelfAliasedMapIntoAScalarIsRefusedByName) {
+  const std::string dir = ::testing::TempDir();
+  const std::string robot = dir + "/self-alias-robot.yaml";
+  const std::string overlay = dir + "/scalar-overlay.yaml";
+  std::ofstream(robot) << "robot: &loop\n  again: *loop\n";
+  std::ofstream(overlay) << "robot:\n  again: a scalar\n  gear_ratio: 3\n";
+  const std::string e = error_of([&] { (void)load_config({robot, overlay}); });
+  EXPECT_NE(e.find("scalar-overlay.yaml: cannot be merged over the files before it"),
+            std::string::npos)
+      << e;
+}
+
 TEST(Config, EveryMistakeOfAFileIsReportedAtOnce) {
   std::string text = text_of(kRobotFile);
   text = replaced(text, "gear_ratio: 18", "gear_ratio: 0");

@@ -407,7 +407,14 @@ YAML::Node merged_files(const std::vector<std::string>& paths, std::string& sour
       merged = root;
       source = path;
     } else {
-      merge_into(merged, root, path);
+      try {
+        merge_into(merged, root, path);
+      } catch (const YAML::Exception& e) {
+        // An alias whose map an overlay replaces by a scalar (a map that contains itself): the
+        // merge meets a node that is no longer a map.
+        throw ConfigError({path + ": cannot be merged over the files before it (" + e.msg +
+                           "): a map that contains itself through an alias?"});
+      }
       source += " + " + path;
     }
   }
