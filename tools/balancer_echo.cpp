@@ -12,6 +12,7 @@
 #include <thread>
 #include <type_traits>
 
+#include "balancer/dds/mcap_recorder.hpp"
 #include "fields.hpp"
 
 namespace {
@@ -49,6 +50,7 @@ struct Options {
   std::string enclave;
   std::string send;
   double timeout_s = 10.0;
+  std::string mcap;
 };
 
 template <typename T>
@@ -141,6 +143,46 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
   return 0;
 }
 
+// --mcap: the three topics, their bytes as on the wire, until the count, the duration or a
+// signal; a chunk goes to disk every second, the summary at the end.
+int record_mcap(const Options& o, const balancer::dds::Participant& p) {
+  balancer::dds::McapRecorder rec(p, o.mcap, "balancer-echo");
+  const std::size_t counted = o.topic == "state" ? 0 : o.topic == "diagnostics" ? 1 : 2;
+  const auto start = std::chrono::steady_clock::now();
+  auto flushed = start;
+  for (;;) {
+    const auto now = std::chrono::steady_clock::now();
+    const bool stopping =
+        g_stop || (o.duration_s > 0 && now - start > std::chrono::duration<double>(o.duration_s));
+    const std::size_t n = rec.poll();
+    if (o.count > 0 && rec.topics()[counted].written >= static_cast<std::uint64_t>(o.count)) break;
+    if (stopping && n == 0) break;
+    if (now - flushed > 1s) {
+      rec.flush();
+      flushed = now;
+    }
+    if (n == 0) std::this_thread::sleep_for(1ms);
+  }
+  rec.finish();
+  std::cout.flush();
+  std::cout << "{";
+  for (const auto& t : rec.topics()) {
+    if (t.best_effort) std::cerr << "balancer-echo: " << t.name << ": recorded best effort\n";
+    if (o.stats) {
+      std::cerr << "balancer-echo: " << t.name << ": wrote " << t.written << ", lost " << t.lost
+                << " (from sequence numbers), out of order " << t.out_of_order << '\n';
+    }
+    std::cout << (&t == &rec.topics()[0] ? "" : ", ") << '"' << t.name
+              << "\": {\"written\": " << t.written << ", \"lost\": " << t.lost
+              << ", \"out_of_order\": " << t.out_of_order
+              << ", \"first_sequence\": " << t.first_sequence
+              << ", \"last_sequence\": " << t.last_sequence << "}";
+  }
+  std::cout << "}\n";
+  std::cerr << "balancer-echo: wrote " << rec.path() << '\n';
+  return 0;
+}
+
 int send(const Options& o, const balancer::dds::Participant& p) {
   balancer_msg_dds__Command_ c{};
   c.sequence_number =
@@ -190,7 +232,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"state", "diagnostics", "events"}));
   app.add_option("--count", o.count, "stop after N samples")->check(CLI::PositiveNumber);
   app.add_option("--duration", o.duration_s, "stop after S seconds")->check(CLI::PositiveNumber);
-  app.add_option("--csv", o.csv, "record the samples to FILE (a header, one column per field)");
+  auto* csv =
+      app.add_option("--csv", o.csv, "record the samples to FILE (a header, one column per field)");
   app.add_flag("--stats", o.stats,
                "at the end, the received rate and the samples lost (sequence numbers)");
   app.add_flag("--quiet", o.quiet, "do not print the samples");
@@ -208,6 +251,11 @@ int main(int argc, char** argv) {
                  "acknowledgement")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  app.add_option("--mcap", o.mcap,
+                 "record state, diagnostics and events to FILE as MCAP (ROS 2 schemas, CDR as on "
+                 "the wire: Foxglove, PlotJuggler); --count then counts the named topic")
+      ->excludes(csv)
+      ->excludes("--send");
   CLI11_PARSE(app, argc, argv);
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
@@ -218,6 +266,7 @@ int main(int argc, char** argv) {
                           : balancer::dds::Participant(
                                 o.domain, balancer::dds::Security::from_enclave(o.enclave));
     if (!o.send.empty()) return send(o, p);
+    if (!o.mcap.empty()) return record_mcap(o, p);
     namespace d = balancer::dds;
     if (o.topic == "state")
       return echo<balancer_msg_dds__State_>(o, p, &balancer_msg_dds__State__desc, d::kStateTopic,

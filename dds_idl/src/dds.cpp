@@ -1,5 +1,7 @@
 #include "balancer/dds/dds.hpp"
 
+#include <dds/ddsi/ddsi_serdata.h>
+
 #include <array>
 #include <cstdlib>
 #include <filesystem>
@@ -101,7 +103,10 @@ Endpoint::Endpoint(const Participant& p, const dds_topic_descriptor_t* type, con
     dds_qset_durability_service(qos, 0, kind, depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
                                 DDS_LENGTH_UNLIMITED);
   }
-  topic_ = dds_create_topic(p.handle(), type, topic, qos, nullptr);
+  // The topic with Cyclone's default QoS: the endpoint's own QoS is what counts, and one
+  // participant may then have endpoints of different QoS on one topic (balancerd's recorder
+  // reads the state it publishes) without "inconsistent policy".
+  topic_ = dds_create_topic(p.handle(), type, topic, nullptr, nullptr);
   if (topic_ < 0) {
     dds_delete_qos(qos);
     fail(std::string("topic ") + topic, topic_);
@@ -138,6 +143,28 @@ bool Endpoint::wait_for_match(std::chrono::milliseconds timeout) const {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   return false;
+}
+
+std::size_t CdrReader::take(std::vector<CdrSample>& out) {
+  constexpr std::uint32_t kMax = 64;
+  std::array<ddsi_serdata*, kMax> data{};
+  std::array<dds_sample_info_t, kMax> infos{};
+  const dds_return_t got = dds_takecdr(e_.handle(), data.data(), kMax, infos.data(), DDS_ANY_STATE);
+  if (got < 0) fail("taking serialized samples", got);
+  std::size_t valid = 0;
+  for (dds_return_t i = 0; i < got; ++i) {
+    ddsi_serdata* d = data[static_cast<std::size_t>(i)];
+    const dds_sample_info_t& info = infos[static_cast<std::size_t>(i)];
+    if (info.valid_data) {
+      CdrSample& s = out.emplace_back();
+      s.bytes.resize(ddsi_serdata_size(d));  // the encapsulation header included
+      ddsi_serdata_to_ser(d, 0, s.bytes.size(), s.bytes.data());
+      s.source_time_ns = info.source_timestamp;
+      ++valid;
+    }
+    ddsi_serdata_unref(d);
+  }
+  return valid;
 }
 
 }  // namespace balancer::dds

@@ -1,0 +1,69 @@
+#pragma once
+// Records balancerd's telemetry (state, diagnostics, events) off DDS into an MCAP file that
+// Foxglove and PlotJuggler open with every field named (the ROS 2 profile of the MCAP spec):
+// - schemas balancer/msg/State, .../Diagnostics, .../Event, encoding ros2msg, each the .msg file
+//   of dds_idl/msg/ as written;
+// - channels /balancer/state, /balancer/diagnostics, /balancer/events (the ROS 2 names of the DDS
+//   topics rt/balancer/...), message encoding cdr;
+// - each message's bytes as Cyclone took them off the wire (dds_takecdr), log time the
+//   recorder's CLOCK_REALTIME when it took them, publish time the writer's source timestamp.
+// Samples lost on the way are counted per topic from the sequence numbers.
+// Non-RT: a tool's or a helper thread's.
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "balancer/dds/dds.hpp"
+#include "balancer/dds/mcap_writer.hpp"
+
+namespace balancer::dds {
+
+class McapRecorder {
+ public:
+  struct Topic {
+    std::string name;  ///< the MCAP channel's topic, e.g. /balancer/state
+    std::uint64_t written = 0;
+    std::uint64_t lost = 0;  ///< gaps in the sequence numbers
+    std::uint64_t out_of_order = 0;
+    std::uint64_t first_sequence = 0, last_sequence = 0;
+    bool best_effort = false;  ///< the writer offered only best effort; recorded so
+  };
+
+  /// Subscribes to the three topics on `p` and creates `path` (throws naming what failed).
+  /// `library` goes into the MCAP header (the program and its version); a chunk closes by
+  /// itself past `chunk_bytes`.
+  McapRecorder(const Participant& p, const std::string& path, std::string_view library,
+               std::size_t chunk_bytes = 1 << 20);
+
+  /// Takes what the readers hold and writes it; returns how many messages. Non-blocking.
+  std::size_t poll();
+  /// Puts what was written on disk (a chunk and its indexes).
+  void flush() { mcap_.close_chunk(); }
+  /// Takes what is left, then writes the summary and closes the file.
+  void finish();
+
+  [[nodiscard]] const std::array<Topic, 3>& topics() const noexcept { return topics_; }
+  [[nodiscard]] const std::string& path() const noexcept { return mcap_.path(); }
+
+ private:
+  struct Stream {
+    const dds_topic_descriptor_t* type;
+    const char* dds_topic;
+    Qos qos;
+    std::optional<CdrReader> reader;
+    std::uint16_t channel = 0;
+  };
+  void note_sequence(Topic& t, const CdrSample& s);
+
+  const Participant& participant_;
+  McapWriter mcap_;
+  std::array<Stream, 3> streams_;
+  std::array<Topic, 3> topics_;
+  std::vector<CdrSample> taken_;
+};
+
+}  // namespace balancer::dds

@@ -1,0 +1,201 @@
+// The MCAP logs, read back by independent readers: @mcap/core (its indexed reader, as Foxglove
+// opens a file, and its stream reader) and @foxglove/rosmsg2-serialization decoding every message
+// against the file's own ros2msg schema (tests/mcap/check.mjs, run by node; scripts/setup
+// installs the packages at the versions tests/mcap/package-lock.json pins).
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+
+#include "balancer/dds/dds.hpp"
+#include "balancer/dds/mcap_recorder.hpp"
+#include "balancer/dds/mcap_writer.hpp"
+#include "child_process.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using balancer::test::read_file;
+
+std::string temp(const std::string& name) {
+  return std::string(BALANCER_BINARY_DIR) + "/mcap-" + std::to_string(getpid()) + "-" + name;
+}
+
+// check.mjs's verdict on FILE: its JSON, or a failure with what node said.
+nlohmann::json check(const std::string& file) {
+  const std::string out = file + ".check.json", err = file + ".check.err";
+  const std::string cmd = "node " + std::string(BALANCER_SOURCE_DIR) + "/tests/mcap/check.mjs " +
+                          file + " --messages > " + out + " 2> " + err;
+  const int rc = std::system(cmd.c_str());
+  EXPECT_EQ(rc, 0) << "node's readers refused " << file << ":\n" << read_file(err);
+  if (rc != 0) return nlohmann::json::object();
+  return nlohmann::json::parse(read_file(out));
+}
+
+TEST(Mcap, Crc32IsZlibs) {
+  const std::string check = "123456789";  // the CRC-32 catalogue's check input and value
+  const auto bytes = [](const std::string& s) {
+    return std::span(reinterpret_cast<const std::uint8_t*>(s.data()), s.size());
+  };
+  EXPECT_EQ(balancer::dds::crc32(bytes(check)), 0xCBF43926u);
+  EXPECT_EQ(balancer::dds::crc32(bytes("6789"), balancer::dds::crc32(bytes("12345"))), 0xCBF43926u);
+  EXPECT_EQ(balancer::dds::crc32({}), 0u);
+}
+
+struct Publishers {
+  explicit Publishers(const balancer::dds::Participant& p)
+      : state(p, &balancer_msg_dds__State__desc, balancer::dds::kStateTopic,
+              balancer::dds::kStateLosslessQos),
+        diagnostics(p, &balancer_msg_dds__Diagnostics__desc, balancer::dds::kDiagnosticsTopic,
+                    balancer::dds::kDiagnosticsQos),
+        events(p, &balancer_msg_dds__Event__desc, balancer::dds::kEventsTopic,
+               balancer::dds::kEventsQos) {}
+  // 3 events and 2 diagnostics, acknowledged (so held by the recorder's readers), then the
+  // states 1..120 without 50..54, acknowledged too.
+  void publish() {
+    for (std::uint64_t seq = 1; seq <= 3; ++seq) {
+      balancer_msg_dds__Event_ e{};
+      e.stamp_ns = static_cast<std::int64_t>(seq) * 1000;
+      e.sequence_number = seq;
+      e.kind = static_cast<std::uint8_t>(9 + seq);
+      e.value = -static_cast<std::int64_t>(seq) * 1'000'000'000'000LL;  // beyond 32 bits
+      e.measure = 0.25 * static_cast<double>(seq);
+      std::snprintf(e.text, sizeof e.text, "event %d: 'quoted', \"and\" utf-8 \xc2\xb0",
+                    static_cast<int>(seq));
+      ASSERT_TRUE(events.write(e));
+    }
+    for (std::uint64_t seq = 1; seq <= 2; ++seq) {
+      balancer_msg_dds__Diagnostics_ d{};
+      d.sequence_number = seq;
+      d.loop_state = static_cast<std::uint8_t>(seq);
+      ASSERT_TRUE(diagnostics.write(d));
+      // The writer keeps the last one only (kDiagnosticsQos): the next would replace it.
+      ASSERT_TRUE(diagnostics.wait_for_acks(30s));
+    }
+    ASSERT_TRUE(events.wait_for_acks(30s));
+    for (std::uint64_t seq = 1; seq <= 120; ++seq) {
+      if (seq >= 50 && seq < 55) continue;
+      balancer_msg_dds__State_ s{};
+      s.stamp_ns = static_cast<std::int64_t>(seq) * 1'000'000;
+      s.sequence_number = seq;
+      s.tilt_rad = 0.001 * static_cast<double>(seq) + 1e-17;  // not a round number
+      s.duty_left = -0.1 * static_cast<double>(seq);
+      s.backlash_mode = seq % 2 == 0;
+      s.controller = 4;
+      ASSERT_TRUE(state.write(s));
+    }
+    ASSERT_TRUE(state.wait_for_acks(30s));
+  }
+  balancer::dds::Writer<balancer_msg_dds__State_> state;
+  balancer::dds::Writer<balancer_msg_dds__Diagnostics_> diagnostics;
+  balancer::dds::Writer<balancer_msg_dds__Event_> events;
+};
+
+// What node decoded equals what was published, field by field (values computed here).
+void expect_published(const nlohmann::json& j) {
+  ASSERT_TRUE(j.contains("topics")) << j.dump();
+  const auto& state = j["topics"]["/balancer/state"];
+  EXPECT_EQ(state["schema"], "balancer/msg/State");
+  EXPECT_EQ(state["fields"], 19);
+  ASSERT_EQ(state["count"], 115);
+  std::uint64_t expected = 1;
+  for (const auto& m : state["messages"]) {
+    if (expected == 50) expected = 55;
+    EXPECT_EQ(m["sequence_number"], std::to_string(expected));  // uint64: a bigint in node
+    EXPECT_EQ(m["stamp_ns"], std::to_string(expected * 1'000'000));
+    EXPECT_EQ(m["tilt_rad"].get<double>(), 0.001 * static_cast<double>(expected) + 1e-17);
+    EXPECT_EQ(m["duty_left"].get<double>(), -0.1 * static_cast<double>(expected));
+    EXPECT_EQ(m["backlash_mode"].get<bool>(), expected % 2 == 0);
+    EXPECT_EQ(m["controller"], 4);
+    ++expected;
+  }
+  const auto& events = j["topics"]["/balancer/events"];
+  EXPECT_EQ(events["schema"], "balancer/msg/Event");
+  ASSERT_EQ(events["count"], 3);
+  for (int i = 0; i < 3; ++i) {
+    const auto& e = events["messages"][i];
+    EXPECT_EQ(e["kind"], 10 + i);
+    EXPECT_EQ(e["value"], std::to_string(-(i + 1) * 1'000'000'000'000LL));
+    EXPECT_EQ(e["measure"].get<double>(), 0.25 * (i + 1));
+    EXPECT_EQ(e["text"], "event " + std::to_string(i + 1) + ": 'quoted', \"and\" utf-8 \xc2\xb0");
+  }
+  const auto& diagnostics = j["topics"]["/balancer/diagnostics"];
+  EXPECT_EQ(diagnostics["schema"], "balancer/msg/Diagnostics");
+  ASSERT_EQ(diagnostics["count"], 2);
+  EXPECT_EQ(diagnostics["messages"][1]["loop_state"], 2);
+  EXPECT_EQ(j["messages"], 120);
+}
+
+// In process, small chunks: many chunks, each with its index, and a schema per channel.
+TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
+  const int domain = 100 + (getpid() + 31) % 50;
+  balancer::dds::use_config_file(balancer::dds::kLoopbackConfig);
+  const balancer::dds::Participant p(domain);
+  const std::string file = temp("in-process.mcap");
+  balancer::dds::McapRecorder rec(p, file, "balancer tests", 1024);
+  Publishers pub(p);
+  ASSERT_TRUE(pub.state.wait_for_match(30s));
+  ASSERT_TRUE(pub.events.wait_for_match(30s));
+  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  pub.publish();
+  rec.finish();  // acknowledged: every sample is in the recorder's readers
+  const auto& t = rec.topics();
+  EXPECT_EQ(t[0].written, 115u);
+  EXPECT_EQ(t[0].lost, 5u);
+  EXPECT_EQ(t[0].first_sequence, 1u);
+  EXPECT_EQ(t[0].last_sequence, 120u);
+  EXPECT_EQ(t[1].written, 2u);
+  EXPECT_EQ(t[2].written, 3u);
+  const auto j = check(file);
+  expect_published(j);
+  EXPECT_GT(j["chunks"].get<int>(), 10) << "1 KiB chunks: about 20 expected";
+  std::remove(file.c_str());
+}
+
+// balancer-echo --mcap as a user runs it: stops after --count states, then takes what is left.
+TEST(EchoCli, RecordsTheThreeTopicsToMcap) {
+  const int domain = 150 + (getpid() + 37) % 50;
+  balancer::dds::use_config_file(balancer::dds::kLoopbackConfig);
+  const balancer::dds::Participant p(domain);
+  Publishers pub(p);
+  const std::string file = temp("echo.mcap"), out = file + ".json";
+  const pid_t echo = balancer::test::spawn(
+      {BALANCER_ECHO_EXE, "--mcap", file, "--count", "115", "--duration", "120", "--domain",
+       std::to_string(domain), "--cyclone-config", balancer::dds::kLoopbackConfig},
+      out);
+  ASSERT_TRUE(pub.state.wait_for_match(30s)) << "balancer-echo never subscribed";
+  ASSERT_TRUE(pub.events.wait_for_match(30s));
+  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  pub.publish();
+  ASSERT_EQ(balancer::test::wait_exit(echo, 200s), 0);
+  const auto summary = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(summary["/balancer/state"]["written"], 115) << summary.dump();
+  EXPECT_EQ(summary["/balancer/state"]["lost"], 5);
+  EXPECT_EQ(summary["/balancer/events"]["written"], 3);
+  expect_published(check(file));
+  std::remove(file.c_str());
+  std::remove(out.c_str());
+}
+
+TEST(EchoCli, AnMcapFileItCannotWriteIsNamed) {
+  const std::string err = temp("unwritable.err");
+  const int rc = std::system((std::string(BALANCER_ECHO_EXE) +
+                              " --mcap /nonexistent/dir/run.mcap --duration 1 --cyclone-config " +
+                              balancer::dds::kLoopbackConfig + " 2> " + err)
+                                 .c_str());
+  EXPECT_EQ(WEXITSTATUS(rc), 2);
+  EXPECT_NE(read_file(err).find("/nonexistent/dir/run.mcap: cannot write an MCAP file"),
+            std::string::npos)
+      << read_file(err);
+  EXPECT_NE(
+      std::system(
+          (std::string(BALANCER_ECHO_EXE) + " --mcap x.mcap --csv x.csv 2>/dev/null").c_str()),
+      0);
+  std::remove(err.c_str());
+}
+
+}  // namespace
