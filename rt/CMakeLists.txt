@@ -32,7 +32,7 @@ target_link_libraries(balancer_rt
   PRIVATE spdlog::spdlog balancer::warnings)
 
 # The DDS side of telemetry, apart so that the loop itself never links DDS.
-add_library(balancer_telemetry src/telemetry_publisher.cpp)
+add_library(balancer_telemetry src/telemetry_publisher.cpp src/mcap_record_thread.cpp)
 add_library(balancer::telemetry ALIAS balancer_telemetry)
 target_link_libraries(balancer_telemetry PUBLIC balancer::rt balancer::dds PRIVATE spdlog::spdlog
   balancer::warnings)

@@ -109,6 +109,7 @@ TEST_F(DdsRoundTrip, Diagnostics) {
   d.state_samples_dropped = 11;
   d.log_records_dropped = 13;
   d.record_dropped = 23;
+  d.mcap_lost = 29;
   d.encoder_stuck_replies = 17;
   d.dds_write_failures = 19;
   d.right_fault_code = 21;
@@ -121,6 +122,7 @@ TEST_F(DdsRoundTrip, Diagnostics) {
   EXPECT_EQ(r.can_error_level, 2);
   EXPECT_EQ(r.log_records_dropped, 13u);
   EXPECT_EQ(r.record_dropped, 23u);
+  EXPECT_EQ(r.mcap_lost, 29u);
   EXPECT_EQ(r.encoder_stuck_replies, 17u);
   EXPECT_EQ(r.dds_write_failures, 19u);
   EXPECT_EQ(r.right_fault_code, 21);

@@ -15,6 +15,7 @@
 #include "balancer/dds/mcap_recorder.hpp"
 #include "balancer/dds/mcap_writer.hpp"
 #include "child_process.hpp"
+#include "mcap_check.hpp"
 
 namespace {
 
@@ -23,17 +24,6 @@ using balancer::test::read_file;
 
 std::string temp(const std::string& name) {
   return std::string(BALANCER_BINARY_DIR) + "/mcap-" + std::to_string(getpid()) + "-" + name;
-}
-
-// check.mjs's verdict on FILE: its JSON, or a failure with what node said.
-nlohmann::json check(const std::string& file) {
-  const std::string out = file + ".check.json", err = file + ".check.err";
-  const std::string cmd = "node " + std::string(BALANCER_SOURCE_DIR) + "/tests/mcap/check.mjs " +
-                          file + " --messages > " + out + " 2> " + err;
-  const int rc = std::system(cmd.c_str());
-  EXPECT_EQ(rc, 0) << "node's readers refused " << file << ":\n" << read_file(err);
-  if (rc != 0) return nlohmann::json::object();
-  return nlohmann::json::parse(read_file(out));
 }
 
 TEST(Mcap, Crc32IsZlibs) {
@@ -136,7 +126,7 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   balancer::dds::use_config_file(balancer::dds::kLoopbackConfig);
   const balancer::dds::Participant p(domain);
   const std::string file = temp("in-process.mcap");
-  balancer::dds::McapRecorder rec(p, file, "balancer tests", 1024);
+  balancer::dds::McapRecorder rec(p, file, "balancer tests", {.chunk_bytes = 1024});
   Publishers pub(p);
   ASSERT_TRUE(pub.state.wait_for_match(30s));
   ASSERT_TRUE(pub.events.wait_for_match(30s));
@@ -150,7 +140,7 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   EXPECT_EQ(t[0].last_sequence, 120u);
   EXPECT_EQ(t[1].written, 2u);
   EXPECT_EQ(t[2].written, 3u);
-  const auto j = check(file);
+  const auto j = balancer::test::check_mcap(file);
   expect_published(j);
   EXPECT_GT(j["chunks"].get<int>(), 10) << "1 KiB chunks: about 20 expected";
   std::remove(file.c_str());
@@ -176,7 +166,7 @@ TEST(EchoCli, RecordsTheThreeTopicsToMcap) {
   EXPECT_EQ(summary["/balancer/state"]["written"], 115) << summary.dump();
   EXPECT_EQ(summary["/balancer/state"]["lost"], 5);
   EXPECT_EQ(summary["/balancer/events"]["written"], 3);
-  expect_published(check(file));
+  expect_published(balancer::test::check_mcap(file));
   std::remove(file.c_str());
   std::remove(out.c_str());
 }

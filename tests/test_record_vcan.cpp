@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "e2e_harness.hpp"
+#include "mcap_check.hpp"
 
 using namespace balancer::e2e;
 
@@ -182,6 +183,45 @@ TEST(Record, AWallClockRunReplaysBitForBit) {
   EXPECT_EQ(r.report["recorded"]["balancing_cycles"], rt["balancing_cycles"]);
   EXPECT_EQ(r.report["recorded"]["final_state"], rt["state"]);
   EXPECT_EQ(r.report["clock"], "wall");
+}
+
+// balancerd --record-mcap in lockstep: its own telemetry, every sample of it (the state writer is
+// lossless in simulated time), as node's independent readers decode it.
+TEST(Record, BalancerdsTelemetryAsMcapIsEverySampleItPublished) {
+  RobotRun robot("record-mcap");
+  const std::string file = robot.dir() + "/telemetry.mcap";
+  ASSERT_TRUE(robot.start_simulator(2.0, 1)) << "balancer-sim did not create its socket";
+  robot.start_balancerd({"--controller", "lqr", "--duration", "2", "--record-mcap", file});
+  ASSERT_EQ(robot.wait_balancerd(), 0);
+  EXPECT_EQ(robot.wait_simulator(), 0);
+  const auto rt = read_json(robot.dir() + "/rt.json");
+  const nlohmann::json j = balancer::test::check_mcap(file);
+  ASSERT_TRUE(j.contains("topics"));
+  const auto& state = j["topics"]["/balancer/state"];
+  EXPECT_EQ(rt["cycles"], 2000);
+  EXPECT_EQ(state["count"], rt["telemetry"]["state_written"]) << rt["telemetry"].dump();
+  EXPECT_EQ(state["count"], 2000) << "state_decimation 1: one state a cycle";
+  EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["lost"], 0) << rt["mcap"].dump();
+  // One cycle after the other, 1 ms of simulated time apart, none twice or missed.
+  std::uint64_t previous_seq = 0;
+  std::int64_t previous_stamp = 0;
+  for (const auto& m : state["messages"]) {
+    const auto seq = std::stoull(m["sequence_number"].get<std::string>());
+    const auto stamp = std::stoll(m["stamp_ns"].get<std::string>());
+    if (&m != &state["messages"][0]) {
+      ASSERT_EQ(seq, previous_seq + 1);
+      ASSERT_EQ(stamp - previous_stamp, 1'000'000) << "sequence " << seq;
+    }
+    previous_seq = seq;
+    previous_stamp = stamp;
+  }
+  EXPECT_EQ(state["messages"].back()["loop_state"], 2) << "balancing at the end (STATE_BALANCING)";
+  EXPECT_EQ(j["topics"]["/balancer/diagnostics"]["count"], rt["telemetry"]["diagnostics_written"]);
+  const auto& events = j["topics"]["/balancer/events"];
+  EXPECT_EQ(events["count"], rt["telemetry"]["events_written"]);
+  ASSERT_GT(events["count"].get<int>(), 1);
+  EXPECT_EQ(events["messages"][0]["kind"], 10) << "STARTED first: " << events["messages"][0];
+  EXPECT_EQ(events["messages"].back()["kind"], 11) << "STOPPING last";
 }
 
 // A recording that cannot be written is a mistake a person must fix: balancerd refuses to start

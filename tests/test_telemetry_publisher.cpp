@@ -293,6 +293,7 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   g.gap_routine = 3;
   g.gap_routine_s = 4.5;
   g.record_dropped = 461;
+  pub.set_mcap_lost(463);
   telemetry.diagnostics.push(g);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
@@ -305,7 +306,7 @@ TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
            x.right_battery_v == 11.5 && x.left_battery_age_s == 0.0625 &&
            x.right_battery_age_s == 0.5 && x.gap_estimate_rad == 0.375 && x.gap_method == 2 &&
            x.gap_measurements == 457u && x.gap_routine == 3 && x.gap_routine_s == 4.5 &&
-           x.record_dropped == 461u;
+           x.record_dropped == 461u && x.mcap_lost == 463u;
   }));
   EXPECT_EQ(pub.counters().state_written, 1u);
 }

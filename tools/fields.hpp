@@ -100,6 +100,7 @@ void for_each_field(const balancer_msg_dds__Diagnostics_& d, F&& f) {
   f("gap_routine", d.gap_routine);
   f("gap_routine_s", d.gap_routine_s);
   f("record_dropped", d.record_dropped);
+  f("mcap_lost", d.mcap_lost);
 }
 
 template <typename F>

@@ -79,3 +79,4 @@ uint32 gap_measurements
 uint8 gap_routine
 float64 gap_routine_s
 uint64 record_dropped
+uint64 mcap_lost

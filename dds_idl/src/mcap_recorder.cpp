@@ -22,11 +22,11 @@ constexpr Qos kLatchedRecorderQos{true, true, 0};
 }  // namespace
 
 McapRecorder::McapRecorder(const Participant& p, const std::string& path, std::string_view library,
-                           std::size_t chunk_bytes)
+                           const Options& options)
     : participant_(p),
-      mcap_(path, "ros2", library, chunk_bytes),
+      mcap_(path, "ros2", library, options.chunk_bytes),
       streams_{
-          Stream{&balancer_msg_dds__State__desc, kStateTopic, kStateRecorderQos, {}, 0},
+          Stream{&balancer_msg_dds__State__desc, kStateTopic, options.state_qos, {}, 0},
           Stream{
               &balancer_msg_dds__Diagnostics__desc, kDiagnosticsTopic, kLatchedRecorderQos, {}, 0},
           Stream{&balancer_msg_dds__Event__desc, kEventsTopic, kLatchedRecorderQos, {}, 0}} {
@@ -38,6 +38,7 @@ McapRecorder::McapRecorder(const Participant& p, const std::string& path, std::s
     Stream& s = streams_[i];
     // The ROS 2 name of the topic: the DDS name without its "rt" prefix (ROS 2's mapping).
     topics_[i].name = std::string(s.dds_topic).substr(2);
+    topics_[i].best_effort = !s.qos.reliable;
     const std::uint16_t schema = mcap_.add_schema(kSchemas[i], "ros2msg", kDefinitions[i]);
     // The ROS 2 profile asks for offered_qos_profiles (rosbag2 writes the writer's QoS there as
     // YAML); a recorder off DDS does not know it, and no reader we know of uses it.

@@ -27,6 +27,7 @@
 #include "balancer/rt/exit_latch.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/loop_thread.hpp"
+#include "balancer/rt/mcap_record_thread.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/record_writer.hpp"
 #include "balancer/rt/recording.hpp"
@@ -58,6 +59,7 @@ struct Options {
   std::string spi_socket;
   std::string controller;
   std::string record;
+  std::string record_mcap;
   bool commands = false;
   bool clear_latch = false;
 };
@@ -120,6 +122,8 @@ int run(const Options& o, spdlog::logger& log) {
   if (simulated && c.devices.encoder_spi != "socket") {
     throw std::runtime_error("--sim-time: the encoder must be the simulator's (--spi-socket PATH)");
   }
+  if (!o.record_mcap.empty() && !c.telemetry.enabled)
+    throw std::runtime_error("--record-mcap needs telemetry.enabled: true in " + c.source);
   if (o.wait_for_subscriber_s > 0.0 && !c.telemetry.enabled) {
     throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
   }
@@ -222,6 +226,16 @@ int run(const Options& o, spdlog::logger& log) {
   } else {
     log.info("telemetry off (telemetry.enabled: false)");
   }
+  // --record-mcap: the telemetry as its subscribers get it, by a thread of its own (non-RT).
+  std::optional<balancer::McapRecordThread> mcap;
+  if (!o.record_mcap.empty()) {
+    try {
+      mcap.emplace(*publisher, o.record_mcap, simulated);
+    } catch (const std::runtime_error& e) {  // the file: a person must fix it (EX_CONFIG)
+      throw balancer::ConfigError({"--record-mcap: " + std::string(e.what())});
+    }
+    log.info("recording the telemetry as MCAP to {}", o.record_mcap);
+  }
   auto ring = std::make_unique<balancer::LogRing>();
   std::optional<balancer::LogThread> log_thread(std::in_place, *ring, log, sink);
   auto heartbeat = std::make_unique<balancer::LoopHeartbeat>();
@@ -312,6 +326,13 @@ int run(const Options& o, spdlog::logger& log) {
   }
   log_thread.reset();  // the last records, also to the event topic
   if (publisher) publisher->stop();
+  if (mcap) {
+    mcap->finish();  // after the last publication: the stopping event is in the file
+    if (!mcap->error().empty())
+      log.error("{}: the MCAP recording is cut short: {}", o.record_mcap, mcap->error());
+    log.info("recorded {} state samples to {}", mcap->recorder().topics()[0].written,
+             o.record_mcap);
+  }
 
   const balancer::LoopStats& s = loop->stats();
   nlohmann::json j;
@@ -353,6 +374,17 @@ int run(const Options& o, spdlog::logger& log) {
                    {"frames", record_writer->frames()},
                    {"entries_lost", recorder->dropped()},
                    {"write_failed", record_writer->write_failed()}};
+  }
+  if (mcap) {
+    nlohmann::json topics;
+    for (const auto& t : mcap->recorder().topics()) {
+      topics[t.name] = {{"written", t.written},
+                        {"lost", t.lost},
+                        {"out_of_order", t.out_of_order},
+                        {"first_sequence", t.first_sequence},
+                        {"last_sequence", t.last_sequence}};
+    }
+    j["mcap"] = {{"file", o.record_mcap}, {"topics", topics}, {"error", mcap->error()}};
   }
   if (simulated) {
     const balancer::SimTimeBus::Counters& lc = sim_bus->sync_counters();
@@ -450,6 +482,9 @@ int main(int argc, char** argv) {
   app.add_option("--record", o.record,
                  "write every frame received and sent to FILE (can-utils' log format) and "
                  "FILE.companion, for balancer-lab replay (overrides rt.record)");
+  app.add_option("--record-mcap", o.record_mcap,
+                 "write the telemetry balancerd publishes (state, diagnostics, events) to FILE as "
+                 "MCAP with ROS 2 schemas, for Foxglove and PlotJuggler (needs telemetry)");
   app.add_flag("--commands", o.commands,
                "accept rt/balancer/command (overrides telemetry.commands.enabled)");
   app.add_flag("--clear-latch", o.clear_latch,

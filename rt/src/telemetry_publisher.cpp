@@ -116,6 +116,7 @@ balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t 
   d.record_dropped = g.record_dropped;
   d.commands_rejected = pc.commands_rejected;
   d.dds_write_failures = pc.write_failures;
+  d.mcap_lost = pc.mcap_lost;
   return d;
 }
 
@@ -226,6 +227,11 @@ void TelemetryPublisher::stop() noexcept {
 PublisherCounters TelemetryPublisher::counters() const {
   const std::lock_guard lock(counters_mutex_);
   return counters_;
+}
+
+void TelemetryPublisher::set_mcap_lost(std::uint64_t n) noexcept {
+  const std::lock_guard lock(counters_mutex_);
+  counters_.mcap_lost = n;
 }
 
 void TelemetryPublisher::run() noexcept {

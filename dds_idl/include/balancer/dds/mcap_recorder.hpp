@@ -30,14 +30,22 @@ class McapRecorder {
     std::uint64_t lost = 0;  ///< gaps in the sequence numbers
     std::uint64_t out_of_order = 0;
     std::uint64_t first_sequence = 0, last_sequence = 0;
-    bool best_effort = false;  ///< the writer offered only best effort; recorded so
+    bool best_effort = false;  ///< read best effort (asked so, or all the writer offered)
   };
 
+  struct Options {
+    std::size_t chunk_bytes = 1 << 20;  ///< a chunk closes by itself past this
+    /// The state reader's QoS: by default reliable and keep-all, which falls back to best
+    /// effort when the writer offers only that (the first samples are then missed); a recorder
+    /// that knows the writer's QoS gives a matching one.
+    Qos state_qos = kStateRecorderQos;
+  };
   /// Subscribes to the three topics on `p` and creates `path` (throws naming what failed).
-  /// `library` goes into the MCAP header (the program and its version); a chunk closes by
-  /// itself past `chunk_bytes`.
+  /// `library` goes into the MCAP header (the program and its version).
   McapRecorder(const Participant& p, const std::string& path, std::string_view library,
-               std::size_t chunk_bytes = 1 << 20);
+               const Options& options);
+  McapRecorder(const Participant& p, const std::string& path, std::string_view library)
+      : McapRecorder(p, path, library, Options{}) {}
 
   /// Takes what the readers hold and writes it; returns how many messages. Non-blocking.
   std::size_t poll();

@@ -39,6 +39,7 @@ struct PublisherCounters {
   std::uint64_t write_failures = 0;  ///< samples Cyclone refused
   std::uint64_t commands_received = 0;
   std::uint64_t commands_rejected = 0;
+  std::uint64_t mcap_lost = 0;  ///< set_mcap_lost: what balancerd --record-mcap's recorder missed
 };
 
 class TelemetryPublisher {
@@ -63,6 +64,10 @@ class TelemetryPublisher {
   /// Publishes what is left and a stopping event, then ends the thread. Idempotent.
   void stop() noexcept;
   [[nodiscard]] PublisherCounters counters() const;
+  /// The MCAP recorder's thread: the samples it has missed so far (Diagnostics' mcap_lost).
+  void set_mcap_lost(std::uint64_t n) noexcept;
+  /// The participant, for a reader in this process (the MCAP recorder).
+  [[nodiscard]] const dds::Participant& participant() const noexcept { return participant_; }
 
  private:
   void run() noexcept;
