@@ -27,7 +27,7 @@ target_compile_definitions(balancer_lab PRIVATE BALANCER_SOURCE_DIR="${PROJECT_S
 target_link_libraries(balancer_lab
   PUBLIC balancer::rt balancer::sim_config balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11 Threads::Threads
-  PRIVATE balancer::warnings)
+  PRIVATE balancer::dds balancer::warnings)
 
 add_executable(balancer-lab src/main.cpp)
 target_link_libraries(balancer-lab PRIVATE balancer::lab CLI11::CLI11 balancer::warnings)

@@ -123,7 +123,8 @@ target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::n
   balancer::warnings)
 target_include_directories(balancer_echo_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
-  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>")
-add_dependencies(balancer_echo_tests balancer-echo)
+  BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>"
+  BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")
+add_dependencies(balancer_echo_tests balancer-echo balancer-lab)
 # 300 s: the security tests wait for secure handshakes and then twice as long as one took.
 gtest_discover_tests(balancer_echo_tests PROPERTIES LABELS sim TIMEOUT 300 RESOURCE_LOCK dds)

@@ -163,7 +163,10 @@ TEST(LabCli, PlotDrawsCompareCsvAndNamesWhatItCannotRead) {
   o = run("plot " + (dir / "nothing.csv").string());
   EXPECT_NE(o.text.find("nothing.csv: cannot read it"), std::string::npos) << o.text;
   o = run("plot " + (dir / "run.mcap").string());
-  EXPECT_NE(o.text.find("run.mcap: MCAP is not read yet"), std::string::npos) << o.text;
+  EXPECT_NE(o.text.find("run.mcap: cannot read it"), std::string::npos) << o.text;
+  std::ofstream(dir / "text.mcap") << "time,angle\n0,1\n";
+  o = run("plot " + (dir / "text.mcap").string());
+  EXPECT_NE(o.text.find("text.mcap: not an MCAP file (no magic)"), std::string::npos) << o.text;
   std::filesystem::remove_all(dir);
 }
 

@@ -6,12 +6,16 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
+#include "balancer/dds/mcap_reader.hpp"
 #include "balancer/dds/mcap_recorder.hpp"
 #include "balancer/dds/mcap_writer.hpp"
 #include "child_process.hpp"
@@ -70,7 +74,8 @@ struct Publishers {
     for (std::uint64_t seq = 1; seq <= 120; ++seq) {
       if (seq >= 50 && seq < 55) continue;
       balancer_msg_dds__State_ s{};
-      s.stamp_ns = static_cast<std::int64_t>(seq) * 1'000'000;
+      s.stamp_ns = static_cast<std::int64_t>(seq) * 20'000'000;  // 2.4 s: plot's FFT from 1 s
+      s.tilt_rate_rad_s = std::sin(0.3 * static_cast<double>(seq));
       s.sequence_number = seq;
       s.tilt_rad = 0.001 * static_cast<double>(seq) + 1e-17;  // not a round number
       s.duty_left = -0.1 * static_cast<double>(seq);
@@ -96,7 +101,8 @@ void expect_published(const nlohmann::json& j) {
   for (const auto& m : state["messages"]) {
     if (expected == 50) expected = 55;
     EXPECT_EQ(m["sequence_number"], std::to_string(expected));  // uint64: a bigint in node
-    EXPECT_EQ(m["stamp_ns"], std::to_string(expected * 1'000'000));
+    EXPECT_EQ(m["stamp_ns"], std::to_string(expected * 20'000'000));
+    EXPECT_EQ(m["tilt_rate_rad_s"].get<double>(), std::sin(0.3 * static_cast<double>(expected)));
     EXPECT_EQ(m["tilt_rad"].get<double>(), 0.001 * static_cast<double>(expected) + 1e-17);
     EXPECT_EQ(m["duty_left"].get<double>(), -0.1 * static_cast<double>(expected));
     EXPECT_EQ(m["backlash_mode"].get<bool>(), expected % 2 == 0);
@@ -143,6 +149,50 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   const auto j = balancer::test::check_mcap(file);
   expect_published(j);
   EXPECT_GT(j["chunks"].get<int>(), 10) << "1 KiB chunks: about 20 expected";
+
+  // The lab's reader (balancer-lab plot) gets the same numbers, through its own decoding.
+  const balancer::dds::McapTopic state = balancer::dds::read_mcap_topic(file, "/balancer/state");
+  EXPECT_EQ(state.schema, "balancer/msg/State");
+  ASSERT_EQ(state.messages, 115u);
+  ASSERT_EQ(state.columns.at("tilt_rad").size(), 115u);
+  for (std::size_t i = 0; i < 115; ++i) {
+    const double seq = static_cast<double>(i < 49 ? i + 1 : i + 6);
+    EXPECT_EQ(state.columns.at("sequence_number")[i], seq);
+    EXPECT_EQ(state.columns.at("tilt_rad")[i], 0.001 * seq + 1e-17);
+    EXPECT_EQ(state.columns.at("duty_left")[i], -0.1 * seq);
+    EXPECT_EQ(state.columns.at("backlash_mode")[i], static_cast<int>(seq) % 2 == 0 ? 1.0 : 0.0);
+    EXPECT_EQ(state.columns.at("controller")[i], 4.0);
+  }
+  const balancer::dds::McapTopic events = balancer::dds::read_mcap_topic(file, "/balancer/events");
+  EXPECT_EQ(events.messages, 3u);
+  EXPECT_EQ(events.columns.at("value")[2], -3e12) << "after the string of the one before";
+
+  // balancer-lab plot draws it: the tilt in its figure's data is the published one.
+  const std::string out = temp("plot");
+  ASSERT_EQ(std::system(
+                (std::string(BALANCER_LAB_EXE) + " plot " + file + " --out " + out + " > /dev/null")
+                    .c_str()),
+            0);
+  std::ifstream drawn(out + "/data/mcap-" + std::to_string(getpid()) + "-in-process.csv");
+  std::string line;
+  std::getline(drawn, line);  // the header
+  std::size_t rows = 0;
+  for (; std::getline(drawn, line); ++rows) {
+    const double seq = static_cast<double>(rows < 49 ? rows + 1 : rows + 6);
+    const std::string tilt =
+        line.substr(line.find(',') + 1, line.find(',', line.find(',') + 1) - line.find(',') - 1);
+    EXPECT_NEAR(std::stod(tilt), 0.001 * seq, 1e-9) << line;
+  }
+  EXPECT_EQ(rows, 115u);
+  std::filesystem::remove_all(out);
+
+  // A recording cut short (a killed recorder: no summary, a chunk cut) is read to its last
+  // whole chunk.
+  std::filesystem::resize_file(file, std::filesystem::file_size(file) * 2 / 3);
+  const auto cut = balancer::dds::read_mcap_topic(file, "/balancer/state");
+  EXPECT_GT(cut.messages, 30u);
+  EXPECT_LT(cut.messages, 115u);
+  EXPECT_EQ(cut.columns.at("sequence_number").front(), 1.0);
   std::remove(file.c_str());
 }
 

@@ -224,6 +224,28 @@ TEST(Record, BalancerdsTelemetryAsMcapIsEverySampleItPublished) {
   EXPECT_EQ(events["messages"].back()["kind"], 11) << "STOPPING last";
 }
 
+// On the wall clock the state writer is best effort, and so is the recorder's reader: what it
+// misses (gaps in the sequence numbers) is counted, and the file holds the rest.
+TEST(Record, AWallClockRunsTelemetryAsMcapIsWhatItPublishedLessWhatItCounted) {
+  RobotRun robot("record-mcap-wall", Clock::kWall);
+  const std::string file = robot.dir() + "/telemetry.mcap";
+  ASSERT_TRUE(robot.start_simulator(0.0, 1));
+  robot.start_balancerd({"--controller", "lqr", "--duration", "2", "--record-mcap", file});
+  EXPECT_EQ(robot.wait_balancerd(), 0);
+  robot.stop_simulator();
+  const auto rt = read_json(robot.dir() + "/rt.json");
+  const nlohmann::json j = balancer::test::check_mcap(file);
+  ASSERT_TRUE(j.contains("topics"));
+  const std::uint64_t recorded = j["topics"]["/balancer/state"]["count"];
+  const std::uint64_t lost = rt["mcap"]["topics"]["/balancer/state"]["lost"];
+  std::cerr << "wall clock: " << rt["telemetry"]["state_written"] << " states published, "
+            << recorded << " in the MCAP file, " << lost << " missed\n";
+  EXPECT_GT(recorded, 0u);
+  EXPECT_EQ(recorded + lost, rt["telemetry"]["state_written"].get<std::uint64_t>());
+  EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["written"], recorded);
+  EXPECT_EQ(rt["mcap"]["error"], "");
+}
+
 // A recording that cannot be written is a mistake a person must fix: balancerd refuses to start
 // (EX_CONFIG, which its unit does not restart on) before its loop sends anything.
 TEST(Record, AnUnwritableRecordingStopsBalancerdAtStartWithExit78) {
@@ -233,6 +255,8 @@ TEST(Record, AnUnwritableRecordingStopsBalancerdAtStartWithExit78) {
   ASSERT_TRUE(robot.start_simulator(0.0, 1));
   robot.start_balancerd({"--controller", "lqr", "--record", "/proc/balancer/frames.log"});
   EXPECT_EQ(robot.wait_balancerd(), 78);
+  robot.start_balancerd({"--controller", "lqr", "--record-mcap", "/proc/balancer/run.mcap"});
+  EXPECT_EQ(robot.wait_balancerd(), 78) << "--record-mcap";
   robot.stop_simulator();
   EXPECT_TRUE(bus.stop().empty()) << "no command went out";
 }

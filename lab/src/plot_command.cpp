@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "balancer/dds/mcap_reader.hpp"
 #include "balancer/lab/replay.hpp"
 #include "balancer/lab/report.hpp"
 
@@ -50,9 +51,9 @@ const std::vector<double>& column(const Table& t, const std::string& name,
   return c->second;
 }
 
-// balancer-echo state --csv (stamp_ns, the estimate) or compare --csv (t_s, the model's truth).
-RunResult trace_of_csv(const std::string& file) {
-  const Table t = read_table(file);
+// balancer-echo state --csv or an MCAP log's /balancer/state (stamp_ns, the estimate), or compare
+// --csv (t_s, the model's truth).
+RunResult trace_of_table(const Table& t, const std::string& file) {
   const bool echo = !t.names.empty() && t.names.front() == "stamp_ns";
   const bool lab = !t.names.empty() && t.names.front() == "t_s";
   if (!echo && !lab)
@@ -78,6 +79,16 @@ RunResult trace_of_csv(const std::string& file) {
   return r;
 }
 
+// balancer-echo --mcap or balancerd --record-mcap: the state topic, decoded by its own schema.
+Table table_of_mcap(const std::string& file) {
+  dds::McapTopic state = dds::read_mcap_topic(file, "/balancer/state");
+  Table t;
+  for (const std::string& f : state.fields)
+    if (state.columns.count(f) != 0) t.names.push_back(f);
+  t.columns = std::move(state.columns);
+  return t;
+}
+
 double sample_rate_hz(const RunResult& r, const std::string& file) {
   if (r.trace.size() < 2 || !(r.trace.back().t_s > r.trace.front().t_s))
     throw std::runtime_error(file + ": fewer than two samples in time order");
@@ -90,7 +101,8 @@ CLI::App* add_plot_command(CLI::App& app, PlotArgs& a) {
   auto* c = app.add_subcommand(
       "plot",
       "the lab's figures (tilt, tilt rate, their FFTs) of recordings: balancerd --record FILE "
-      "(replayed: the estimate), balancer-echo state --csv, or compare --csv");
+      "(replayed: the estimate), an MCAP log (balancer-echo --mcap, balancerd --record-mcap: "
+      "its state), balancer-echo state --csv, or compare --csv");
   c->add_option("FILE", a.files, "recordings, each a PNG; an overlay of all")->required();
   c->add_option("--out", a.out_dir, "folder for the PNGs (default out/plot)");
   c->add_option("--controller", a.controller,
@@ -105,7 +117,7 @@ int run_plot(const PlotArgs& a) {
   });
   if (!a.controller.empty() && !any_recording)
     throw std::runtime_error(
-        "--controller needs a balancerd recording among the files (a CSV "
+        "--controller needs a balancerd recording among the files (a CSV or an MCAP log "
         "holds no measurements to replay)");
   std::vector<std::string> names;
   std::vector<RunResult> runs;
@@ -115,10 +127,11 @@ int run_plot(const PlotArgs& a) {
   for (const std::string& file : a.files) {
     const std::string stem = std::filesystem::path(file).stem().string();
     if (file.ends_with(".csv")) {
-      runs.push_back(trace_of_csv(file));
+      runs.push_back(trace_of_table(read_table(file), file));
       names.push_back(stem);
     } else if (file.ends_with(".mcap")) {
-      throw std::runtime_error(file + ": MCAP is not read yet; plot balancer-echo's --csv");
+      runs.push_back(trace_of_table(table_of_mcap(file), file));
+      names.push_back(stem);
     } else {
       const Recording rec = read_recording(file);
       runs.push_back(replay(rec, {}).trace);
