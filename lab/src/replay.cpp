@@ -17,11 +17,6 @@ namespace {
 
 using Entries = std::span<const RecordEntry>;
 
-bool is_entry_point(RecordKind k) {
-  return k == RecordKind::kCycle || k == RecordKind::kStop || k == RecordKind::kOverrun ||
-         k == RecordKind::kStartDisarmed;
-}
-
 bool same_frame(const can_frame& a, const can_frame& b) {
   return a.can_id == b.can_id && a.len == b.len && std::memcmp(a.data, b.data, a.len) == 0;
 }
@@ -60,6 +55,9 @@ class ReplayBus final : public CanBus {
           break;
       }
     }
+    // send() is noexcept: it keeps what fits here. More than this many sends beyond the
+    // recorded ones differs from the recording by its count anyway.
+    sent_.reserve(recorded_sends_.size() + kSpareSends);
   }
   [[nodiscard]] const std::vector<RecordEntry>& recorded_sends() const { return recorded_sends_; }
   [[nodiscard]] const std::vector<can_frame>& sent() const { return sent_; }
@@ -75,7 +73,7 @@ class ReplayBus final : public CanBus {
     return n;
   }
   bool send(const can_frame& f) noexcept override {
-    sent_.push_back(f);
+    if (sent_.size() < sent_.capacity()) sent_.push_back(f);  // never reallocates
     load_.add(f);
     ++counters_.tx_frames;
     if (send_ >= recorded_sends_.size()) return true;
@@ -93,6 +91,7 @@ class ReplayBus final : public CanBus {
   [[nodiscard]] bool link_up() const noexcept override { return link_up_; }
 
  private:
+  static constexpr std::size_t kSpareSends = 64;
   struct Call {
     std::size_t first, end;
     bool link_up;
@@ -142,18 +141,14 @@ class ReplaySpi final : public SpiDevice {
   std::size_t next_ = 0;
 };
 
-std::string frame_text(const can_frame& f) {
-  return can_log_line(f, 0, "").substr(std::strlen("(0.000000)  "));
-}
-
 std::string describe(std::uint64_t ordinal, const RecordEntry& point,
                      const std::vector<RecordEntry>& recorded, const std::vector<can_frame>& sent) {
   std::string s = "entry point " + std::to_string(ordinal) + " (" + companion_line(point) + "): ";
   const std::size_t n = std::min(recorded.size(), sent.size());
   for (std::size_t i = 0; i < n; ++i) {
     if (!same_frame(recorded[i].frame, sent[i]))
-      return s + "frame " + std::to_string(i) + " recorded " + frame_text(recorded[i].frame) +
-             ", replayed " + frame_text(sent[i]);
+      return s + "frame " + std::to_string(i) + " recorded " + can_frame_text(recorded[i].frame) +
+             ", replayed " + can_frame_text(sent[i]);
   }
   return s + std::to_string(recorded.size()) + " frame(s) recorded, " +
          std::to_string(sent.size()) + " replayed";

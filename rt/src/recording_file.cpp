@@ -194,6 +194,11 @@ std::string can_log_line(const can_frame& f, std::int64_t t_ns, std::string_view
   std::string s = stamp;
   s += iface;
   s += ' ';
+  return s + can_frame_text(f);
+}
+
+std::string can_frame_text(const can_frame& f) {
+  std::string s;
   if ((f.can_id & CAN_EFF_FLAG) != 0 || (f.can_id & CAN_ERR_FLAG) != 0) {
     append_hex(s, f.can_id & (CAN_EFF_MASK | CAN_ERR_FLAG), 8);
   } else {
@@ -359,8 +364,7 @@ Recording read_recording(const std::string& path) {
         fail("rx-end counts frames the rx lines before it do not");
       received = 0;
     }
-    const bool entry_point = e.kind == RecordKind::kCycle || e.kind == RecordKind::kStop ||
-                             e.kind == RecordKind::kOverrun || e.kind == RecordKind::kStartDisarmed;
+    const bool entry_point = is_entry_point(e.kind);
     if (entry_point && received != 0 && r.lost == 0) fail("rx lines without their rx-end");
     if (entry_point) received = 0;
     r.entries.push_back(e);

@@ -36,6 +36,12 @@ enum class RecordKind : std::uint8_t {
   kEstop,       ///< the e-stop flag was found set
 };
 
+/// Whether `k` is one of the loop's entry points (the first four kinds).
+[[nodiscard]] constexpr bool is_entry_point(RecordKind k) noexcept {
+  return k == RecordKind::kCycle || k == RecordKind::kStop || k == RecordKind::kOverrun ||
+         k == RecordKind::kStartDisarmed;
+}
+
 struct RecordEntry {
   RecordKind kind = RecordKind::kCycle;
   bool ok = false;

@@ -35,6 +35,8 @@ struct RecordingHeader {
 /// with 3, R for a remote frame).
 [[nodiscard]] std::string can_log_line(const can_frame& f, std::int64_t t_ns,
                                        std::string_view iface);
+/// The frame part of that line alone: "0000000A#0102".
+[[nodiscard]] std::string can_frame_text(const can_frame& f);
 /// One line of the companion (no newline).
 [[nodiscard]] std::string companion_line(const RecordEntry& e);
 /// The companion's header lines, the configuration last (its length, then its text).
