@@ -40,6 +40,95 @@ TEST(Mcap, Crc32IsZlibs) {
   EXPECT_EQ(balancer::dds::crc32({}), 0u);
 }
 
+// A State_ of zeros but its sequence number, in plain little-endian CDR as Cyclone writes it
+// (encapsulation 00 01 00 00, then 136 bytes of fields; sequence_number at body offset 8).
+std::vector<std::uint8_t> state_cdr(std::uint64_t seq) {
+  std::vector<std::uint8_t> b(4 + 136, 0);
+  b[1] = 0x01;
+  for (int i = 0; i < 8; ++i) b[12 + i] = static_cast<std::uint8_t>(seq >> (8 * i));
+  return b;
+}
+
+std::string state_definition() {
+  return read_file(std::string(BALANCER_SOURCE_DIR) + "/dds_idl/msg/State.msg");
+}
+
+// The writer's edges, through node's readers: a file with no message, a channel added after
+// messages (the open chunk closes first), one message a chunk.
+TEST(Mcap, TheWritersEdgesAreReadByNode) {
+  const std::string empty = temp("empty.mcap");
+  {
+    balancer::dds::McapWriter w(empty, "ros2", "balancer tests");
+    const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
+    w.add_channel(s, "/balancer/state", "cdr", {});
+    w.finish();
+    EXPECT_THROW(w.write(1, 1, 1, 1, state_cdr(1)), std::runtime_error) << "after finish()";
+  }
+  auto j = balancer::test::check_mcap(empty);
+  EXPECT_EQ(j["messages"], 0);
+  EXPECT_EQ(j["chunks"], 0);
+  EXPECT_EQ(j["topics"]["/balancer/state"]["count"], 0);
+
+  const std::string edges = temp("edges.mcap");
+  {
+    balancer::dds::McapWriter w(edges, "ros2", "balancer tests", 1);  // a chunk per message
+    const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
+    const auto a = w.add_channel(s, "/a", "cdr", {});
+    for (std::uint64_t i = 1; i <= 3; ++i) w.write(a, 1, i * 10, i * 10, state_cdr(i));
+    const auto b = w.add_channel(s, "/b", "cdr", {{"offered_qos_profiles", ""}});
+    for (std::uint64_t i = 4; i <= 5; ++i) w.write(b, 1, i * 10, i * 10, state_cdr(i));
+    w.write(a, 1, 60, 60, state_cdr(6));
+  }  // finished by the destructor
+  j = balancer::test::check_mcap(edges);
+  EXPECT_EQ(j["messages"], 6);
+  EXPECT_EQ(j["chunks"], 6);
+  ASSERT_EQ(j["topics"]["/a"]["count"], 4);
+  EXPECT_EQ(j["topics"]["/a"]["messages"][3]["sequence_number"], "6");
+  EXPECT_EQ(j["topics"]["/b"]["messages"][1]["sequence_number"], "5");
+  std::remove(empty.c_str());
+  std::remove(edges.c_str());
+}
+
+// The lab's reader refuses a damaged file by name, and reads one cut short to its last chunk.
+TEST(Mcap, TheLabsReaderNamesWhatIsWrongWithAFile) {
+  const std::string file = temp("damaged.mcap");
+  {
+    balancer::dds::McapWriter w(file, "ros2", "balancer tests", 1000);
+    const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
+    const auto a = w.add_channel(s, "/balancer/state", "cdr", {});
+    for (std::uint64_t i = 0; i < 40; ++i) w.write(a, 1, i, i, state_cdr(i));
+  }
+  const std::string good = read_file(file);
+  const auto whole = balancer::dds::decode_mcap_topic(good, "good", "/balancer/state");
+  EXPECT_TRUE(whole.complete);
+  ASSERT_EQ(whole.messages, 40u);
+  EXPECT_EQ(whole.columns.at("sequence_number")[39], 39.0);
+  const auto error_of = [](const std::string& bytes, const std::string& topic) {
+    try {
+      (void)balancer::dds::decode_mcap_topic(bytes, "f.mcap", topic);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of(good, "/other"), "f.mcap: no channel /other");
+  EXPECT_EQ(error_of("\x89MCAP", "/balancer/state"), "f.mcap: not an MCAP file (no magic)");
+  // One byte of the first message's CDR changed: its chunk's CRC no longer matches.
+  std::string damaged = good;
+  const std::size_t at = damaged.find(std::string("\x00\x01\x00\x00", 4));
+  ASSERT_NE(at, std::string::npos);
+  damaged[at + 20] ^= 0x40;
+  EXPECT_EQ(error_of(damaged, "/balancer/state"),
+            "f.mcap: a chunk's CRC does not match its records");
+  // Cut in the middle of the second chunk (each of 1000 bytes and more holds 6 messages): the
+  // first chunk's 6 messages.
+  const auto cut =
+      balancer::dds::decode_mcap_topic(good.substr(0, at + 1400), "cut", "/balancer/state");
+  EXPECT_FALSE(cut.complete);
+  EXPECT_EQ(cut.messages, 6u);
+  std::remove(file.c_str());
+}
+
 struct Publishers {
   explicit Publishers(const balancer::dds::Participant& p)
       : state(p, &balancer_msg_dds__State__desc, balancer::dds::kStateTopic,

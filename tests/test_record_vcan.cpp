@@ -225,7 +225,8 @@ TEST(Record, BalancerdsTelemetryAsMcapIsEverySampleItPublished) {
 }
 
 // On the wall clock the state writer is best effort, and so is the recorder's reader: what it
-// misses (gaps in the sequence numbers) is counted, and the file holds the rest.
+// misses (gaps in the sequence numbers, the states the publisher dropped among them) is counted,
+// and the file holds the rest: with the first state the loop numbered (0) and the last.
 TEST(Record, AWallClockRunsTelemetryAsMcapIsWhatItPublishedLessWhatItCounted) {
   RobotRun robot("record-mcap-wall", Clock::kWall);
   const std::string file = robot.dir() + "/telemetry.mcap";
@@ -241,8 +242,16 @@ TEST(Record, AWallClockRunsTelemetryAsMcapIsWhatItPublishedLessWhatItCounted) {
   std::cerr << "wall clock: " << rt["telemetry"]["state_written"] << " states published, "
             << recorded << " in the MCAP file, " << lost << " missed\n";
   EXPECT_GT(recorded, 0u);
-  EXPECT_EQ(recorded + lost, rt["telemetry"]["state_written"].get<std::uint64_t>());
+  const auto& published = rt["telemetry"];
+  ASSERT_EQ(published["write_failures"], 0) << published.dump();
+  EXPECT_EQ(recorded + lost, published["state_written"].get<std::uint64_t>() +
+                                 published["state_dropped"].get<std::uint64_t>())
+      << "every state the loop numbered, recorded or counted";
+  const auto& states = j["topics"]["/balancer/state"]["messages"];
+  EXPECT_EQ(states.front()["sequence_number"], "0");
+  EXPECT_EQ(std::stoull(states.back()["sequence_number"].get<std::string>()) + 1, recorded + lost);
   EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["written"], recorded);
+  EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["unwritten"], 0);
   EXPECT_EQ(rt["mcap"]["error"], "");
 }
 

@@ -173,12 +173,16 @@ int record_mcap(const Options& o, const balancer::dds::Participant& p) {
                 << " (from sequence numbers), out of order " << t.out_of_order << '\n';
     }
     std::cout << (&t == &rec.topics()[0] ? "" : ", ") << '"' << t.name
-              << "\": {\"written\": " << t.written << ", \"lost\": " << t.lost
-              << ", \"out_of_order\": " << t.out_of_order
+              << "\": {\"written\": " << t.written << ", \"unwritten\": " << t.unwritten
+              << ", \"lost\": " << t.lost << ", \"out_of_order\": " << t.out_of_order
               << ", \"first_sequence\": " << t.first_sequence
               << ", \"last_sequence\": " << t.last_sequence << "}";
   }
   std::cout << "}\n";
+  if (!rec.error().empty()) {
+    std::cerr << "balancer-echo: " << rec.error() << " (the file is cut short there)\n";
+    return 1;
+  }
   std::cerr << "balancer-echo: wrote " << rec.path() << '\n';
   return 0;
 }

@@ -151,18 +151,24 @@ std::size_t CdrReader::take(std::vector<CdrSample>& out) {
   std::array<dds_sample_info_t, kMax> infos{};
   const dds_return_t got = dds_takecdr(e_.handle(), data.data(), kMax, infos.data(), DDS_ANY_STATE);
   if (got < 0) fail("taking serialized samples", got);
+  // Every taken reference released, also when a copy below throws (bad_alloc).
+  struct Release {
+    std::array<ddsi_serdata*, kMax>& d;
+    dds_return_t n;
+    ~Release() {
+      for (dds_return_t i = 0; i < n; ++i) ddsi_serdata_unref(d[static_cast<std::size_t>(i)]);
+    }
+  } release{data, got};
   std::size_t valid = 0;
   for (dds_return_t i = 0; i < got; ++i) {
     ddsi_serdata* d = data[static_cast<std::size_t>(i)];
     const dds_sample_info_t& info = infos[static_cast<std::size_t>(i)];
-    if (info.valid_data) {
-      CdrSample& s = out.emplace_back();
-      s.bytes.resize(ddsi_serdata_size(d));  // the encapsulation header included
-      ddsi_serdata_to_ser(d, 0, s.bytes.size(), s.bytes.data());
-      s.source_time_ns = info.source_timestamp;
-      ++valid;
-    }
-    ddsi_serdata_unref(d);
+    if (!info.valid_data) continue;
+    CdrSample& s = out.emplace_back();
+    s.bytes.resize(ddsi_serdata_size(d));  // the encapsulation header included
+    ddsi_serdata_to_ser(d, 0, s.bytes.size(), s.bytes.data());
+    s.source_time_ns = info.source_timestamp;
+    ++valid;
   }
   return valid;
 }

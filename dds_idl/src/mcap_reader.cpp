@@ -1,12 +1,16 @@
 #include "balancer/dds/mcap_reader.hpp"
 
+#include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
+
+#include "balancer/dds/mcap_writer.hpp"  // crc32
 
 namespace balancer::dds {
 namespace {
@@ -30,7 +34,7 @@ class Cursor {
     return s;
   }
   std::string_view string() { return take(get<std::uint32_t>()); }
-  void align(std::size_t n) { at_ = (at_ + n - 1) / n * n; }
+  void align(std::size_t n) { at_ = std::min((at_ + n - 1) / n * n, b_.size()); }
   [[nodiscard]] bool done() const { return at_ >= b_.size(); }
   [[nodiscard]] std::string_view rest() const { return b_.substr(at_); }
 
@@ -114,20 +118,26 @@ struct Reader {
     ++out.messages;
   }
 
-  void record(std::uint8_t op, std::string_view content) {
-    Cursor c(content, file + ": record 0x" + std::to_string(op));
+  void record(std::uint8_t op, std::string_view content, bool top) {
+    char label[32];
+    std::snprintf(label, sizeof label, ": record 0x%02x", op);
+    Cursor c(content, file + label);
     if (op == 0x03) {  // Schema
       const auto id = c.get<std::uint16_t>();
-      schema_names[id] = c.string();
-      (void)c.string();  // encoding
+      const std::string name(c.string());
+      if (c.string() != "ros2msg") return;  // another encoding: not a schema this reader decodes
+      schema_names[id] = name;
       schema_text[id] = c.string();
     } else if (op == 0x04) {  // Channel
       const auto id = c.get<std::uint16_t>();
       const auto schema_id = c.get<std::uint16_t>();
       if (c.string() != topic || channel != 0) return;
       if (c.string() != "cdr") throw std::runtime_error(file + ": " + topic + " is not CDR");
-      if (schema_text.count(schema_id) == 0)
-        throw std::runtime_error(file + ": " + topic + "'s schema comes after its channel");
+      if (schema_id == 0) throw std::runtime_error(file + ": " + topic + " has no schema");
+      if (schema_text.count(schema_id) == 0) {
+        throw std::runtime_error(file + ": " + topic +
+                                 "'s schema is not a ros2msg one that came before its channel");
+      }
       channel = id;
       out.schema = schema_names[schema_id];
       fields = parse_definition(schema_text[schema_id], file + ": " + out.schema);
@@ -140,14 +150,19 @@ struct Reader {
       (void)c.get<std::uint64_t>();
       decode(c.rest(), log_time);
     } else if (op == 0x06) {  // Chunk
+      if (!top) throw std::runtime_error(file + ": a chunk inside a chunk");
       (void)c.get<std::uint64_t>();
       (void)c.get<std::uint64_t>();
       (void)c.get<std::uint64_t>();
-      (void)c.get<std::uint32_t>();
+      const auto crc = c.get<std::uint32_t>();
       if (const auto compression = c.string(); !compression.empty())
         throw std::runtime_error(file + ": a chunk compressed with " + std::string(compression) +
                                  " (only uncompressed chunks are read)");
-      records(c.take(c.get<std::uint64_t>()), false);
+      const std::string_view inner = c.take(c.get<std::uint64_t>());
+      const auto* bytes = reinterpret_cast<const std::uint8_t*>(inner.data());
+      if (crc != 0 && crc32({bytes, inner.size()}) != crc)  // 0: not computed (the spec)
+        throw std::runtime_error(file + ": a chunk's CRC does not match its records");
+      records(inner, false);
     }
   }
 
@@ -159,8 +174,11 @@ struct Reader {
       const auto op = c.get<std::uint8_t>();
       const auto length = c.get<std::uint64_t>();
       if (top && length > c.rest().size()) return;  // cut short mid-record: what came before
-      if (op == 0x02) return;                       // Footer: the summary is not needed
-      record(op, c.take(length));
+      if (top && op == 0x02) {                      // Footer: the summary is not needed
+        out.complete = true;
+        return;
+      }
+      record(op, c.take(length), top);
     }
   }
 };
@@ -171,13 +189,18 @@ McapTopic read_mcap_topic(const std::string& file, const std::string& topic) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file + ": cannot read it");
   const std::string bytes{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-  if (bytes.size() < kMagic.size() || std::string_view(bytes).substr(0, 8) != kMagic)
-    throw std::runtime_error(file + ": not an MCAP file (no magic)");
+  return decode_mcap_topic(bytes, file, topic);
+}
+
+McapTopic decode_mcap_topic(std::string_view bytes, const std::string& name,
+                            const std::string& topic) {
+  if (bytes.size() < kMagic.size() || bytes.substr(0, 8) != kMagic)
+    throw std::runtime_error(name + ": not an MCAP file (no magic)");
   Reader r;
-  r.file = file;
+  r.file = name;
   r.topic = topic;
-  r.records(std::string_view(bytes).substr(8), true);
-  if (r.channel == 0) throw std::runtime_error(file + ": no channel " + topic);
+  r.records(bytes.substr(8), true);
+  if (r.channel == 0) throw std::runtime_error(name + ": no channel " + topic);
   return r.out;
 }
 

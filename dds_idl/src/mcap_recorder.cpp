@@ -53,7 +53,7 @@ void McapRecorder::note_sequence(Topic& t, const CdrSample& s) {
   std::uint64_t seq = 0;
   if (s.bytes.size() < 20 || s.bytes[0] != 0x00 || s.bytes[1] != 0x01) return;
   std::memcpy(&seq, s.bytes.data() + 12, sizeof seq);  // little-endian host (x86-64, aarch64)
-  if (t.written == 1) {
+  if (t.taken == 1) {
     t.first_sequence = t.last_sequence = seq;
   } else if (seq <= t.last_sequence) {
     ++t.out_of_order;
@@ -71,29 +71,54 @@ std::size_t McapRecorder::poll() {
     taken_.clear();
     while (s.reader->take(taken_) > 0 && taken_.size() < 4096) {
     }
-    if (taken_.empty() && t.written == 0 && !t.best_effort && s.reader->offered_less()) {
+    if (taken_.empty() && t.taken == 0 && !t.best_effort && s.reader->offered_less()) {
       // A reliable reader does not match a best-effort writer (balancerd on the wall clock
-      // publishes its state so): record what it offers instead.
+      // publishes its state so; only the state is best effort): record what it offers instead.
       s.reader.emplace(participant_, s.type, s.dds_topic, kStateQos);
       t.best_effort = true;
     }
     const std::uint64_t now = realtime_ns();
     for (const CdrSample& sample : taken_) {
-      ++t.written;
+      ++t.taken;
+      ++n;
       note_sequence(t, sample);
+      if (!error_.empty()) {  // the file ended at a write error: what comes after is counted
+        ++t.unwritten;
+        continue;
+      }
       const auto publish = sample.source_time_ns > 0
                                ? static_cast<std::uint64_t>(sample.source_time_ns)
                                : now;  // the spec: "if not available, the log time"
-      mcap_.write(s.channel, static_cast<std::uint32_t>(t.written), now, publish, sample.bytes);
-      ++n;
+      try {
+        mcap_.write(s.channel, static_cast<std::uint32_t>(t.taken), now, publish, sample.bytes);
+        ++t.written;
+      } catch (const std::exception& e) {
+        error_ = e.what();
+        ++t.unwritten;
+      }
     }
   }
   return n;
 }
 
+void McapRecorder::flush() noexcept {
+  if (!error_.empty()) return;
+  try {
+    mcap_.close_chunk();
+  } catch (const std::exception& e) {
+    error_ = e.what();
+  }
+}
+
 void McapRecorder::finish() {
-  poll();
-  mcap_.finish();
+  while (poll() > 0) {  // a keep-all reader may hold more than one poll takes
+  }
+  if (!error_.empty()) return;
+  try {
+    mcap_.finish();
+  } catch (const std::exception& e) {
+    error_ = e.what();
+  }
 }
 
 }  // namespace balancer::dds

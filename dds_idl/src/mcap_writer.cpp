@@ -72,27 +72,45 @@ McapWriter::McapWriter(const std::string& path, std::string_view profile, std::s
   put_string(header, profile);
   put_string(header, library);
   put_record(head, kHeader, header);
-  put_file(head);
+  try {
+    put_file(head);
+  } catch (...) {
+    std::fclose(file_);
+    throw;
+  }
 }
 
 McapWriter::~McapWriter() {
   try {
-    finish();
+    if (!failed_) finish();
   } catch (...) {  // NOLINT(bugprone-empty-catch): documented; finish() reports it to a caller
   }
   if (file_ != nullptr) std::fclose(file_);
 }
 
+void McapWriter::check_open() const {
+  if (failed_)
+    throw std::runtime_error(path_ + ": the MCAP file failed to write earlier; it ends there");
+  if (finished_) throw std::runtime_error(path_ + ": the MCAP file is already finished");
+}
+
 void McapWriter::put_file(const std::string& bytes) {
-  if (file_ == nullptr) throw std::runtime_error(path_ + ": the MCAP file is already closed");
-  if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size())
-    throw std::runtime_error(path_ + ": writing the MCAP file failed: " + std::strerror(errno));
+  errno = 0;
+  if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size()) {
+    // What went out is unknown: no later offset would be right, so nothing more is written (the
+    // file is then one cut short, which readers that scan take as such).
+    failed_ = true;
+    throw std::runtime_error(path_ + ": writing the MCAP file failed: " +
+                             (errno != 0 ? std::strerror(errno) : "short write"));
+  }
   if (in_data_) data_crc_ = crc32(bytes_of(bytes), data_crc_);
   offset_ += bytes.size();
 }
 
 std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view encoding,
                                      std::string_view data) {
+  check_open();
+  if (schemas_.size() >= 0xFFFF) throw std::length_error(path_ + ": 65535 schemas already");
   const auto id = static_cast<std::uint16_t>(schemas_.size() + 1);
   std::string content;
   put(content, id);
@@ -110,6 +128,8 @@ std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view enc
 std::uint16_t McapWriter::add_channel(
     std::uint16_t schema_id, std::string_view topic, std::string_view message_encoding,
     const std::vector<std::pair<std::string, std::string>>& metadata) {
+  check_open();
+  if (channels_.size() >= 0xFFFF) throw std::length_error(path_ + ": 65535 channels already");
   if (schema_id > schemas_.size())
     throw std::invalid_argument(path_ + ": a channel names schema " + std::to_string(schema_id) +
                                 ", which was not added");
@@ -136,6 +156,7 @@ std::uint16_t McapWriter::add_channel(
 
 void McapWriter::write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns,
                        std::uint64_t publish_time_ns, std::span<const std::uint8_t> data) {
+  check_open();
   if (channel_id == 0 || channel_id > channels_.size())
     throw std::invalid_argument(path_ + ": a message on channel " + std::to_string(channel_id) +
                                 ", which was not added");
@@ -159,6 +180,7 @@ void McapWriter::write(std::uint16_t channel_id, std::uint32_t sequence, std::ui
 }
 
 void McapWriter::close_chunk() {
+  check_open();
   if (chunk_.empty()) return;
   const std::uint64_t start = chunk_start_;
   const std::uint64_t end = chunk_end_;
@@ -187,8 +209,10 @@ void McapWriter::close_chunk() {
     index.index_length += out.size() - before;
   }
   put_file(out);
-  if (std::fflush(file_) != 0)
+  if (std::fflush(file_) != 0) {
+    failed_ = true;
     throw std::runtime_error(path_ + ": writing the MCAP file failed: " + std::strerror(errno));
+  }
   chunk_indexes_.push_back(index);
   chunk_.clear();
   chunk_index_.clear();
@@ -196,8 +220,8 @@ void McapWriter::close_chunk() {
 
 void McapWriter::finish() {
   if (finished_) return;
-  finished_ = true;
   close_chunk();
+  finished_ = true;
   // The data section's CRC covers every byte before DataEnd, the magic and Header included, as
   // the reference writer computes it.
   in_data_ = false;

@@ -124,6 +124,14 @@ int run(const Options& o, spdlog::logger& log) {
   }
   if (!o.record_mcap.empty() && !c.telemetry.enabled)
     throw std::runtime_error("--record-mcap needs telemetry.enabled: true in " + c.source);
+  // Its readers would be balancerd's identity's, which may only publish the telemetry.
+  if (!o.record_mcap.empty() && c.telemetry.dds_security) {
+    throw balancer::ConfigError(
+        {"--record-mcap: not with telemetry.security: dds in " + c.source +
+         " (the daemon's identity may publish the telemetry, not read it); record with "
+         "balancer-echo --mcap FILE --enclave DIR, an observer's or operator's enclave of "
+         "scripts/make-keystore"});
+  }
   if (o.wait_for_subscriber_s > 0.0 && !c.telemetry.enabled) {
     throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
   }
@@ -379,6 +387,7 @@ int run(const Options& o, spdlog::logger& log) {
     nlohmann::json topics;
     for (const auto& t : mcap->recorder().topics()) {
       topics[t.name] = {{"written", t.written},
+                        {"unwritten", t.unwritten},
                         {"lost", t.lost},
                         {"out_of_order", t.out_of_order},
                         {"first_sequence", t.first_sequence},

@@ -1,6 +1,7 @@
 #include "balancer/rt/mcap_record_thread.hpp"
 
 #include <pthread.h>
+#include <sched.h>
 
 #include <chrono>
 
@@ -14,7 +15,6 @@ McapRecordThread::McapRecordThread(TelemetryPublisher& publisher, const std::str
           dds::McapRecorder::Options{.state_qos = lossless_state ? dds::kStateRecorderQos
                                                                  : dds::kStateQos})) {
   thread_ = std::thread([this] { run(); });
-  pthread_setname_np(thread_.native_handle(), "balancer-mcap");
 }
 
 McapRecordThread::~McapRecordThread() {
@@ -23,11 +23,15 @@ McapRecordThread::~McapRecordThread() {
 
 void McapRecordThread::note_lost() noexcept {
   std::uint64_t lost = 0;
-  for (const auto& t : recorder_->topics()) lost += t.lost;
+  for (const auto& t : recorder_->topics()) lost += t.lost + t.unwritten;
   publisher_.set_mcap_lost(lost);
 }
 
 void McapRecordThread::run() noexcept {
+  // Whatever the process was started with (a unit's CPUSchedulingPolicy=): an ordinary thread.
+  pthread_setname_np(pthread_self(), "balancer-mcap");
+  const sched_param ordinary{};
+  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &ordinary);
   using namespace std::chrono_literals;
   auto flushed = std::chrono::steady_clock::now();
   try {
@@ -39,9 +43,8 @@ void McapRecordThread::run() noexcept {
         flushed = now;
       }
     }
-  } catch (const std::exception& e) {  // a full disk, an I/O error: the recording ends there
-    const std::lock_guard lock(error_mutex_);
-    error_ = e.what();
+  } catch (const std::exception& e) {  // DDS refused a take: the recording ends there
+    take_error_ = e.what();
   }
 }
 
@@ -50,19 +53,17 @@ void McapRecordThread::finish() noexcept {
   finished_ = true;
   running_ = false;
   thread_.join();
-  if (!error().empty()) return;
+  if (!take_error_.empty()) return;
   try {
     recorder_->finish();
-    note_lost();
   } catch (const std::exception& e) {
-    const std::lock_guard lock(error_mutex_);
-    error_ = e.what();
+    take_error_ = e.what();
   }
+  note_lost();
 }
 
 std::string McapRecordThread::error() const {
-  const std::lock_guard lock(error_mutex_);
-  return error_;
+  return !take_error_.empty() ? take_error_ : recorder_->error();
 }
 
 }  // namespace balancer

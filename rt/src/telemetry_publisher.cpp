@@ -318,12 +318,12 @@ void TelemetryPublisher::event_now(LoopEvent kind, std::int64_t value,
 void TelemetryPublisher::publish_event(const LogRecord& r, const EventText& e) noexcept {
   balancer_msg_dds__Event_ d{};
   d.stamp_ns = r.time_ns;
-  d.sequence_number = event_sequence_.fetch_add(1);
   d.kind = static_cast<std::uint8_t>(r.event);
   d.value = r.a;
   d.measure = r.x;
   std::strncpy(d.text, e.text.c_str(), sizeof d.text - 1);  // longer texts are cut, not lost
   const std::lock_guard write_lock(events_mutex_);          // the log thread and this one
+  d.sequence_number = event_sequence_.fetch_add(1);  // numbered in the order they are written
   const bool ok = events_.write(d);
   events_.flush();
   const std::lock_guard lock(counters_mutex_);

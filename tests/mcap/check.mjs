@@ -5,7 +5,8 @@
 //   through to the footer and the closing magic), and the data section's CRC, which neither
 //   checks, with @foxglove/crc;
 // - @foxglove/rosmsg parses each ros2msg schema, @foxglove/rosmsg2-serialization decodes each
-//   CDR message with it, and every field the schema names must be in the decoded message.
+//   CDR message with it (values the tests compare with what was published);
+// - the Statistics record against the file, and log times in file order.
 // Prints one JSON object: per topic its schema, message count and (with --messages) the decoded
 // messages, 64-bit integers as strings. Exits non-zero, naming the fault, on anything wrong.
 import { open, readFile } from "node:fs/promises";
@@ -44,7 +45,7 @@ for (const [id, ch] of reader.channelsById) {
   if (ch.messageEncoding !== "cdr") fail(`${ch.topic}: message encoding ${ch.messageEncoding}`);
   const definitions = parse(new TextDecoder().decode(schema.data), { ros2: true });
   const fields = definitions[0].definitions.filter((f) => !f.isConstant).map((f) => f.name);
-  decoders.set(id, { reader: new MessageReader(definitions), fields });
+  decoders.set(id, { reader: new MessageReader(definitions) });
   topics[ch.topic] = { schema: schema.name, fields: fields.length, count: 0, messages: [] };
 }
 
@@ -53,15 +54,13 @@ let previous = 0n;
 let first = undefined;
 for await (const m of reader.readMessages()) {
   const ch = reader.channelsById.get(m.channelId);
-  const { reader: decode, fields } = decoders.get(m.channelId);
+  const { reader: decode } = decoders.get(m.channelId);
   if (m.data[0] !== 0x00 || m.data[1] !== 0x01)
     fail(`${ch.topic}: encapsulation ${m.data[0]} ${m.data[1]}, not plain little-endian CDR`);
   if (m.publishTime === 0n) fail(`${ch.topic}: publish time 0`);
-  if (m.logTime < previous) fail(`${ch.topic}: log times out of order`);
-  previous = m.logTime;
+  previous = m.logTime > previous ? m.logTime : previous;
   first ??= m.logTime;
   const msg = decode.readMessage(m.data);
-  for (const f of fields) if (!(f in msg)) fail(`${ch.topic}: no field ${f} decoded`);
   const t = topics[ch.topic];
   t.count += 1;
   if (flag === "--messages")
@@ -94,7 +93,14 @@ if (reader.dataSectionCrc !== dataCrc)
 const stream = new McapStreamReader();
 stream.append(bytes);
 let streamed = 0;
-for (let r; (r = stream.nextRecord()); ) if (r.type === "Message") streamed += 1;
+let last = 0n;
+for (let r; (r = stream.nextRecord()); ) {
+  if (r.type !== "Message") continue;
+  streamed += 1;
+  // The recorders write in the order they took: log times never go back in the file.
+  if (r.logTime < last) fail(`log time ${r.logTime} after ${last} in file order`);
+  last = r.logTime;
+}
 if (!stream.done()) fail("the stream reader did not reach the footer and closing magic");
 if (streamed !== indexed) fail(`the stream reader found ${streamed} messages, the index ${indexed}`);
 

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace balancer::dds {
@@ -19,10 +20,14 @@ struct McapTopic {
   std::map<std::string, std::vector<double>> columns;  ///< numbers (bool 0/1); strings left out
   std::vector<std::uint64_t> log_time_ns;
   std::size_t messages = 0;
+  bool complete = false;  ///< the file reached its footer (false: cut short, read to there)
 };
 
 /// Every message on `topic` (e.g. /balancer/state) in file order, decoded. A file cut short
 /// (a killed recorder: no summary) is read up to its last whole chunk.
 McapTopic read_mcap_topic(const std::string& file, const std::string& topic);
+/// The same from the file's bytes; `name` names it in the errors.
+McapTopic decode_mcap_topic(std::string_view bytes, const std::string& name,
+                            const std::string& topic);
 
 }  // namespace balancer::dds

@@ -25,9 +25,13 @@ namespace balancer::dds {
 class McapRecorder {
  public:
   struct Topic {
-    std::string name;  ///< the MCAP channel's topic, e.g. /balancer/state
-    std::uint64_t written = 0;
-    std::uint64_t lost = 0;  ///< gaps in the sequence numbers
+    std::string name;             ///< the MCAP channel's topic, e.g. /balancer/state
+    std::uint64_t taken = 0;      ///< off DDS
+    std::uint64_t written = 0;    ///< into the file
+    std::uint64_t unwritten = 0;  ///< taken after a write error ended the file
+    /// Gaps in the sequence numbers: missed on the way, or never published (a publisher's own
+    /// drops leave gaps too: balancerd's state_samples_dropped and dds_write_failures).
+    std::uint64_t lost = 0;
     std::uint64_t out_of_order = 0;
     std::uint64_t first_sequence = 0, last_sequence = 0;
     bool best_effort = false;  ///< read best effort (asked so, or all the writer offered)
@@ -41,18 +45,21 @@ class McapRecorder {
     Qos state_qos = kStateRecorderQos;
   };
   /// Subscribes to the three topics on `p` and creates `path` (throws naming what failed).
-  /// `library` goes into the MCAP header (the program and its version).
+  /// `library` goes into the MCAP header (the program that wrote the file).
   McapRecorder(const Participant& p, const std::string& path, std::string_view library,
                const Options& options);
   McapRecorder(const Participant& p, const std::string& path, std::string_view library)
       : McapRecorder(p, path, library, Options{}) {}
 
-  /// Takes what the readers hold and writes it; returns how many messages. Non-blocking.
+  /// Takes what the readers hold (up to 4096 a topic) and writes it; returns how many it took.
+  /// Non-blocking. A write error ends the file (error()); what is taken after it is counted.
   std::size_t poll();
   /// Puts what was written on disk (a chunk and its indexes).
-  void flush() { mcap_.close_chunk(); }
-  /// Takes what is left, then writes the summary and closes the file.
+  void flush() noexcept;
+  /// Takes all that is left, then writes the summary and closes the file.
   void finish();
+  /// The write error that ended the file early, or "".
+  [[nodiscard]] const std::string& error() const noexcept { return error_; }
 
   [[nodiscard]] const std::array<Topic, 3>& topics() const noexcept { return topics_; }
   [[nodiscard]] const std::string& path() const noexcept { return mcap_.path(); }
@@ -72,6 +79,7 @@ class McapRecorder {
   std::array<Stream, 3> streams_;
   std::array<Topic, 3> topics_;
   std::vector<CdrSample> taken_;
+  std::string error_;
 };
 
 }  // namespace balancer::dds

@@ -5,7 +5,8 @@
 // (Foxglove, @mcap/core's indexed reader) and readers that need statistics (PlotJuggler) open
 // it. CRC-32 of every chunk, of the data section and of the summary are written.
 // Not for the loop's thread: it allocates and writes to a file. Set-up and writes throw
-// std::runtime_error naming the file.
+// std::runtime_error naming the file; after a failed write, and after finish(), every call
+// throws, and the file stays as it was (a file cut short, without its summary).
 
 #include <cstdint>
 #include <cstdio>
@@ -36,7 +37,8 @@ class McapWriter {
   std::uint16_t add_channel(std::uint16_t schema_id, std::string_view topic,
                             std::string_view message_encoding,
                             const std::vector<std::pair<std::string, std::string>>& metadata);
-  /// Times in ns (the spec's Timestamp); a chunk closes by itself past chunk_bytes.
+  /// Times in ns (the spec's Timestamp); a chunk closes by itself once it holds chunk_bytes
+  /// or more.
   void write(std::uint16_t channel_id, std::uint32_t sequence, std::uint64_t log_time_ns,
              std::uint64_t publish_time_ns, std::span<const std::uint8_t> data);
   /// Writes the open chunk and its message indexes, and flushes the file: what was written so
@@ -54,6 +56,7 @@ class McapWriter {
     std::map<std::uint16_t, std::uint64_t> index_offsets;
   };
   void put_file(const std::string& bytes);
+  void check_open() const;
 
   std::string path_;
   std::FILE* file_;
@@ -69,6 +72,7 @@ class McapWriter {
   std::map<std::uint16_t, std::uint64_t> channel_counts_;
   std::uint64_t message_count_ = 0, first_time_ = 0, last_time_ = 0;
   bool finished_ = false;
+  bool failed_ = false;  ///< a write failed: nothing more goes to the file
 };
 
 }  // namespace balancer::dds

@@ -4,11 +4,12 @@
 // thread of its own, "balancer-mcap": never the loop's, and off the loop's CPU when created after
 // keep_off_cpu. It takes what its readers hold every 10 ms and puts a chunk on disk every second,
 // so a run cut short by a kill keeps all but its last second (without the summary, which only
-// finish() writes). What it misses (gaps in the sequence numbers) goes to Diagnostics' mcap_lost.
+// finish() writes). What it misses (gaps in the sequence numbers, which also count the states the
+// publisher itself dropped) and what a write error kept out of the file go to Diagnostics'
+// mcap_lost.
 
 #include <atomic>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 
@@ -29,8 +30,8 @@ class McapRecordThread {
   /// After the last publication (TelemetryPublisher::stop): takes the rest, writes the summary,
   /// closes the file, ends the thread. Idempotent.
   void finish() noexcept;
-  /// After finish(): what was written and missed per topic, and the write error if one ended
-  /// the recording early ("" if none).
+  /// After finish(): what was written and missed per topic, and the error that ended the
+  /// recording early ("" if none).
   [[nodiscard]] const dds::McapRecorder& recorder() const noexcept { return *recorder_; }
   [[nodiscard]] std::string error() const;
 
@@ -42,8 +43,7 @@ class McapRecordThread {
   std::unique_ptr<dds::McapRecorder> recorder_;
   std::atomic<bool> running_{true};
   bool finished_ = false;
-  mutable std::mutex error_mutex_;
-  std::string error_;
+  std::string take_error_;  // the thread's, read after it was joined
   std::thread thread_;
 };
 
