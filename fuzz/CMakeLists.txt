@@ -2,7 +2,7 @@
 # compiles the whole program with -fsanitize=fuzzer-no-link,address,undefined (top-level
 # CMakeLists.txt); here only the targets themselves link libFuzzer, which brings main().
 
-set(BALANCER_FUZZERS vesc j1939 as5047p config command)
+set(BALANCER_FUZZERS vesc j1939 as5047p config command mcap)
 
 foreach(target IN LISTS BALANCER_FUZZERS)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
@@ -21,6 +21,7 @@ target_link_libraries(fuzz_config PRIVATE balancer::config)
 target_compile_definitions(fuzz_config PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # check_command lives beside the DDS publisher; linking it opens no participant.
 target_link_libraries(fuzz_command PRIVATE balancer::telemetry)
+target_link_libraries(fuzz_mcap PRIVATE balancer::dds)
 
 # Writes fuzz/corpus/ from the project's encoders and config/ (scripts/fuzz seeds).
 add_executable(fuzz_make_seeds make_seeds.cpp)

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "balancer/dds/mcap_writer.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
@@ -192,6 +193,37 @@ void config_seeds(const fs::path& source) {
   write("config", "not-a-map", text("- robot\n- control\n"));
 }
 
+// MCAP files as the recorders write them: the state schema of dds_idl/msg/, messages of plain
+// little-endian CDR (a State_ of zeros but its sequence number and tilt), a chunk of two.
+void mcap_seeds(const fs::path& source) {
+  const std::string state = read_text(source / "dds_idl/msg/State.msg");
+  const std::string event = read_text(source / "dds_idl/msg/Event.msg");
+  const auto file = [&](const std::string& name, int messages) {
+    const fs::path path = fs::temp_directory_path() / ("balancer-seed-" + name + ".mcap");
+    {
+      dds::McapWriter w(path.string(), "ros2", "make_seeds", 300);
+      const auto s = w.add_schema("balancer/msg/State", "ros2msg", state);
+      const auto e = w.add_schema("balancer/msg/Event", "ros2msg", event);
+      const auto ch = w.add_channel(s, "/balancer/state", "cdr", {{"offered_qos_profiles", ""}});
+      (void)w.add_channel(e, "/balancer/events", "cdr", {});
+      for (int i = 0; i < messages; ++i) {
+        Bytes cdr(4 + 136, 0);
+        cdr[1] = 0x01;
+        cdr[12] = static_cast<std::uint8_t>(i);
+        const double tilt = 0.01 * i;
+        std::memcpy(cdr.data() + 20, &tilt, sizeof tilt);
+        const auto t = static_cast<std::uint64_t>(i) * 1'000'000;
+        w.write(ch, static_cast<std::uint32_t>(i), t, t, cdr);
+      }
+    }
+    const std::string bytes = read_text(path);
+    fs::remove(path);
+    write("mcap", name, Bytes(bytes.begin(), bytes.end()));
+  };
+  file("state-5", 5);
+  file("no-messages", 0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -205,6 +237,7 @@ int main(int argc, char** argv) {
   as5047p_seeds();
   command_seeds();
   config_seeds(BALANCER_SOURCE_DIR);
+  mcap_seeds(BALANCER_SOURCE_DIR);
   std::cout << "make_seeds: wrote the seeds under " << corpus.string() << "\n";
   return 0;
 }

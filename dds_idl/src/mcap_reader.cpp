@@ -54,6 +54,7 @@ std::vector<Field> parse_definition(std::string_view text, const std::string& wh
   std::vector<Field> out;
   std::istringstream in{std::string(text)};
   for (std::string line; std::getline(in, line);) {
+    if (line.starts_with("===")) break;  // a dependency's definition follows: ours have none
     if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
     std::istringstream words(line);
     Field f;
@@ -61,7 +62,8 @@ std::vector<Field> parse_definition(std::string_view text, const std::string& wh
     if (f.name.find('=') != std::string::npos) continue;  // a constant: TYPE NAME=VALUE
     std::string rest;
     if (words >> rest && rest.front() == '=') continue;  // TYPE NAME = VALUE
-    if (f.type == "==========") break;                   // a dependency follows: not ours
+    for (const Field& g : out)
+      if (g.name == f.name) throw std::runtime_error(where + ": field " + f.name + " twice");
     out.push_back(f);
   }
   if (out.empty()) throw std::runtime_error(where + ": a schema without fields");
