@@ -40,12 +40,15 @@ TEST(Mcap, Crc32IsZlibs) {
   EXPECT_EQ(balancer::dds::crc32({}), 0u);
 }
 
-// A State_ of zeros but its sequence number, in plain little-endian CDR as Cyclone writes it
-// (encapsulation 00 01 00 00, then 136 bytes of fields; sequence_number at body offset 8).
+// A State_ of zeros but its sequence number and the tilt's 8 bytes, "TILTBITS" (a marker the
+// damaged-file test finds), in plain little-endian CDR as Cyclone writes it: encapsulation
+// 00 01 00 00, then 136 bytes of fields, sequence_number at body offset 8, tilt_rad at 16.
 std::vector<std::uint8_t> state_cdr(std::uint64_t seq) {
   std::vector<std::uint8_t> b(4 + 136, 0);
   b[1] = 0x01;
   for (int i = 0; i < 8; ++i) b[12 + i] = static_cast<std::uint8_t>(seq >> (8 * i));
+  const std::string marker = "TILTBITS";
+  std::copy(marker.begin(), marker.end(), b.begin() + 20);
   return b;
 }
 
@@ -113,11 +116,11 @@ TEST(Mcap, TheLabsReaderNamesWhatIsWrongWithAFile) {
   };
   EXPECT_EQ(error_of(good, "/other"), "f.mcap: no channel /other");
   EXPECT_EQ(error_of("\x89MCAP", "/balancer/state"), "f.mcap: not an MCAP file (no magic)");
-  // One byte of the first message's CDR changed: its chunk's CRC no longer matches.
+  // One byte of the first message's CDR (its tilt) changed: its chunk's CRC no longer matches.
   std::string damaged = good;
-  const std::size_t at = damaged.find(std::string("\x00\x01\x00\x00", 4));
+  const std::size_t at = damaged.find("TILTBITS");
   ASSERT_NE(at, std::string::npos);
-  damaged[at + 20] ^= 0x40;
+  damaged[at] ^= 0x40;
   EXPECT_EQ(error_of(damaged, "/balancer/state"),
             "f.mcap: a chunk's CRC does not match its records");
   // Cut in the middle of the second chunk (each of 1000 bytes and more holds 6 messages): the
@@ -285,6 +288,28 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   std::remove(file.c_str());
 }
 
+// A disk that is full (/dev/full: the first flush fails): the file ends there, and every
+// message taken is counted, none as written.
+TEST(Mcap, AFullDiskEndsTheFileAndWhatItKeptOutIsCounted) {
+  const int domain = 100 + (getpid() + 41) % 50;
+  balancer::dds::use_config_file(balancer::dds::kLoopbackConfig);
+  const balancer::dds::Participant p(domain);
+  balancer::dds::McapRecorder rec(p, "/dev/full", "balancer tests", {.chunk_bytes = 1024});
+  Publishers pub(p);
+  ASSERT_TRUE(pub.state.wait_for_match(30s));
+  ASSERT_TRUE(pub.events.wait_for_match(30s));
+  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  pub.publish();
+  rec.finish();
+  EXPECT_NE(rec.error().find("/dev/full: writing the MCAP file failed"), std::string::npos)
+      << rec.error();
+  const auto& state = rec.topics()[0];
+  EXPECT_EQ(state.taken, 115u);
+  EXPECT_EQ(state.written, 0u) << "nothing reached the disk";
+  EXPECT_EQ(state.unwritten, 115u);
+  EXPECT_EQ(rec.topics()[2].unwritten, 3u) << "the events too";
+}
+
 // balancer-echo --mcap as a user runs it: stops after --count states, then takes what is left.
 TEST(EchoCli, RecordsTheThreeTopicsToMcap) {
   const int domain = 150 + (getpid() + 37) % 50;
@@ -308,6 +333,31 @@ TEST(EchoCli, RecordsTheThreeTopicsToMcap) {
   expect_published(balancer::test::check_mcap(file));
   std::remove(file.c_str());
   std::remove(out.c_str());
+}
+
+TEST(EchoCli, AnMcapFileThatFailsToWriteEndsItWithExit1) {
+  const int domain = 150 + (getpid() + 43) % 50;
+  balancer::dds::use_config_file(balancer::dds::kLoopbackConfig);
+  const balancer::dds::Participant p(domain);
+  Publishers pub(p);
+  const std::string out = temp("full.json"), err = temp("full.err");
+  const pid_t echo = balancer::test::spawn(
+      {BALANCER_ECHO_EXE, "--mcap", "/dev/full", "--count", "115", "--domain",
+       std::to_string(domain), "--cyclone-config", balancer::dds::kLoopbackConfig},
+      out, err);
+  ASSERT_TRUE(pub.state.wait_for_match(30s)) << "balancer-echo never subscribed";
+  ASSERT_TRUE(pub.events.wait_for_match(30s));
+  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  pub.publish();
+  // No --duration: it ends on the error (the count of written states would never be reached).
+  ASSERT_EQ(balancer::test::wait_exit(echo, 200s), 1) << read_file(err);
+  EXPECT_NE(read_file(err).find("/dev/full: writing the MCAP file failed"), std::string::npos)
+      << read_file(err);
+  const auto summary = nlohmann::json::parse(read_file(out));
+  EXPECT_EQ(summary["/balancer/state"]["written"], 0) << summary.dump();
+  EXPECT_GT(summary["/balancer/state"]["unwritten"].get<int>(), 0);
+  std::remove(out.c_str());
+  std::remove(err.c_str());
 }
 
 TEST(EchoCli, AnMcapFileItCannotWriteIsNamed) {

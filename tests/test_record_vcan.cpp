@@ -225,8 +225,8 @@ TEST(Record, BalancerdsTelemetryAsMcapIsEverySampleItPublished) {
 }
 
 // On the wall clock the state writer is best effort, and so is the recorder's reader: what it
-// misses (gaps in the sequence numbers, the states the publisher dropped among them) is counted,
-// and the file holds the rest: with the first state the loop numbered (0) and the last.
+// misses (gaps in the sequence numbers, the states the publisher dropped among them, and any
+// before the first it took) is counted, and the file holds the rest, up to the last one.
 TEST(Record, AWallClockRunsTelemetryAsMcapIsWhatItPublishedLessWhatItCounted) {
   RobotRun robot("record-mcap-wall", Clock::kWall);
   const std::string file = robot.dir() + "/telemetry.mcap";
@@ -248,7 +248,6 @@ TEST(Record, AWallClockRunsTelemetryAsMcapIsWhatItPublishedLessWhatItCounted) {
                                  published["state_dropped"].get<std::uint64_t>())
       << "every state the loop numbered, recorded or counted";
   const auto& states = j["topics"]["/balancer/state"]["messages"];
-  EXPECT_EQ(states.front()["sequence_number"], "0");
   EXPECT_EQ(std::stoull(states.back()["sequence_number"].get<std::string>()) + 1, recorded + lost);
   EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["written"], recorded);
   EXPECT_EQ(rt["mcap"]["topics"]["/balancer/state"]["unwritten"], 0);

@@ -156,7 +156,7 @@ int record_mcap(const Options& o, const balancer::dds::Participant& p) {
         g_stop || (o.duration_s > 0 && now - start > std::chrono::duration<double>(o.duration_s));
     const std::size_t n = rec.poll();
     if (o.count > 0 && rec.topics()[counted].written >= static_cast<std::uint64_t>(o.count)) break;
-    if (stopping && n == 0) break;
+    if ((stopping && n == 0) || !rec.error().empty()) break;
     if (now - flushed > 1s) {
       rec.flush();
       flushed = now;

@@ -164,10 +164,11 @@ std::size_t CdrReader::take(std::vector<CdrSample>& out) {
     ddsi_serdata* d = data[static_cast<std::size_t>(i)];
     const dds_sample_info_t& info = infos[static_cast<std::size_t>(i)];
     if (!info.valid_data) continue;
-    CdrSample& s = out.emplace_back();
+    CdrSample s;
     s.bytes.resize(ddsi_serdata_size(d));  // the encapsulation header included
     ddsi_serdata_to_ser(d, 0, s.bytes.size(), s.bytes.data());
     s.source_time_ns = info.source_timestamp;
+    out.push_back(std::move(s));
     ++valid;
   }
   return valid;

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -52,6 +53,7 @@ struct Field {
 // blank lines left out.
 std::vector<Field> parse_definition(std::string_view text, const std::string& where) {
   std::vector<Field> out;
+  std::set<std::string> names;
   std::istringstream in{std::string(text)};
   for (std::string line; std::getline(in, line);) {
     if (line.starts_with("===")) break;  // a dependency's definition follows: ours have none
@@ -62,8 +64,8 @@ std::vector<Field> parse_definition(std::string_view text, const std::string& wh
     if (f.name.find('=') != std::string::npos) continue;  // a constant: TYPE NAME=VALUE
     std::string rest;
     if (words >> rest && rest.front() == '=') continue;  // TYPE NAME = VALUE
-    for (const Field& g : out)
-      if (g.name == f.name) throw std::runtime_error(where + ": field " + f.name + " twice");
+    if (!names.insert(f.name).second)
+      throw std::runtime_error(where + ": field " + f.name + " twice");
     out.push_back(f);
   }
   if (out.empty()) throw std::runtime_error(where + ": a schema without fields");

@@ -25,6 +25,7 @@ McapRecorder::McapRecorder(const Participant& p, const std::string& path, std::s
                            const Options& options)
     : participant_(p),
       mcap_(path, "ros2", library, options.chunk_bytes),
+      state_numbered_from_(options.state_numbered_from),
       streams_{
           Stream{&balancer_msg_dds__State__desc, kStateTopic, options.state_qos, {}, 0},
           Stream{
@@ -55,6 +56,8 @@ void McapRecorder::note_sequence(Topic& t, const CdrSample& s) {
   std::memcpy(&seq, s.bytes.data() + 12, sizeof seq);  // little-endian host (x86-64, aarch64)
   if (t.taken == 1) {
     t.first_sequence = t.last_sequence = seq;
+    if (&t == &topics_[0] && state_numbered_from_ && seq > *state_numbered_from_)
+      t.lost += seq - *state_numbered_from_;  // the first ones were missed too
   } else if (seq <= t.last_sequence) {
     ++t.out_of_order;
   } else {
@@ -64,6 +67,7 @@ void McapRecorder::note_sequence(Topic& t, const CdrSample& s) {
 }
 
 std::size_t McapRecorder::poll() {
+  if (finished_) return 0;
   std::size_t n = 0;
   for (std::size_t i = 0; i < streams_.size(); ++i) {
     Stream& s = streams_[i];
@@ -77,7 +81,8 @@ std::size_t McapRecorder::poll() {
       s.reader.emplace(participant_, s.type, s.dds_topic, kStateQos);
       t.best_effort = true;
     }
-    const std::uint64_t now = realtime_ns();
+    // Log times never go back in the file, also when the realtime clock is stepped back.
+    const std::uint64_t now = last_log_ns_ = std::max(last_log_ns_, realtime_ns());
     for (const CdrSample& sample : taken_) {
       ++t.taken;
       ++n;
@@ -89,35 +94,49 @@ std::size_t McapRecorder::poll() {
       const auto publish = sample.source_time_ns > 0
                                ? static_cast<std::uint64_t>(sample.source_time_ns)
                                : now;  // the spec: "if not available, the log time"
+      ++t.written;  // in the open chunk: moved to unwritten if that chunk fails to go out
       try {
         mcap_.write(s.channel, static_cast<std::uint32_t>(t.taken), now, publish, sample.bytes);
-        ++t.written;
       } catch (const std::exception& e) {
-        error_ = e.what();
-        ++t.unwritten;
+        failed(e);
       }
     }
   }
   return n;
 }
 
+void McapRecorder::failed(const std::exception& e) noexcept {
+  error_ = e.what();
+  for (std::size_t i = 0; i < streams_.size(); ++i) {
+    const std::uint64_t pending = mcap_.pending(streams_[i].channel);
+    topics_[i].written -= pending;
+    topics_[i].unwritten += pending;
+  }
+}
+
 void McapRecorder::flush() noexcept {
-  if (!error_.empty()) return;
+  if (!error_.empty() || finished_) return;
   try {
     mcap_.close_chunk();
   } catch (const std::exception& e) {
-    error_ = e.what();
+    failed(e);
   }
 }
 
 void McapRecorder::finish() {
-  while (poll() > 0) {  // a keep-all reader may hold more than one poll takes
+  while (!finished_ && poll() > 0) {  // a keep-all reader may hold more than one poll takes
   }
+  close();
+}
+
+void McapRecorder::close() noexcept {
+  if (finished_) return;
+  finished_ = true;
   if (!error_.empty()) return;
   try {
     mcap_.finish();
   } catch (const std::exception& e) {
-    error_ = e.what();
+    failed(e);
   }
 }
 

@@ -64,9 +64,15 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes, std::uint32_t crc) noex
 
 McapWriter::McapWriter(const std::string& path, std::string_view profile, std::string_view library,
                        std::size_t chunk_bytes)
-    : path_(path), file_(std::fopen(path.c_str(), "wb")), chunk_bytes_(chunk_bytes) {
+    : path_(path),
+      buffer_(std::make_unique<char[]>(kBufferBytes)),
+      file_(std::fopen(path.c_str(), "wb")),
+      chunk_bytes_(chunk_bytes) {
   if (file_ == nullptr)
     throw std::runtime_error(path + ": cannot write an MCAP file: " + std::strerror(errno));
+  // The schemas and channels (about 7 KB for the recorders') go out with the first chunk.
+  // (glibc takes a size only with a buffer of the caller's.)
+  (void)std::setvbuf(file_, buffer_.get(), _IOFBF, kBufferBytes);
   std::string head(kMagic);
   std::string header;
   put_string(header, profile);
@@ -110,7 +116,7 @@ void McapWriter::put_file(const std::string& bytes) {
 std::uint16_t McapWriter::add_schema(std::string_view name, std::string_view encoding,
                                      std::string_view data) {
   check_open();
-  if (schemas_.size() >= 0xFFFF) throw std::length_error(path_ + ": 65535 schemas already");
+  if (schemas_.size() >= 0xFFFF) throw std::runtime_error(path_ + ": 65535 schemas already");
   const auto id = static_cast<std::uint16_t>(schemas_.size() + 1);
   std::string content;
   put(content, id);
@@ -129,7 +135,7 @@ std::uint16_t McapWriter::add_channel(
     std::uint16_t schema_id, std::string_view topic, std::string_view message_encoding,
     const std::vector<std::pair<std::string, std::string>>& metadata) {
   check_open();
-  if (channels_.size() >= 0xFFFF) throw std::length_error(path_ + ": 65535 channels already");
+  if (channels_.size() >= 0xFFFF) throw std::runtime_error(path_ + ": 65535 channels already");
   if (schema_id > schemas_.size())
     throw std::invalid_argument(path_ + ": a channel names schema " + std::to_string(schema_id) +
                                 ", which was not added");
@@ -219,6 +225,7 @@ void McapWriter::close_chunk() {
 }
 
 void McapWriter::finish() {
+  if (failed_) check_open();  // throws: a failed file stays cut
   if (finished_) return;
   close_chunk();
   finished_ = true;

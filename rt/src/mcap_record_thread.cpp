@@ -12,8 +12,9 @@ McapRecordThread::McapRecordThread(TelemetryPublisher& publisher, const std::str
     : publisher_(publisher),
       recorder_(std::make_unique<dds::McapRecorder>(
           publisher.participant(), path, "balancerd",
-          dds::McapRecorder::Options{.state_qos = lossless_state ? dds::kStateRecorderQos
-                                                                 : dds::kStateQos})) {
+          dds::McapRecorder::Options{
+              .state_qos = lossless_state ? dds::kStateRecorderQos : dds::kStateQos,
+              .state_numbered_from = 0})) {  // subscribed before the loop's first state
   thread_ = std::thread([this] { run(); });
 }
 
@@ -53,11 +54,15 @@ void McapRecordThread::finish() noexcept {
   finished_ = true;
   running_ = false;
   thread_.join();
-  if (!take_error_.empty()) return;
-  try {
-    recorder_->finish();
-  } catch (const std::exception& e) {
-    take_error_ = e.what();
+  if (!take_error_.empty()) {
+    recorder_->close();  // what it took is in the file, with its summary
+  } else {
+    try {
+      recorder_->finish();
+    } catch (const std::exception& e) {  // DDS refused the last takes
+      take_error_ = e.what();
+      recorder_->close();
+    }
   }
   note_lost();
 }

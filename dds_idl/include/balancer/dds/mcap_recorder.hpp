@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <exception>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -25,10 +26,11 @@ namespace balancer::dds {
 class McapRecorder {
  public:
   struct Topic {
-    std::string name;             ///< the MCAP channel's topic, e.g. /balancer/state
-    std::uint64_t taken = 0;      ///< off DDS
-    std::uint64_t written = 0;    ///< into the file
-    std::uint64_t unwritten = 0;  ///< taken after a write error ended the file
+    std::string name;         ///< the MCAP channel's topic, e.g. /balancer/state
+    std::uint64_t taken = 0;  ///< off DDS
+    /// Into the file (those of the open chunk, until a failed write moves them to unwritten).
+    std::uint64_t written = 0;
+    std::uint64_t unwritten = 0;  ///< taken but kept out of the file by a write error
     /// Gaps in the sequence numbers: missed on the way, or never published (a publisher's own
     /// drops leave gaps too: balancerd's state_samples_dropped and dds_write_failures).
     std::uint64_t lost = 0;
@@ -43,6 +45,10 @@ class McapRecorder {
     /// effort when the writer offers only that (the first samples are then missed); a recorder
     /// that knows the writer's QoS gives a matching one.
     Qos state_qos = kStateRecorderQos;
+    /// The state's first sequence number, when the recorder subscribed before the first
+    /// publication (balancerd's own: its loop numbers from 0): states missed before the first
+    /// one taken are counted too. Unset: counting starts at the first one taken.
+    std::optional<std::uint64_t> state_numbered_from = std::nullopt;
   };
   /// Subscribes to the three topics on `p` and creates `path` (throws naming what failed).
   /// `library` goes into the MCAP header (the program that wrote the file).
@@ -56,8 +62,10 @@ class McapRecorder {
   std::size_t poll();
   /// Puts what was written on disk (a chunk and its indexes).
   void flush() noexcept;
-  /// Takes all that is left, then writes the summary and closes the file.
+  /// Takes all that is left, then close(). Afterwards poll() and flush() do nothing.
   void finish();
+  /// Writes the summary and closes the file without taking more (after a DDS error).
+  void close() noexcept;
   /// The write error that ended the file early, or "".
   [[nodiscard]] const std::string& error() const noexcept { return error_; }
 
@@ -73,13 +81,17 @@ class McapRecorder {
     std::uint16_t channel = 0;
   };
   void note_sequence(Topic& t, const CdrSample& s);
+  void failed(const std::exception& e) noexcept;
 
   const Participant& participant_;
   McapWriter mcap_;
+  std::optional<std::uint64_t> state_numbered_from_;
   std::array<Stream, 3> streams_;
   std::array<Topic, 3> topics_;
   std::vector<CdrSample> taken_;
   std::string error_;
+  std::uint64_t last_log_ns_ = 0;
+  bool finished_ = false;
 };
 
 }  // namespace balancer::dds

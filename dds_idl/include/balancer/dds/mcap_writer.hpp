@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -48,6 +49,11 @@ class McapWriter {
   void finish();
 
   [[nodiscard]] std::uint64_t messages() const noexcept { return message_count_; }
+  /// Messages of `channel_id` in the open chunk: not in the file yet.
+  [[nodiscard]] std::uint64_t pending(std::uint16_t channel_id) const noexcept {
+    const auto it = chunk_index_.find(channel_id);
+    return it == chunk_index_.end() ? 0 : it->second.size();
+  }
   [[nodiscard]] const std::string& path() const noexcept { return path_; }
 
  private:
@@ -58,7 +64,9 @@ class McapWriter {
   void put_file(const std::string& bytes);
   void check_open() const;
 
+  static constexpr std::size_t kBufferBytes = 1 << 16;
   std::string path_;
+  std::unique_ptr<char[]> buffer_;  // the file's; fclose'd before it goes
   std::FILE* file_;
   std::size_t chunk_bytes_;
   std::uint64_t offset_ = 0;                     // bytes written to the file
