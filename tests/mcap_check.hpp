@@ -5,10 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
+
+#include "child_process.hpp"  // read_file
 
 namespace balancer::test {
 
@@ -17,14 +17,9 @@ inline nlohmann::json check_mcap(const std::string& file) {
   const std::string cmd = "node " + std::string(BALANCER_SOURCE_DIR) + "/tests/mcap/check.mjs " +
                           file + " --messages > " + out + " 2> " + err;
   const int rc = std::system(cmd.c_str());
-  const auto text = [](const std::string& f) {
-    std::stringstream s;
-    s << std::ifstream(f).rdbuf();
-    return s.str();
-  };
-  EXPECT_EQ(rc, 0) << "node's readers refused " << file << ":\n" << text(err);
+  EXPECT_EQ(rc, 0) << "node's readers refused " << file << ":\n" << read_file(err);
   if (rc != 0) return nlohmann::json::object();
-  return nlohmann::json::parse(text(out));
+  return nlohmann::json::parse(read_file(out));
 }
 
 }  // namespace balancer::test

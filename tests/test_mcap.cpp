@@ -140,6 +140,11 @@ struct Publishers {
                     balancer::dds::kDiagnosticsQos),
         events(p, &balancer_msg_dds__Event__desc, balancer::dds::kEventsTopic,
                balancer::dds::kEventsQos) {}
+  // The recorder subscribed to all three topics.
+  bool matched() const {
+    return state.wait_for_match(30s) && events.wait_for_match(30s) &&
+           diagnostics.wait_for_match(30s);
+  }
   // 3 events and 2 diagnostics, acknowledged (so held by the recorder's readers), then the
   // states 1..120 without 50..54, acknowledged too.
   void publish() {
@@ -226,9 +231,7 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   const std::string file = temp("in-process.mcap");
   balancer::dds::McapRecorder rec(p, file, "balancer tests", {.chunk_bytes = 1024});
   Publishers pub(p);
-  ASSERT_TRUE(pub.state.wait_for_match(30s));
-  ASSERT_TRUE(pub.events.wait_for_match(30s));
-  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  ASSERT_TRUE(pub.matched()) << "the recorder never subscribed to all three";
   pub.publish();
   rec.finish();  // acknowledged: every sample is in the recorder's readers
   const auto& t = rec.topics();
@@ -296,9 +299,7 @@ TEST(Mcap, AFullDiskEndsTheFileAndWhatItKeptOutIsCounted) {
   const balancer::dds::Participant p(domain);
   balancer::dds::McapRecorder rec(p, "/dev/full", "balancer tests", {.chunk_bytes = 1024});
   Publishers pub(p);
-  ASSERT_TRUE(pub.state.wait_for_match(30s));
-  ASSERT_TRUE(pub.events.wait_for_match(30s));
-  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  ASSERT_TRUE(pub.matched()) << "the recorder never subscribed to all three";
   pub.publish();
   rec.finish();
   EXPECT_NE(rec.error().find("/dev/full: writing the MCAP file failed"), std::string::npos)
@@ -321,9 +322,7 @@ TEST(EchoCli, RecordsTheThreeTopicsToMcap) {
       {BALANCER_ECHO_EXE, "--mcap", file, "--count", "115", "--duration", "120", "--domain",
        std::to_string(domain), "--cyclone-config", balancer::dds::kLoopbackConfig},
       out);
-  ASSERT_TRUE(pub.state.wait_for_match(30s)) << "balancer-echo never subscribed";
-  ASSERT_TRUE(pub.events.wait_for_match(30s));
-  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  ASSERT_TRUE(pub.matched()) << "balancer-echo never subscribed";
   pub.publish();
   ASSERT_EQ(balancer::test::wait_exit(echo, 200s), 0);
   const auto summary = nlohmann::json::parse(read_file(out));
@@ -345,9 +344,7 @@ TEST(EchoCli, AnMcapFileThatFailsToWriteEndsItWithExit1) {
       {BALANCER_ECHO_EXE, "--mcap", "/dev/full", "--count", "115", "--domain",
        std::to_string(domain), "--cyclone-config", balancer::dds::kLoopbackConfig},
       out, err);
-  ASSERT_TRUE(pub.state.wait_for_match(30s)) << "balancer-echo never subscribed";
-  ASSERT_TRUE(pub.events.wait_for_match(30s));
-  ASSERT_TRUE(pub.diagnostics.wait_for_match(30s));
+  ASSERT_TRUE(pub.matched()) << "balancer-echo never subscribed";
   pub.publish();
   // No --duration: it ends on the error (the count of written states would never be reached).
   ASSERT_EQ(balancer::test::wait_exit(echo, 200s), 1) << read_file(err);
