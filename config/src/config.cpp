@@ -450,9 +450,4 @@ Config parse_recorded_config(const std::string& yaml_text, const std::string& so
   return read(root, source);
 }
 
-GapIdentifierParams gap_identifier_params(const Config& c) {
-  return gap_identifier_params(c.robot, c.control.period_s,
-                               1.5 * c.estimation.backlash.reversal_hysteresis_rad);
-}
-
 }  // namespace balancer

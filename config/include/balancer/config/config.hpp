@@ -1,18 +1,14 @@
 #pragma once
 // A robot's file (config/paper-robot.yaml) -> the parameter structs of the layers balancerd runs:
-// the robot, control, estimation, devices, rt and telemetry sections. What the simulator and the
+// the robot, control, estimation, devices, rt and telemetry sections (Config,
+// balancer/rt/robot_config.hpp). What the simulator and the
 // lab add is in a simulation file (balancer/config/simulation_file.hpp), never read here.
 
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "balancer/control/control_config.hpp"
-#include "balancer/control/robot_params.hpp"
-#include "balancer/drivers/devices_config.hpp"
-#include "balancer/estimation/gap_identifier.hpp"
-#include "balancer/estimation/state_estimator.hpp"
-#include "balancer/rt/rt_config.hpp"
+#include "balancer/rt/robot_config.hpp"
 
 namespace balancer {
 
@@ -24,16 +20,6 @@ class ConfigError : public std::runtime_error {
 
  private:
   std::vector<std::string> problems_;
-};
-
-struct Config {
-  std::string source;  ///< the file(s) it came from, for messages
-  RobotParams robot;
-  StateEstimatorParams estimation;
-  ControlConfig control;
-  DevicesConfig devices;
-  RtConfig rt;
-  TelemetryConfig telemetry;
 };
 
 /// Set-up. Throws ConfigError naming the file and every key that is missing, of the wrong type,
@@ -50,9 +36,5 @@ struct Config {
 /// A recording's configuration (merged_yaml), for replay on another machine: as parse_config, but
 /// without the DDS transport's files (no Cyclone file, no security), which need not exist there.
 [[nodiscard]] Config parse_recorded_config(const std::string& yaml_text, const std::string& source);
-
-/// The gap identifier of a configuration's robot: a turning point of the gear's deflection is
-/// 1.5 times the backlash estimator's reversal hysteresis back (its 2 encoder steps: 3 steps).
-[[nodiscard]] GapIdentifierParams gap_identifier_params(const Config& c);
 
 }  // namespace balancer

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "balancer/config/config.hpp"
-#include "balancer/sim/ball_screw.hpp"
 #include "balancer/sim/power_stage.hpp"
 #include "balancer/sim/sensors.hpp"
+#include "balancer/sim/simulated_robot.hpp"
 #include "balancer/sim/simulation_config.hpp"
 
 namespace balancer {
@@ -22,6 +22,9 @@ struct SimulationSetup : Config {
   SimulationConfig simulation;
 };
 
+/// What balancer-sim's simulated hardware is made of, from a robot's and a simulation file.
+[[nodiscard]] SimulatedRobotParams simulated_robot_params(const SimulationSetup& s);
+
 /// Set-up. The robot's file(s) as load_config reads them, then the simulation file ("":
 /// `simulation.yaml` in the folder of the first robot file); throws ConfigError naming the file
 /// and every key that is wrong.
@@ -31,12 +34,6 @@ struct SimulationSetup : Config {
 [[nodiscard]] SimulationSetup load_simulation(const std::string& robot_file);
 /// The simulation file's text over an already read robot file (tests).
 [[nodiscard]] SimulationSetup parse_simulation(const Config& robot, const std::string& yaml_text,
-                                               const std::string& source);
-
-/// config/ball-screw.yaml -> the table's parameters (inertia and stiffness of the screw from its
-/// geometry, the contact damping from its ratio). Throws like load_config.
-[[nodiscard]] BallScrewParams load_ball_screw(const std::string& path);
-[[nodiscard]] BallScrewParams parse_ball_screw(const std::string& yaml_text,
                                                const std::string& source);
 
 }  // namespace balancer

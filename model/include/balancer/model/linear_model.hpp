@@ -5,7 +5,7 @@
 
 #include <Eigen/Dense>
 
-#include "balancer/control/robot_params.hpp"
+#include "balancer/model/robot_params.hpp"
 
 namespace balancer {
 

@@ -1,4 +1,4 @@
-#include "balancer/control/transfer_function.hpp"
+#include "balancer/servo/transfer_function.hpp"
 
 #include <cmath>
 #include <sstream>

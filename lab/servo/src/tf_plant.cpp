@@ -1,4 +1,4 @@
-#include "balancer/sim/tf_plant.hpp"
+#include "balancer/servo/tf_plant.hpp"
 
 #include <cmath>
 #include <stdexcept>

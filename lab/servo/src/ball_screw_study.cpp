@@ -1,4 +1,4 @@
-#include "balancer/lab/ball_screw_study.hpp"
+#include "balancer/servo/ball_screw_study.hpp"
 
 #include <numbers>
 

@@ -1,4 +1,4 @@
-#include "balancer/control/frequency_analysis.hpp"
+#include "balancer/servo/frequency_analysis.hpp"
 
 #include <cmath>
 #include <numbers>

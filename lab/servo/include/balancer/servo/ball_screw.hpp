@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <random>
 
-#include "balancer/sim/servo_plant.hpp"
+#include "balancer/servo/servo_plant.hpp"
 
 namespace balancer {
 

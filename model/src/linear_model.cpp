@@ -1,4 +1,4 @@
-#include "balancer/control/linear_model.hpp"
+#include "balancer/model/linear_model.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
 

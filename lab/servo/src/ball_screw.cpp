@@ -1,4 +1,4 @@
-#include "balancer/sim/ball_screw.hpp"
+#include "balancer/servo/ball_screw.hpp"
 
 #include <algorithm>
 #include <cmath>

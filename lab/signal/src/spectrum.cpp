@@ -1,4 +1,4 @@
-#include "balancer/lab/spectrum.hpp"
+#include "balancer/signal/spectrum.hpp"
 
 #include <cmath>
 #include <complex>

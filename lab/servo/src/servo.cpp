@@ -1,4 +1,4 @@
-#include "balancer/lab/servo.hpp"
+#include "balancer/servo/servo.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "balancer/lab/spectrum.hpp"
+#include "balancer/signal/spectrum.hpp"
 
 namespace balancer {
 

@@ -5,8 +5,8 @@
 
 #include <optional>
 
-#include "balancer/lab/servo.hpp"
-#include "balancer/sim/ball_screw.hpp"
+#include "balancer/servo/servo.hpp"
+#include "balancer/servo/ball_screw.hpp"
 
 namespace balancer {
 
