@@ -60,11 +60,13 @@ add_library(balancer::warnings ALIAS balancer_warnings)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
-# Data flow: drivers (bytes <-> quantities), control, estimation; config (a robot file) -> rt;
-# config + sim (a simulation file) -> lab
+# Data flow: model (the robot's physics), drivers (bytes <-> quantities), estimation, control;
+# config (a robot file) -> rt; config + sim (a simulation file) -> lab
+add_subdirectory(model)
 add_subdirectory(drivers)
-add_subdirectory(control)
+add_subdirectory(lockstep_protocol)
 add_subdirectory(estimation)
+add_subdirectory(control)
 add_subdirectory(config)
 add_subdirectory(sim)
 add_subdirectory(lab)

@@ -10,7 +10,7 @@ target_link_libraries(balancer_bench_loop PRIVATE balancer::rt balancer::sim bal
   balancer::warnings)
 
 add_executable(balancer_bench_telemetry bench_telemetry.cpp)
-target_link_libraries(balancer_bench_telemetry PRIVATE balancer::telemetry spdlog::spdlog
+target_link_libraries(balancer_bench_telemetry PRIVATE balancer::telemetry balancer::config spdlog::spdlog
   balancer::warnings)
 
 add_executable(balancer_bench_mcap bench_mcap.cpp)

@@ -10,12 +10,12 @@
 #include <numbers>
 
 #include "balancer/config/config.hpp"
+#include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
-#include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/gap_identifier.hpp"
 #include "balancer/sim/robot_model.hpp"
 #include "still_robot.hpp"

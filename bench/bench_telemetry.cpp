@@ -25,8 +25,8 @@
 #include <vector>
 
 #include "balancer/config/config.hpp"
+#include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
-#include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/realtime_setup.hpp"
 #include "balancer/rt/telemetry_publisher.hpp"

@@ -7,4 +7,4 @@ add_library(balancer_estimation
 add_library(balancer::estimation ALIAS balancer_estimation)
 target_include_directories(balancer_estimation PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(balancer_estimation PUBLIC balancer::control Eigen3::Eigen PRIVATE balancer::warnings)
+target_link_libraries(balancer_estimation PUBLIC balancer::model Eigen3::Eigen PRIVATE balancer::warnings)

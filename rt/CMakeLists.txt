@@ -5,12 +5,14 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
-# The rt and telemetry sections' structs alone, for the robot file's loader (config/), which the
-# loop's library itself links.
+# What balancerd is made from (Config: the robot file's sections, the rt and telemetry ones
+# among them), for the robot file's loader (config/), which sits on top and reads into it.
 add_library(balancer_rt_params INTERFACE)
 add_library(balancer::rt_params ALIAS balancer_rt_params)
 target_include_directories(balancer_rt_params INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(balancer_rt_params INTERFACE balancer::model balancer::drivers
+  balancer::estimation balancer::control)
 
 add_library(balancer_rt
   src/control_loop.cpp
@@ -28,8 +30,8 @@ add_library(balancer::rt ALIAS balancer_rt)
 target_include_directories(balancer_rt PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(balancer_rt
-  PUBLIC balancer::drivers balancer::config balancer::estimation balancer::control Threads::Threads
-  PRIVATE spdlog::spdlog balancer::warnings)
+  PUBLIC balancer::rt_params balancer::drivers balancer::estimation balancer::control Threads::Threads
+  PRIVATE balancer::lockstep_protocol spdlog::spdlog balancer::warnings)
 
 # The DDS side of telemetry, apart so that the loop itself never links DDS.
 add_library(balancer_telemetry src/telemetry_publisher.cpp src/mcap_record_thread.cpp)
@@ -44,5 +46,7 @@ target_link_libraries(balancer_service PUBLIC balancer::rt spdlog::spdlog Thread
   PRIVATE PkgConfig::SYSTEMD balancer::warnings)
 
 add_executable(balancerd src/balancerd_main.cpp)
-target_link_libraries(balancerd PRIVATE balancer::telemetry balancer::service spdlog::spdlog CLI11::CLI11
+target_link_libraries(balancerd PRIVATE balancer::config balancer::telemetry balancer::service
+  balancer::lockstep_protocol
+  spdlog::spdlog CLI11::CLI11
   nlohmann_json::nlohmann_json balancer::warnings)

@@ -37,8 +37,9 @@ add_executable(balancer_unit_tests
   test_gap_identifier.cpp
   test_realtime_setup.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
-  balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim_robot balancer::sim
-  balancer::estimation balancer::control balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
+  balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim
+  balancer::estimation balancer::control balancer::lockstep_protocol balancer_alloc_counter yaml-cpp
+  GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -64,7 +65,7 @@ add_dependencies(balancer_sim_tests balancer-lab balancerd)
 # Label "sim": not under the sanitizers, whose allocators and shadow memory are not balancerd's.
 add_executable(balancer_realtime_tests test_realtime_soak.cpp)
 target_link_libraries(balancer_realtime_tests PRIVATE
-  balancer::rt balancer::drivers balancer::config balancer::sim_config balancer::sim_robot balancer::sim
+  balancer::rt balancer::drivers balancer::config balancer::sim_config balancer::sim
   balancer::estimation balancer::control balancer_alloc_counter GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_realtime_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

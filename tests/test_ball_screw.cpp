@@ -7,8 +7,8 @@
 #include <fstream>
 #include <numbers>
 
-#include "balancer/config/simulation_file.hpp"
-#include "balancer/sim/ball_screw.hpp"
+#include "balancer/config/ball_screw_file.hpp"
+#include "balancer/servo/ball_screw.hpp"
 
 namespace balancer {
 namespace {

@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "balancer/config/ball_screw_file.hpp"
 #include "balancer/config/config.hpp"
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"

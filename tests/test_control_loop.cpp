@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "alloc_counter.hpp"
+#include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/j1939_imu.hpp"

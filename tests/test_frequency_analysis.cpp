@@ -6,8 +6,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "balancer/control/frequency_analysis.hpp"
-#include "balancer/lab/servo.hpp"
+#include "balancer/servo/frequency_analysis.hpp"
+#include "balancer/servo/servo.hpp"
 
 namespace balancer {
 namespace {

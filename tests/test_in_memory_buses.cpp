@@ -4,8 +4,8 @@
 #include <gtest/gtest.h>
 
 #include "balancer/drivers/in_memory_can_bus.hpp"
-#include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
+#include "balancer/lockstep_protocol/sync_frame.hpp"
 #include "balancer/rt/sim_time_bus.hpp"
 
 namespace balancer {

@@ -4,7 +4,7 @@
 #include <functional>
 
 #include "balancer/config/config.hpp"
-#include "balancer/control/linear_model.hpp"
+#include "balancer/model/linear_model.hpp"
 #include "balancer/sim/robot_model.hpp"
 
 namespace balancer {

@@ -6,9 +6,9 @@
 #include <vector>
 
 #include "balancer/config/simulation_file.hpp"
+#include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/lqr.hpp"
-#include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/load_observer.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/sim/disturbance.hpp"

@@ -22,10 +22,10 @@
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
-#include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/lab/replay.hpp"
+#include "balancer/lockstep_protocol/sync_frame.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/lockstep.hpp"
 #include "balancer/rt/record_writer.hpp"
@@ -96,8 +96,8 @@ TEST(VescModel, SendsItsStatusFramesAtTheirRatesExactly) {
 // the motors are told; held until driven, the same commands let it go and move it.
 TEST(SimulatedRobot, HeldForGoodItStaysPutWhateverTheMotorsDo) {
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
-  SimulatedRobot held(c, 0.05, {}, 1, {}, Held::kAlways);
-  SimulatedRobot let_go(c, 0.05, {}, 1, {}, Held::kUntilDriven);
+  SimulatedRobot held(simulated_robot_params(c), 0.05, {}, 1, {}, Held::kAlways);
+  SimulatedRobot let_go(simulated_robot_params(c), 0.05, {}, 1, {}, Held::kUntilDriven);
   const RobotState start = held.state();
   const std::uint16_t counts = held.encoder_counts();
   for (int n = 0; n < 500; ++n) {
@@ -265,7 +265,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   const SimulationSetup c = load_simulation(BALANCER_CONFIG_DIR "/paper-robot.yaml");
   std::vector<Fault> plan;
   for (const std::string& f : faults) plan.push_back(parse_fault(f));
-  SimulatedRobot world(c, 0.05, std::move(pushes), seed, FaultPlan(plan, kMs));
+  SimulatedRobot world(simulated_robot_params(c), 0.05, std::move(pushes), seed,
+                       FaultPlan(plan, kMs));
   VescMotor left(c.devices.left_controller_id, c.devices.host_id),
       right(c.devices.right_controller_id, c.devices.host_id);
   J1939Imu imu(c.devices.imu_source_address);

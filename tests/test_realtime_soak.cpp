@@ -14,6 +14,7 @@
 #include <memory>
 
 #include "alloc_counter.hpp"
+#include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
@@ -69,7 +70,7 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
   std::vector<Push> pushes;
   for (double t = 3.0; t < 58.0; t += 5.0)
     pushes.push_back({t, (static_cast<int>(t) % 2 ? 1 : -1) * 0.4});
-  SimulatedRobot world(c, 0.05, pushes, 1, FaultPlan(plan, kMs));
+  SimulatedRobot world(simulated_robot_params(c), 0.05, pushes, 1, FaultPlan(plan, kMs));
   VescMotor left(c.devices.left_controller_id, c.devices.host_id),
       right(c.devices.right_controller_id, c.devices.host_id);
   J1939Imu imu(c.devices.imu_source_address);

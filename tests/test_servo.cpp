@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "balancer/lab/servo.hpp"
+#include "balancer/servo/servo.hpp"
 
 namespace balancer {
 namespace {
@@ -83,8 +83,8 @@ TEST(Servo, HarmonicBalancePredictsTheSimulatedLimitCycle) {
 }  // namespace
 }  // namespace balancer
 
-#include "balancer/config/simulation_file.hpp"
-#include "balancer/lab/ball_screw_study.hpp"
+#include "balancer/config/ball_screw_file.hpp"
+#include "balancer/servo/ball_screw_study.hpp"
 
 namespace balancer {
 namespace {

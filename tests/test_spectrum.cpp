@@ -4,7 +4,7 @@
 #include <numbers>
 #include <vector>
 
-#include "balancer/lab/spectrum.hpp"
+#include "balancer/signal/spectrum.hpp"
 
 namespace balancer {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "balancer/sim/tf_plant.hpp"
+#include "balancer/servo/tf_plant.hpp"
 
 namespace balancer {
 namespace {

@@ -4,8 +4,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
-#include "balancer/estimation/control_input.hpp"
 #include "balancer/estimation/state_estimator.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"

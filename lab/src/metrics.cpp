@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "balancer/control/controllers.hpp"
-#include "balancer/lab/spectrum.hpp"
+#include "balancer/signal/spectrum.hpp"
 
 namespace balancer {
 namespace {

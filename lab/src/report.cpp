@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "balancer/lab/spectrum.hpp"
+#include "balancer/signal/spectrum.hpp"
 
 namespace balancer {
 namespace {

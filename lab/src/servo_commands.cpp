@@ -7,12 +7,12 @@
 #include <memory>
 #include <string>
 
-#include "balancer/config/simulation_file.hpp"
-#include "balancer/control/frequency_analysis.hpp"
-#include "balancer/lab/ball_screw_study.hpp"
+#include "balancer/config/ball_screw_file.hpp"
 #include "balancer/lab/data_file.hpp"
-#include "balancer/lab/servo.hpp"
 #include "balancer/lab/servo_report.hpp"
+#include "balancer/servo/ball_screw_study.hpp"
+#include "balancer/servo/frequency_analysis.hpp"
+#include "balancer/servo/servo.hpp"
 
 namespace balancer {
 namespace {

@@ -4,8 +4,8 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "balancer/control/frequency_analysis.hpp"
 #include "balancer/lab/report.hpp"
+#include "balancer/servo/frequency_analysis.hpp"
 
 namespace balancer {
 namespace {

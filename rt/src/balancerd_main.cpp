@@ -15,12 +15,13 @@
 #include <optional>
 #include <vector>
 
+#include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/can_link_info.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
-#include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/lockstep_protocol/sync_frame.hpp"
 #include "balancer/rt/control_loop.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/emergency_stop.hpp"

@@ -6,9 +6,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
-#include "balancer/estimation/control_input.hpp"
 #include "balancer/rt/cyclic.hpp"
 #include "balancer/rt/emergency_stop.hpp"
 

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-#include "balancer/drivers/sim_sync.hpp"
+#include "balancer/lockstep_protocol/sync_frame.hpp"
 
 namespace balancer {
 

@@ -22,9 +22,9 @@
 
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/drivers/nanoseconds.hpp"
-#include "balancer/drivers/sim_sync.hpp"
 #include "balancer/drivers/socketcan_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
+#include "balancer/lockstep_protocol/sync_frame.hpp"
 #include "balancer/sim/as5047p_server.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
 #include "balancer/sim/real_time_pacer.hpp"
@@ -333,7 +333,7 @@ int run(const Options& o, spdlog::logger& log) {
   std::vector<balancer::Fault> faults;
   for (const std::string& f : o.faults) faults.push_back(balancer::parse_fault(f));
   balancer::SimulatedRobot world(
-      c, tilt0, parse_pushes(o.pushes), seed,
+      balancer::simulated_robot_params(c), tilt0, parse_pushes(o.pushes), seed,
       balancer::FaultPlan(faults, balancer::seconds_to_ns(c.control.period_s)),
       o.held ? balancer::Held::kAlways : balancer::Held::kUntilDriven);
   balancer::CanBusConfig bc;

@@ -16,7 +16,7 @@ constexpr double kMotorTempC = 30.0;
 
 }  // namespace
 
-SimulatedRobot::SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad,
+SimulatedRobot::SimulatedRobot(const SimulatedRobotParams& c, double initial_tilt_rad,
                                std::vector<Push> pushes, std::uint64_t seed, FaultPlan faults,
                                Held held)
     : c_(c),
@@ -31,8 +31,8 @@ SimulatedRobot::SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad
                        c.devices.vesc_status1_hz, c.devices.vesc_status4_hz,
                        c.devices.vesc_status5_hz}},
       pushes_(std::move(pushes)),
-      period_ns_(seconds_to_ns(c.control.period_s)),
-      substeps_(static_cast<int>(std::lround(c.simulation.physics_rate_hz * c.control.period_s))),
+      period_ns_(seconds_to_ns(c.period_s)),
+      substeps_(static_cast<int>(std::lround(c.simulation.physics_rate_hz * c.period_s))),
       imu_period_ns_(seconds_to_ns(1.0 / c.devices.imu_rate_hz)),
       s_(model_.rest_state(initial_tilt_rad)) {}
 
@@ -81,7 +81,7 @@ void SimulatedRobot::step() noexcept {
     for (const Push& p : pushes_) {
       if (since >= p.at_s && since < p.at_s + 0.05) u_.disturbance_Nm += p.torque_Nm;
     }
-    const double h = c_.control.period_s / substeps_;
+    const double h = c_.period_s / substeps_;
     for (int j = 0; j < substeps_; ++j) model_.step(s_, u_, h);
     if (std::abs(s_.tilt_rad) > c_.simulation.fall_tilt_rad) fell_ = true;
     if (since >= 2.0) {

@@ -9,7 +9,7 @@
 
 #include "balancer/control/control_config.hpp"
 #include "balancer/control/controller.hpp"
-#include "balancer/control/robot_params.hpp"
+#include "balancer/model/robot_params.hpp"
 
 namespace balancer {
 

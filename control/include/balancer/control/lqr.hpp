@@ -4,7 +4,7 @@
 #include <Eigen/Dense>
 
 #include "balancer/control/controller.hpp"
-#include "balancer/control/linear_model.hpp"
+#include "balancer/model/linear_model.hpp"
 
 namespace balancer {
 

@@ -27,8 +27,8 @@
 #include <array>
 #include <cstddef>
 
-#include "balancer/control/robot_params.hpp"
 #include "balancer/estimation/load_observer.hpp"
+#include "balancer/model/robot_params.hpp"
 
 namespace balancer {
 

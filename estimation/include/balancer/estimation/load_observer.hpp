@@ -25,8 +25,8 @@
 //   a_w w'' = mp g lg sin p + mp r lg sin p p'^2 - a_p p'' - n Jr m'',
 // not from the differentiated wheel (which, in a wide gap, drove the tilt estimate 0.37 rad off).
 
-#include "balancer/control/robot_params.hpp"
 #include "balancer/estimation/tilt_filters.hpp"
+#include "balancer/model/robot_params.hpp"
 
 namespace balancer {
 

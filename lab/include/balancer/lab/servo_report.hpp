@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "balancer/control/pid.hpp"
-#include "balancer/control/transfer_function.hpp"
-#include "balancer/lab/servo.hpp"
+#include "balancer/servo/servo.hpp"
+#include "balancer/servo/transfer_function.hpp"
 
 namespace balancer {
 

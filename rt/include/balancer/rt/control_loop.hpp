@@ -7,7 +7,6 @@
 #include <memory>
 #include <vector>
 
-#include "balancer/config/config.hpp"
 #include "balancer/control/controller.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/control/gap_dither.hpp"
@@ -23,6 +22,7 @@
 #include "balancer/rt/latency_histogram.hpp"
 #include "balancer/rt/loop_state_machine.hpp"
 #include "balancer/rt/recording.hpp"
+#include "balancer/rt/robot_config.hpp"
 #include "balancer/rt/telemetry.hpp"
 
 namespace balancer {

@@ -7,7 +7,7 @@
 #include <functional>
 #include <string>
 
-#include "balancer/config/config.hpp"
+#include "balancer/rt/rt_config.hpp"
 
 namespace balancer {
 

@@ -11,9 +11,9 @@
 #include <string>
 #include <thread>
 
-#include "balancer/config/config.hpp"
 #include "balancer/dds/dds.hpp"
 #include "balancer/rt/events.hpp"
+#include "balancer/rt/rt_config.hpp"
 #include "balancer/rt/telemetry.hpp"
 
 namespace spdlog {

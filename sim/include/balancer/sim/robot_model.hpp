@@ -23,7 +23,7 @@
 #include <Eigen/Dense>
 #include <string>
 
-#include "balancer/control/robot_params.hpp"
+#include "balancer/model/robot_params.hpp"
 
 namespace balancer {
 

@@ -14,14 +14,29 @@
 #include <span>
 #include <vector>
 
-#include "balancer/config/simulation_file.hpp"
+#include "balancer/drivers/devices_config.hpp"
+#include "balancer/model/robot_params.hpp"
 #include "balancer/sim/as5047p_server.hpp"
 #include "balancer/sim/fault_plan.hpp"
+#include "balancer/sim/power_stage.hpp"
 #include "balancer/sim/robot_model.hpp"
 #include "balancer/sim/sensors.hpp"
+#include "balancer/sim/simulation_config.hpp"
 #include "balancer/sim/vesc_model.hpp"
 
 namespace balancer {
+
+/// What the simulated hardware is made of: the robot's physics and wiring (its ids, rates and
+/// signs), the control period it steps by, its power stage, its sensors and the run's settings.
+/// Filled from a robot's file and a simulation file (config/: simulated_robot_params).
+struct SimulatedRobotParams {
+  RobotParams robot;
+  DevicesConfig devices;
+  double period_s = 0.001;
+  PowerStageParams power;
+  SensorParams sensors;
+  SimulationConfig simulation;
+};
 
 /// A 50 ms push of torque_Nm on the body, at_s after the robot was released.
 struct Push {
@@ -37,7 +52,7 @@ enum class Held { kUntilDriven, kAlways };
 class SimulatedRobot {
  public:
   /// Set-up; throws what the model refuses.
-  SimulatedRobot(const SimulationSetup& c, double initial_tilt_rad, std::vector<Push> pushes,
+  SimulatedRobot(const SimulatedRobotParams& c, double initial_tilt_rad, std::vector<Push> pushes,
                  std::uint64_t seed, FaultPlan faults = {}, Held held = Held::kUntilDriven);
 
   /// The most frames the devices send in one period: the IMU's two, each VESC's STATUS,
@@ -80,7 +95,7 @@ class SimulatedRobot {
   /// A malformed frame, one of five kinds in turn.
   [[nodiscard]] can_frame corrupt_frame() noexcept;
 
-  const SimulationSetup& c_;
+  const SimulatedRobotParams c_;
   FaultPlan faults_;
   Held held_;
   std::uint64_t corrupt_sent_ = 0;

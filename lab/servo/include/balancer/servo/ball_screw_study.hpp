@@ -5,8 +5,8 @@
 
 #include <optional>
 
-#include "balancer/servo/servo.hpp"
 #include "balancer/servo/ball_screw.hpp"
+#include "balancer/servo/servo.hpp"
 
 namespace balancer {
 

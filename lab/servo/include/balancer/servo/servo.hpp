@@ -6,11 +6,11 @@
 #include <optional>
 #include <vector>
 
-#include "balancer/servo/frequency_analysis.hpp"
 #include "balancer/control/pid.hpp"
-#include "balancer/servo/transfer_function.hpp"
+#include "balancer/servo/frequency_analysis.hpp"
 #include "balancer/servo/servo_plant.hpp"
 #include "balancer/servo/tf_plant.hpp"
+#include "balancer/servo/transfer_function.hpp"
 
 namespace balancer {
 

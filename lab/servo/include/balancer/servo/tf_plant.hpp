@@ -11,8 +11,8 @@
 #include <random>
 #include <vector>
 
-#include "balancer/servo/transfer_function.hpp"
 #include "balancer/servo/servo_plant.hpp"
+#include "balancer/servo/transfer_function.hpp"
 
 namespace balancer {
 
