@@ -35,7 +35,8 @@ add_executable(balancer_unit_tests
   test_loop_thread.cpp
   test_load_observer.cpp
   test_gap_identifier.cpp
-  test_realtime_setup.cpp)
+  test_realtime_setup.cpp
+  test_layout.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim
   balancer::estimation balancer::control balancer::lockstep_protocol balancer_alloc_counter yaml-cpp
@@ -122,7 +123,7 @@ gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOUR
 add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp test_mcap.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
-target_include_directories(balancer_echo_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+target_include_directories(balancer_echo_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/include)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>"
   BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")

@@ -13,7 +13,7 @@
 #include <type_traits>
 
 #include "balancer/dds/mcap_recorder.hpp"
-#include "fields.hpp"
+#include "balancer/tools/fields.hpp"
 
 namespace {
 
