@@ -68,10 +68,14 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/dds_idl/msg DESTINATION ${share}/dds_idl
 install(FILES ${PROJECT_SOURCE_DIR}/config/paper-robot.yaml ${PROJECT_SOURCE_DIR}/config/lockstep.yaml
               ${PROJECT_SOURCE_DIR}/config/simulation.yaml ${PROJECT_SOURCE_DIR}/config/ball-screw.yaml
         DESTINATION ${share}/config COMPONENT balancer)
-install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/deploy.md
-              ${PROJECT_SOURCE_DIR}/docs/faults.md ${PROJECT_SOURCE_DIR}/docs/security.md
-              ${PROJECT_SOURCE_DIR}/docs/bus-budget.md ${PROJECT_SOURCE_DIR}/docs/results.md
-        DESTINATION ${doc} COMPONENT balancer)
+# The README and the docs it links to, in the same layout, so that its links hold there too.
+install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${doc} COMPONENT balancer)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy.md ${PROJECT_SOURCE_DIR}/docs/operation.md
+              ${PROJECT_SOURCE_DIR}/docs/threads.md ${PROJECT_SOURCE_DIR}/docs/telemetry.md
+              ${PROJECT_SOURCE_DIR}/docs/recording.md ${PROJECT_SOURCE_DIR}/docs/faults.md
+              ${PROJECT_SOURCE_DIR}/docs/security.md ${PROJECT_SOURCE_DIR}/docs/bus-budget.md
+              ${PROJECT_SOURCE_DIR}/docs/results.md
+        DESTINATION ${doc}/docs COMPONENT balancer)
 
 # balancer-tools
 install(TARGETS balancer-sim balancer-lab balancer-echo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
