@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
-#include "fields.hpp"
+#include "balancer/tools/fields.hpp"
 #include "idl_fields.hpp"
 
 namespace {

@@ -151,7 +151,9 @@ Target resolve(const std::vector<Module>& table, const Tree& tree, const std::st
   return {};
 }
 
-std::string at(const std::string& file, int line) { return file + ":" + std::to_string(line); }
+std::string at(const std::string& file, int line) {
+  return file + ":" + std::to_string(line);
+}
 
 // Quoted includes, and angle-bracket ones of the project's own headers (balancer/...).
 const std::regex kInclude(R"re(^\s*#\s*include\s*(?:"([^"]+)"|<(balancer/[^>]+)>))re");
