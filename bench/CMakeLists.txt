@@ -14,5 +14,5 @@ target_link_libraries(balancer_bench_telemetry PRIVATE balancer::telemetry balan
   balancer::warnings)
 
 add_executable(balancer_bench_mcap bench_mcap.cpp)
-target_link_libraries(balancer_bench_mcap PRIVATE balancer::dds benchmark::benchmark
+target_link_libraries(balancer_bench_mcap PRIVATE balancer::recording benchmark::benchmark
   balancer::warnings)

@@ -22,8 +22,8 @@
 #include <vector>
 
 #include "balancer/config/config.hpp"
-#include "balancer/rt/cyclic.hpp"
-#include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/realtime/cyclic.hpp"
+#include "balancer/rt/realtime/realtime_setup.hpp"
 #include "still_robot.hpp"
 
 namespace {

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "balancer/dds/mcap_writer.hpp"
+#include "balancer/rt/recording/mcap_writer.hpp"
 
 namespace {
 

@@ -27,9 +27,9 @@
 #include "balancer/config/config.hpp"
 #include "balancer/control/control_input.hpp"
 #include "balancer/control/controllers.hpp"
-#include "balancer/rt/cyclic.hpp"
-#include "balancer/rt/realtime_setup.hpp"
-#include "balancer/rt/telemetry_publisher.hpp"
+#include "balancer/rt/realtime/cyclic.hpp"
+#include "balancer/rt/realtime/realtime_setup.hpp"
+#include "balancer/rt/telemetry/telemetry_publisher.hpp"
 
 namespace {
 

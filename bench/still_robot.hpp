@@ -17,7 +17,7 @@
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
-#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/sim/chip_spi.hpp"
 
 namespace balancer::bench {

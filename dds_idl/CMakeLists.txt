@@ -11,8 +11,7 @@ endforeach()
 configure_file(msg_definitions.hpp.in
   ${CMAKE_CURRENT_BINARY_DIR}/include/balancer/dds/msg_definitions.hpp @ONLY)
 
-add_library(balancer_dds src/dds.cpp src/mcap_writer.cpp src/mcap_reader.cpp
-  src/mcap_recorder.cpp)
+add_library(balancer_dds src/dds.cpp)
 add_library(balancer::dds ALIAS balancer_dds)
 target_include_directories(balancer_dds PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -21,7 +21,7 @@ target_link_libraries(fuzz_config PRIVATE balancer::config)
 target_compile_definitions(fuzz_config PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # check_command lives beside the DDS publisher; linking it opens no participant.
 target_link_libraries(fuzz_command PRIVATE balancer::telemetry)
-target_link_libraries(fuzz_mcap PRIVATE balancer::dds)
+target_link_libraries(fuzz_mcap PRIVATE balancer::recording)
 
 # Writes fuzz/corpus/ from the project's encoders and config/ (scripts/fuzz seeds).
 add_executable(fuzz_make_seeds make_seeds.cpp)

@@ -12,7 +12,7 @@
 #include <string_view>
 
 #include "balancer/control/controllers.hpp"
-#include "balancer/rt/telemetry_publisher.hpp"
+#include "balancer/rt/telemetry/telemetry_publisher.hpp"
 #include "fuzz_check.hpp"
 
 namespace {

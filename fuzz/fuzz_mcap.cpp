@@ -11,7 +11,7 @@
 #include <string>
 #include <string_view>
 
-#include "balancer/dds/mcap_reader.hpp"
+#include "balancer/rt/recording/mcap_reader.hpp"
 #include "fuzz_check.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -15,11 +15,11 @@
 #include <string>
 #include <vector>
 
-#include "balancer/dds/mcap_writer.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
-#include "balancer/rt/telemetry_publisher.hpp"
+#include "balancer/rt/recording/mcap_writer.hpp"
+#include "balancer/rt/telemetry/telemetry_publisher.hpp"
 
 namespace {
 

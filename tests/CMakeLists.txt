@@ -121,7 +121,7 @@ target_compile_definitions(balancer_dds_tests PRIVATE BALANCER_SOURCE_DIR="${PRO
 # The DDS tests one at a time: a domain id from the process id may meet another test's.
 gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOURCE_LOCK dds)
 add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp test_mcap.cpp)
-target_link_libraries(balancer_echo_tests PRIVATE balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
+target_link_libraries(balancer_echo_tests PRIVATE balancer::mcap_recorder balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
 target_include_directories(balancer_echo_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/include)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"

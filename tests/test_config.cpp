@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "balancer/config/ball_screw_file.hpp"
@@ -436,27 +438,46 @@ TEST(ConfigMutation, EveryKeyOfEveryShippedFileRejectsEveryMutationByName) {
 
 // --- The layers --------------------------------------------------------------------------------
 
+// Where each public header of the tree is: "balancer/x/y.hpp" -> its file under some include/.
+std::map<std::string, std::filesystem::path> public_headers() {
+  const std::filesystem::path root = BALANCER_SOURCE_DIR;
+  std::map<std::string, std::filesystem::path> out;
+  for (auto it = std::filesystem::recursive_directory_iterator(root);
+       it != std::filesystem::recursive_directory_iterator(); ++it) {
+    const std::string name = it->path().filename().string();
+    if (it->is_directory() && (name.starts_with(".") || name.starts_with("build") ||
+                               name == "out" || name == "node_modules")) {
+      it.disable_recursion_pending();
+      continue;
+    }
+    const std::string rel = std::filesystem::relative(it->path(), root).generic_string();
+    const std::size_t at = rel.find("include/balancer/");
+    if (it->is_regular_file() && at != std::string::npos) out[rel.substr(at + 8)] = it->path();
+  }
+  return out;
+}
+
 // Every project header a file includes, transitively ("balancer/LAYER/..." and local "x.hpp").
 void include_closure(const std::filesystem::path& file, std::set<std::string>& seen) {
+  static const std::map<std::string, std::filesystem::path> headers = public_headers();
   if (!seen.insert(file.lexically_normal().string()).second) return;
   std::ifstream in(file);
   ASSERT_TRUE(in) << file;
-  const std::filesystem::path root = BALANCER_SOURCE_DIR;
   std::string line;
   while (std::getline(in, line)) {
     const auto open = line.find("#include \"");
     if (open != 0) continue;
     const std::string name = line.substr(10, line.find('"', 10) - 10);
     if (name.rfind("balancer/", 0) == 0) {
-      const std::string layer = name.substr(9, name.find('/', 9) - 9);
-      const std::filesystem::path header = root / layer / "include" / name;
-      if (std::filesystem::exists(header)) {
-        include_closure(header, seen);
+      if (const auto h = headers.find(name); h != headers.end()) {
+        include_closure(h->second, seen);
       } else {
-        seen.insert("(generated) " + name);  // the DDS types of dds_idl/, generated in the build
+        seen.insert("(generated) " + name);  // the .msg files' text, generated in the build
       }
-    } else {
+    } else if (std::filesystem::exists(file.parent_path() / name)) {
       include_closure(file.parent_path() / name, seen);
+    } else {
+      seen.insert("(generated) " + name);  // idlc's balancer.h
     }
   }
 }
@@ -465,14 +486,15 @@ TEST(ConfigLayers, TheDaemonAndItsConfigIncludeNoSimulatorHeader) {
   const std::filesystem::path root = BALANCER_SOURCE_DIR;
   std::vector<std::filesystem::path> daemon = {root / "config/src/config.cpp",
                                                root / "config/src/yaml_section.cpp"};
-  for (const char* dir : {"rt/src", "rt/include/balancer/rt"}) {
-    for (const auto& e : std::filesystem::directory_iterator(root / dir))
-      daemon.push_back(e.path());
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root / "rt")) {
+    const std::string ext = e.path().extension().string();
+    if (e.is_regular_file() && (ext == ".cpp" || ext == ".hpp")) daemon.push_back(e.path());
   }
   std::set<std::string> closure;
   for (const auto& f : daemon) include_closure(f, closure);
   EXPECT_GT(closure.size(), 40u) << "the walk found the daemon's headers";
   EXPECT_TRUE(closure.contains((root / "config/include/balancer/config/config.hpp").string()));
+  EXPECT_TRUE(closure.contains((root / "dds_idl/include/balancer/dds/dds.hpp").string()));
   for (const std::string& f : closure) {
     EXPECT_EQ(f.find("/sim/"), std::string::npos) << f;
     EXPECT_EQ(f.find("/lab/"), std::string::npos) << f;

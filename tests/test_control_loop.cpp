@@ -19,9 +19,9 @@
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
-#include "balancer/rt/control_loop.hpp"
-#include "balancer/rt/emergency_stop.hpp"
-#include "balancer/rt/recording.hpp"
+#include "balancer/rt/loop/control_loop.hpp"
+#include "balancer/rt/realtime/emergency_stop.hpp"
+#include "balancer/rt/recording/recording.hpp"
 #include "balancer/sim/chip_spi.hpp"
 
 namespace balancer {

@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "balancer/rt/exit_latch.hpp"
+#include "balancer/rt/realtime/exit_latch.hpp"
 
 namespace balancer {
 namespace {

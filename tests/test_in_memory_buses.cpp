@@ -6,7 +6,7 @@
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/lockstep_protocol/sync_frame.hpp"
-#include "balancer/rt/sim_time_bus.hpp"
+#include "balancer/rt/lockstep/sim_time_bus.hpp"
 
 namespace balancer {
 namespace {

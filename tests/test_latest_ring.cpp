@@ -4,7 +4,7 @@
 
 #include <thread>
 
-#include "balancer/rt/latest_ring.hpp"
+#include "balancer/rt/realtime/latest_ring.hpp"
 
 namespace balancer {
 namespace {

@@ -249,7 +249,7 @@ TEST(Layout, EveryIncludeOfEverySourceFileIsAnArrowTheTableAllows) {
   const Tree tree = read_tree();
   // The walk found the tree: the loop's own header and the robot file's loader among them.
   ASSERT_GT(tree.files.size(), 200u);
-  ASSERT_TRUE(tree.by_include_path.contains("balancer/rt/control_loop.hpp"));
+  ASSERT_TRUE(tree.by_include_path.contains("balancer/rt/loop/control_loop.hpp"));
   ASSERT_TRUE(tree.by_include_path.contains("balancer/config/config.hpp"));
   for (const std::string& f : tree.files) check_includes(table, tree, f, problems);
   EXPECT_TRUE(problems.empty()) << lines(problems);

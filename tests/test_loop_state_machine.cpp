@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "balancer/rt/loop_state_machine.hpp"
+#include "balancer/rt/loop/loop_state_machine.hpp"
 
 namespace balancer {
 namespace {

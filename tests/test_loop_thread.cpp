@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "balancer/rt/loop_thread.hpp"
+#include "balancer/rt/realtime/loop_thread.hpp"
 
 namespace balancer {
 namespace {

@@ -15,9 +15,9 @@
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
-#include "balancer/dds/mcap_reader.hpp"
-#include "balancer/dds/mcap_recorder.hpp"
-#include "balancer/dds/mcap_writer.hpp"
+#include "balancer/rt/recording/mcap_reader.hpp"
+#include "balancer/rt/recording/mcap_recorder.hpp"
+#include "balancer/rt/recording/mcap_writer.hpp"
 #include "child_process.hpp"
 #include "mcap_check.hpp"
 

@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "balancer/rt/realtime_setup.hpp"
+#include "balancer/rt/realtime/realtime_setup.hpp"
 
 namespace balancer {
 namespace {

@@ -19,7 +19,7 @@
 #include <thread>
 #include <vector>
 
-#include "balancer/rt/service_notifier.hpp"
+#include "balancer/rt/balancerd/service_notifier.hpp"
 #include "environment_variable.hpp"
 
 namespace balancer {

@@ -18,8 +18,8 @@
 #include <thread>
 #include <vector>
 
-#include "balancer/rt/control_loop.hpp"
-#include "balancer/rt/telemetry_publisher.hpp"
+#include "balancer/rt/loop/control_loop.hpp"
+#include "balancer/rt/telemetry/telemetry_publisher.hpp"
 #include "idl_fields.hpp"
 
 namespace balancer {

@@ -12,7 +12,7 @@
 #include <thread>
 #include <type_traits>
 
-#include "balancer/dds/mcap_recorder.hpp"
+#include "balancer/rt/recording/mcap_recorder.hpp"
 #include "balancer/tools/fields.hpp"
 
 namespace {

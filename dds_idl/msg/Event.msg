@@ -1,5 +1,5 @@
 # Mode changes, faults and their clearing, start and stop (topic /balancer/events). Mirrors Event_.
-# The kinds are balancer::LoopEvent (rt/include/balancer/rt/events.hpp); value and measure are
+# The kinds are balancer::LoopEvent (rt/loop/include/balancer/rt/loop/events.hpp); value and measure are
 # explained there per kind; text is the log line.
 uint8 SENSORS_FRESH=0
 uint8 BALANCING=1

@@ -94,7 +94,7 @@ SocketCanBus::SocketCanBus(const CanBusConfig& c) : config_(c), load_(c.bitrate_
     ::close(fd_);
     throw;
   }
-  pthread_setname_np(reopener_.native_handle(), "balancer-canup");
+  pthread_setname_np(reopener_.native_handle(), c.reopen_thread_name.substr(0, 15).c_str());
 }
 
 void SocketCanBus::link_lost() noexcept {

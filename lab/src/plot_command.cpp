@@ -9,9 +9,9 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "balancer/dds/mcap_reader.hpp"
 #include "balancer/lab/replay.hpp"
 #include "balancer/lab/report.hpp"
+#include "balancer/rt/recording/mcap_reader.hpp"
 
 namespace balancer {
 namespace {

@@ -10,7 +10,7 @@
 #include "balancer/drivers/can_bus.hpp"
 #include "balancer/drivers/j1939_imu_driver.hpp"
 #include "balancer/drivers/vesc_motor.hpp"
-#include "balancer/rt/control_loop.hpp"
+#include "balancer/rt/loop/control_loop.hpp"
 
 namespace balancer {
 namespace {

@@ -64,6 +64,7 @@ As5047pServer::As5047pServer(const std::string& path) : path_(path) {
     throw std::runtime_error("SPI socket " + path + ": " + std::strerror(errno));
   }
   thread_ = std::thread([this] { serve(); });
+  pthread_setname_np(thread_.native_handle(), "sim-encoder");
 }
 
 As5047pServer::~As5047pServer() {

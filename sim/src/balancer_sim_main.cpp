@@ -339,6 +339,7 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::CanBusConfig bc;
   bc.interface = iface;
   bc.bitrate_bps = dc.can_bitrate_bps;
+  bc.reopen_thread_name = "sim-canup";
   for (const std::uint8_t id :
        {dc.left_controller_id, dc.right_controller_id, balancer::vesc::kBroadcastId}) {
     bc.filters.push_back({CAN_EFF_FLAG | id, CAN_EFF_FLAG | CAN_RTR_FLAG | 0x1FFF00FF});

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "balancer/rt/robot_config.hpp"
+#include "balancer/rt/loop/robot_config.hpp"
 
 namespace balancer {
 

@@ -15,8 +15,8 @@
 #include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/lab/metrics.hpp"
-#include "balancer/rt/loop_state_machine.hpp"
-#include "balancer/rt/recording_file.hpp"
+#include "balancer/rt/loop/loop_state_machine.hpp"
+#include "balancer/rt/recording/recording_file.hpp"
 
 namespace balancer {
 

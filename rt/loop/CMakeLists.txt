@@ -1,0 +1,23 @@
+# What balancerd is made from (Config: the robot file's sections), for the robot file's loader
+# (config/), which sits on top and reads into it.
+add_library(balancer_rt_params INTERFACE)
+add_library(balancer::rt_params ALIAS balancer_rt_params)
+target_include_directories(balancer_rt_params INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/rt/realtime/include>)
+target_link_libraries(balancer_rt_params INTERFACE balancer::model balancer::drivers
+  balancer::estimation balancer::control)
+
+# One 1 kHz cycle: ControlLoop, its states in one pure state machine, its events, and what it
+# hands the telemetry and the recorder (samples, commands, entries in lock-free rings).
+add_library(balancer_rt_loop
+  src/control_loop.cpp
+  src/loop_state_machine.cpp
+  src/events.cpp)
+add_library(balancer::rt_loop ALIAS balancer_rt_loop)
+target_include_directories(balancer_rt_loop PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(balancer_rt_loop
+  PUBLIC balancer::rt_params balancer::rt_realtime balancer::drivers balancer::estimation
+         balancer::control Threads::Threads
+  PRIVATE spdlog::spdlog balancer::warnings)
