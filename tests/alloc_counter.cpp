@@ -10,7 +10,16 @@ void note() {
 }
 }  // namespace
 
+// gcc says a sanitizer is on with __SANITIZE_*__, clang (14) only through __has_feature.
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define BALANCER_SANITIZER_OWNS_MALLOC 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define BALANCER_SANITIZER_OWNS_MALLOC 1
+#endif
+#endif
+
+#if defined(BALANCER_SANITIZER_OWNS_MALLOC)
 // Under AddressSanitizer and ThreadSanitizer malloc belongs to the sanitizer; it calls this hook
 // on every allocation.
 extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
