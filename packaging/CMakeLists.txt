@@ -74,7 +74,9 @@ install(FILES ${PROJECT_SOURCE_DIR}/docs/deploy.md ${PROJECT_SOURCE_DIR}/docs/op
               ${PROJECT_SOURCE_DIR}/docs/threads.md ${PROJECT_SOURCE_DIR}/docs/telemetry.md
               ${PROJECT_SOURCE_DIR}/docs/recording.md ${PROJECT_SOURCE_DIR}/docs/faults.md
               ${PROJECT_SOURCE_DIR}/docs/security.md ${PROJECT_SOURCE_DIR}/docs/bus-budget.md
-              ${PROJECT_SOURCE_DIR}/docs/results.md
+              ${PROJECT_SOURCE_DIR}/docs/results.md ${PROJECT_SOURCE_DIR}/docs/servo-results.md
+              ${PROJECT_SOURCE_DIR}/docs/performance.md ${PROJECT_SOURCE_DIR}/docs/lab.md
+              ${PROJECT_SOURCE_DIR}/docs/layout.md ${PROJECT_SOURCE_DIR}/docs/vesc-fault-code.md
         DESTINATION ${doc}/docs COMPONENT balancer)
 
 # balancer-tools
