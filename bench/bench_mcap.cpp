@@ -20,7 +20,7 @@ void BM_McapWriteState(benchmark::State& state) {
   cdr[1] = 0x01;  // plain little-endian CDR
   std::uint64_t n = 0;
   {
-    balancer::dds::McapWriter w(file, "ros2", "bench");
+    balancer::mcap::McapWriter w(file, "ros2", "bench");
     const auto schema = w.add_schema("balancer/msg/State", "ros2msg", "float64 tilt_rad\n");
     const auto channel = w.add_channel(schema, "/balancer/state", "cdr", {});
     for (auto _ : state) {

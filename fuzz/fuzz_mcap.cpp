@@ -17,8 +17,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
   try {
-    const balancer::dds::McapTopic t =
-        balancer::dds::decode_mcap_topic(bytes, "input", "/balancer/state");
+    const balancer::mcap::McapTopic t =
+        balancer::mcap::decode_mcap_topic(bytes, "input", "/balancer/state");
     FUZZ_CHECK(t.log_time_ns.size() == t.messages);
     for (const auto& [name, column] : t.columns) {
       FUZZ_CHECK(column.size() == t.messages);

@@ -201,7 +201,7 @@ void mcap_seeds(const fs::path& source) {
   const auto file = [&](const std::string& name, int messages) {
     const fs::path path = fs::temp_directory_path() / ("balancer-seed-" + name + ".mcap");
     {
-      dds::McapWriter w(path.string(), "ros2", "make_seeds", 300);
+      mcap::McapWriter w(path.string(), "ros2", "make_seeds", 300);
       const auto s = w.add_schema("balancer/msg/State", "ros2msg", state);
       const auto e = w.add_schema("balancer/msg/Event", "ros2msg", event);
       const auto ch = w.add_channel(s, "/balancer/state", "cdr", {{"offered_qos_profiles", ""}});

@@ -28,7 +28,7 @@ target_link_libraries(balancer_lab
   PUBLIC balancer::rt balancer::sim_config balancer::servo_config balancer::servo balancer::signal
   balancer::sim balancer::estimation balancer::control nlohmann_json::nlohmann_json
   CLI11::CLI11 Threads::Threads
-  PRIVATE balancer::dds balancer::warnings)
+  PRIVATE balancer::warnings)
 
 add_executable(balancer-lab src/main.cpp)
 target_link_libraries(balancer-lab PRIVATE balancer::lab CLI11::CLI11 balancer::warnings)

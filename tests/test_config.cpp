@@ -472,12 +472,14 @@ void include_closure(const std::filesystem::path& file, std::set<std::string>& s
       if (const auto h = headers.find(name); h != headers.end()) {
         include_closure(h->second, seen);
       } else {
+        ASSERT_EQ(name, "balancer/dds/msg_definitions.hpp") << file << ": no such header";
         seen.insert("(generated) " + name);  // the .msg files' text, generated in the build
       }
     } else if (std::filesystem::exists(file.parent_path() / name)) {
       include_closure(file.parent_path() / name, seen);
     } else {
-      seen.insert("(generated) " + name);  // idlc's balancer.h
+      ASSERT_EQ(name, "balancer.h") << file << ": no such header";
+      seen.insert("(generated) " + name);  // idlc's types of dds_idl/balancer.idl
     }
   }
 }

@@ -113,20 +113,20 @@ TEST(InMemoryCanBus, KeepsWhatWasSentAndFailsSendsAsAFullQueueWould) {
 }
 
 TEST(SimSync, CarriesThePeriodNumberBigEndianInAStandardFrame) {
-  const can_frame f = sim_sync::encode(0x0102030405060708ULL);
+  const can_frame f = sync_frame::encode(0x0102030405060708ULL);
   EXPECT_EQ(f.can_id, 0x080u);
   EXPECT_EQ(f.len, 8);
   EXPECT_EQ(f.data[0], 0x01);
   EXPECT_EQ(f.data[7], 0x08);
-  EXPECT_EQ(sim_sync::decode(f).value_or(0), 0x0102030405060708ULL);
+  EXPECT_EQ(sync_frame::decode(f).value_or(0), 0x0102030405060708ULL);
   can_frame eff = f;
   eff.can_id |= CAN_EFF_FLAG;
-  EXPECT_FALSE(sim_sync::decode(eff)) << "0x080 extended is another protocol's frame";
+  EXPECT_FALSE(sync_frame::decode(eff)) << "0x080 extended is another protocol's frame";
   can_frame canopen = f;
   canopen.len = 1;
-  EXPECT_FALSE(sim_sync::decode(canopen)) << "a CANopen SYNC with a counter is not ours";
-  EXPECT_TRUE(passes_filters(f, std::span(&sim_sync::kFilter, 1), 0));
-  EXPECT_FALSE(passes_filters(eff, std::span(&sim_sync::kFilter, 1), 0));
+  EXPECT_FALSE(sync_frame::decode(canopen)) << "a CANopen SYNC with a counter is not ours";
+  EXPECT_TRUE(passes_filters(f, std::span(&sync_frame::kFilter, 1), 0));
+  EXPECT_FALSE(passes_filters(eff, std::span(&sync_frame::kFilter, 1), 0));
 }
 
 struct Lockstep {
@@ -137,7 +137,7 @@ struct Lockstep {
   }();
   SimTimeBus bus{wire, kMs};
   void device(int value) { ASSERT_TRUE(wire.deliver(vesc::encode_status1(1, {value, 0, 0}), 7)); }
-  void sync(std::uint64_t n) { ASSERT_TRUE(wire.deliver(sim_sync::encode(n), 100 + n)); }
+  void sync(std::uint64_t n) { ASSERT_TRUE(wire.deliver(sync_frame::encode(n), 100 + n)); }
   std::vector<RxFrame> frames() {
     std::vector<RxFrame> out;
     std::array<RxFrame, 64> rx;

@@ -75,10 +75,12 @@ std::vector<Module> read_table(std::vector<std::string>& problems) {
   return out;
 }
 
+// Hidden folders, build trees (by their name, or by the cache CMake leaves in one of any name),
+// the demo's output, node's packages and the fuzz inputs.
 bool skipped_folder(const fs::path& p) {
   const std::string name = p.filename().string();
   return name.starts_with(".") || name.starts_with("build") || name == "out" ||
-         name == "node_modules" || name == "corpus";
+         name == "node_modules" || name == "corpus" || fs::exists(p / "CMakeCache.txt");
 }
 
 bool source_file(const fs::path& p) {

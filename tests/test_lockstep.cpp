@@ -272,7 +272,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   J1939Imu imu(c.devices.imu_source_address);
   InMemoryCanBusConfig bc;
   bc.filters = device_filters(left, right, imu);
-  bc.filters.push_back(sim_sync::kFilter);  // as balancerd --sim-time sets it up
+  bc.filters.push_back(sync_frame::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
   ChipSpi spi([&world] { return world.encoder_counts(); },
@@ -316,7 +316,7 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
     // As balancerd --sim-time does: the recording is lossless, simulated time waits for it.
     while (recorder != nullptr && recorder->backlog() > Recorder::kCapacity / 2)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    EXPECT_TRUE(wire.deliver(sim_sync::encode(n), 0));
+    EXPECT_TRUE(wire.deliver(sync_frame::encode(n), 0));
     EXPECT_TRUE(bus.next_period());
     EXPECT_EQ(bus.now_ns(), static_cast<std::int64_t>(n) * kMs);
     loop.cycle(bus.now_ns());

@@ -16,8 +16,8 @@
 
 #include "balancer/dds/dds.hpp"
 #include "balancer/rt/recording/mcap_reader.hpp"
-#include "balancer/rt/recording/mcap_recorder.hpp"
 #include "balancer/rt/recording/mcap_writer.hpp"
+#include "balancer/rt/telemetry/mcap_recorder.hpp"
 #include "child_process.hpp"
 #include "mcap_check.hpp"
 
@@ -35,9 +35,10 @@ TEST(Mcap, Crc32IsZlibs) {
   const auto bytes = [](const std::string& s) {
     return std::span(reinterpret_cast<const std::uint8_t*>(s.data()), s.size());
   };
-  EXPECT_EQ(balancer::dds::crc32(bytes(check)), 0xCBF43926u);
-  EXPECT_EQ(balancer::dds::crc32(bytes("6789"), balancer::dds::crc32(bytes("12345"))), 0xCBF43926u);
-  EXPECT_EQ(balancer::dds::crc32({}), 0u);
+  EXPECT_EQ(balancer::mcap::crc32(bytes(check)), 0xCBF43926u);
+  EXPECT_EQ(balancer::mcap::crc32(bytes("6789"), balancer::mcap::crc32(bytes("12345"))),
+            0xCBF43926u);
+  EXPECT_EQ(balancer::mcap::crc32({}), 0u);
 }
 
 // A State_ of zeros but its sequence number and the tilt's 8 bytes, "TILTBITS" (a marker the
@@ -61,7 +62,7 @@ std::string state_definition() {
 TEST(Mcap, TheWritersEdgesAreReadByNode) {
   const std::string empty = temp("empty.mcap");
   {
-    balancer::dds::McapWriter w(empty, "ros2", "balancer tests");
+    balancer::mcap::McapWriter w(empty, "ros2", "balancer tests");
     const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
     w.add_channel(s, "/balancer/state", "cdr", {});
     w.finish();
@@ -74,7 +75,7 @@ TEST(Mcap, TheWritersEdgesAreReadByNode) {
 
   const std::string edges = temp("edges.mcap");
   {
-    balancer::dds::McapWriter w(edges, "ros2", "balancer tests", 1);  // a chunk per message
+    balancer::mcap::McapWriter w(edges, "ros2", "balancer tests", 1);  // a chunk per message
     const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
     const auto a = w.add_channel(s, "/a", "cdr", {});
     for (std::uint64_t i = 1; i <= 3; ++i) w.write(a, 1, i * 10, i * 10, state_cdr(i));
@@ -96,19 +97,19 @@ TEST(Mcap, TheWritersEdgesAreReadByNode) {
 TEST(Mcap, TheLabsReaderNamesWhatIsWrongWithAFile) {
   const std::string file = temp("damaged.mcap");
   {
-    balancer::dds::McapWriter w(file, "ros2", "balancer tests", 1000);
+    balancer::mcap::McapWriter w(file, "ros2", "balancer tests", 1000);
     const auto s = w.add_schema("balancer/msg/State", "ros2msg", state_definition());
     const auto a = w.add_channel(s, "/balancer/state", "cdr", {});
     for (std::uint64_t i = 0; i < 40; ++i) w.write(a, 1, i, i, state_cdr(i));
   }
   const std::string good = read_file(file);
-  const auto whole = balancer::dds::decode_mcap_topic(good, "good", "/balancer/state");
+  const auto whole = balancer::mcap::decode_mcap_topic(good, "good", "/balancer/state");
   EXPECT_TRUE(whole.complete);
   ASSERT_EQ(whole.messages, 40u);
   EXPECT_EQ(whole.columns.at("sequence_number")[39], 39.0);
   const auto error_of = [](const std::string& bytes, const std::string& topic) {
     try {
-      (void)balancer::dds::decode_mcap_topic(bytes, "f.mcap", topic);
+      (void)balancer::mcap::decode_mcap_topic(bytes, "f.mcap", topic);
     } catch (const std::runtime_error& e) {
       return std::string(e.what());
     }
@@ -126,7 +127,7 @@ TEST(Mcap, TheLabsReaderNamesWhatIsWrongWithAFile) {
   // Cut in the middle of the second chunk (each of 1000 bytes and more holds 6 messages): the
   // first chunk's 6 messages.
   const auto cut =
-      balancer::dds::decode_mcap_topic(good.substr(0, at + 1400), "cut", "/balancer/state");
+      balancer::mcap::decode_mcap_topic(good.substr(0, at + 1400), "cut", "/balancer/state");
   EXPECT_FALSE(cut.complete);
   EXPECT_EQ(cut.messages, 6u);
   std::remove(file.c_str());
@@ -246,7 +247,7 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   EXPECT_GT(j["chunks"].get<int>(), 10) << "1 KiB chunks: about 20 expected";
 
   // The lab's reader (balancer-lab plot) gets the same numbers, through its own decoding.
-  const balancer::dds::McapTopic state = balancer::dds::read_mcap_topic(file, "/balancer/state");
+  const balancer::mcap::McapTopic state = balancer::mcap::read_mcap_topic(file, "/balancer/state");
   EXPECT_EQ(state.schema, "balancer/msg/State");
   ASSERT_EQ(state.messages, 115u);
   ASSERT_EQ(state.columns.at("tilt_rad").size(), 115u);
@@ -258,7 +259,8 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
     EXPECT_EQ(state.columns.at("backlash_mode")[i], static_cast<int>(seq) % 2 == 0 ? 1.0 : 0.0);
     EXPECT_EQ(state.columns.at("controller")[i], 4.0);
   }
-  const balancer::dds::McapTopic events = balancer::dds::read_mcap_topic(file, "/balancer/events");
+  const balancer::mcap::McapTopic events =
+      balancer::mcap::read_mcap_topic(file, "/balancer/events");
   EXPECT_EQ(events.messages, 3u);
   EXPECT_EQ(events.columns.at("value")[2], -3e12) << "after the string of the one before";
 
@@ -284,7 +286,7 @@ TEST(Mcap, TheRecorderWritesWhatWasPublishedAsNodesReadersDecodeIt) {
   // A recording cut short (a killed recorder: no summary, a chunk cut) is read to its last
   // whole chunk.
   std::filesystem::resize_file(file, std::filesystem::file_size(file) * 2 / 3);
-  const auto cut = balancer::dds::read_mcap_topic(file, "/balancer/state");
+  const auto cut = balancer::mcap::read_mcap_topic(file, "/balancer/state");
   EXPECT_GT(cut.messages, 30u);
   EXPECT_LT(cut.messages, 115u);
   EXPECT_EQ(cut.columns.at("sequence_number").front(), 1.0);

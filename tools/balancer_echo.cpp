@@ -12,7 +12,7 @@
 #include <thread>
 #include <type_traits>
 
-#include "balancer/rt/recording/mcap_recorder.hpp"
+#include "balancer/rt/telemetry/mcap_recorder.hpp"
 #include "balancer/tools/fields.hpp"
 
 namespace {

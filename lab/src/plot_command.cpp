@@ -81,7 +81,7 @@ RunResult trace_of_table(const Table& t, const std::string& file) {
 
 // balancer-echo --mcap or balancerd --record-mcap: the state topic, decoded by its own schema.
 Table table_of_mcap(const std::string& file) {
-  dds::McapTopic state = dds::read_mcap_topic(file, "/balancer/state");
+  mcap::McapTopic state = mcap::read_mcap_topic(file, "/balancer/state");
   if (!state.complete) {
     std::cerr << "balancer-lab: " << file << ": cut short (no footer): " << state.messages
               << " states, read to its last whole record\n";

@@ -265,7 +265,7 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
   truth.row(b.world, 0);
   gate.open();
   while (!g_stop.load() && !gate.complete()) {
-    b.send(balancer::sim_sync::encode(0));
+    b.send(balancer::sync_frame::encode(0));
     ++n.handshake_syncs;
     std::int64_t took = 0;
     (void)wait(kSliceNs, took);
@@ -284,7 +284,7 @@ LockstepCounts step_in_lockstep(Bench& b, const Options& o, balancer::RealTimePa
     b.publish_devices();
     truth.row(b.world, 0);
     if (o.duration_s > 0.0 && b.world.period() >= last) break;
-    b.send(balancer::sim_sync::encode(b.world.period()));
+    b.send(balancer::sync_frame::encode(b.world.period()));
     gate.open();
     wait_for_answers();
     if (g_stop.load()) break;

@@ -24,7 +24,7 @@ bool SimTimeBus::next_period() noexcept {
   std::array<RxFrame, kMaxBatch> batch;
   for (std::size_t n; (n = inner_.receive(batch)) > 0;) {
     for (std::size_t i = 0; i < n; ++i) {
-      const std::optional<std::uint64_t> sync = sim_sync::decode(batch[i].frame);
+      const std::optional<std::uint64_t> sync = sync_frame::decode(batch[i].frame);
       if (!sync) {
         if (held_ == kCapacity) {
           ++counters_.frames_overflowed;

@@ -13,7 +13,7 @@
 
 #include "balancer/rt/recording/mcap_writer.hpp"  // crc32
 
-namespace balancer::dds {
+namespace balancer::mcap {
 namespace {
 
 constexpr std::string_view kMagic{"\x89MCAP0\r\n", 8};
@@ -208,4 +208,4 @@ McapTopic decode_mcap_topic(std::string_view bytes, const std::string& name,
   return r.out;
 }
 
-}  // namespace balancer::dds
+}  // namespace balancer::mcap

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace balancer::dds {
+namespace balancer::mcap {
 namespace {
 
 // Opcodes (spec, "Records").
@@ -314,4 +314,4 @@ void McapWriter::finish() {
     throw std::runtime_error(path_ + ": closing the MCAP file failed: " + std::strerror(errno));
 }
 
-}  // namespace balancer::dds
+}  // namespace balancer::mcap

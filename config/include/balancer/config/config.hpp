@@ -1,7 +1,7 @@
 #pragma once
 // A robot's file (config/paper-robot.yaml) -> the parameter structs of the layers balancerd runs:
 // the robot, control, estimation, devices, rt and telemetry sections (Config,
-// balancer/rt/robot_config.hpp). What the simulator and the
+// balancer/rt/loop/robot_config.hpp). What the simulator and the
 // lab add is in a simulation file (balancer/config/simulation_file.hpp), never read here.
 
 #include <stdexcept>

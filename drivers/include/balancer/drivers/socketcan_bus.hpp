@@ -31,8 +31,8 @@ struct CanBusConfig {
   can_err_mask_t error_mask = kDefaultErrorMask;
   int receive_buffer_bytes = 1 << 18;
   double bitrate_bps = 1e6;  ///< for the bus-load account only (vcan has none)
-  /// The reopening thread's name, under its program's prefix (at most 15 characters).
-  std::string reopen_thread_name = "balancerd-canup";
+  /// The reopening thread's name (at most 15 characters): each program gives its own prefix.
+  std::string reopen_thread_name = "can-reopen";
 };
 
 class SocketCanBus final : public CanBus {

@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <optional>
 
-namespace balancer::sim_sync {
+namespace balancer::sync_frame {
 
 inline constexpr canid_t kId = 0x080;
 
@@ -34,4 +34,4 @@ inline constexpr canid_t kId = 0x080;
 /// The receive filter for SYNC frames alone.
 inline constexpr can_filter kFilter = {kId, CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_SFF_MASK};
 
-}  // namespace balancer::sim_sync
+}  // namespace balancer::sync_frame

@@ -1,10 +1,10 @@
 #pragma once
 // The simulated clock of a lockstep run (rt.clock: simulation with balancerd --sim-time, against
 // balancer-sim --lockstep): the frames of the bus below are split into periods at each SYNC
-// (drivers/sim_sync.hpp). A frame belongs to the period of the first SYNC after it, and is
-// stamped with that period's world time (n * control.period_s): the simulator sends a period's
-// device frames first, then its SYNC. The loop runs one cycle per period, at that time, and its
-// answer (one command per motor) lets the simulator step the world to the next period.
+// (lockstep_protocol/sync_frame.hpp). A frame belongs to the period of the first SYNC after it,
+// and is stamped with that period's world time (n * control.period_s): the simulator sends a
+// period's device frames first, then its SYNC. The loop runs one cycle per period, at that time,
+// and its answer (one command per motor) lets the simulator step the world to the next period.
 
 #include <array>
 #include <cstdint>
@@ -15,7 +15,7 @@ namespace balancer {
 
 class SimTimeBus final : public CanBus {
  public:
-  /// inner: the bus the simulator is on (its filters must pass sim_sync::kFilter).
+  /// inner: the bus the simulator is on (its filters must pass sync_frame::kFilter).
   SimTimeBus(CanBus& inner, std::int64_t period_ns) noexcept;
 
   /// Realtime, non-blocking: reads what the inner bus has. True when a SYNC newer than the

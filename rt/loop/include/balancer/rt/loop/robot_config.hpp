@@ -1,7 +1,8 @@
 #pragma once
 // What balancerd is made from: a robot's file (config/paper-robot.yaml) as its sections, each the
 // parameter struct of the layer that owns it: the robot (model/), estimation, control, devices
-// (drivers/), rt and telemetry (here). config/ reads a file into it; nothing here reads YAML.
+// (drivers/), rt and telemetry (rt/realtime/rt_config.hpp). config/ reads a file into it;
+// nothing here reads YAML.
 
 #include <string>
 

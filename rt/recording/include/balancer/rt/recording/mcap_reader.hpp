@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-namespace balancer::dds {
+namespace balancer::mcap {
 
 struct McapTopic {
   std::string schema;               ///< e.g. balancer/msg/State
@@ -30,4 +30,4 @@ McapTopic read_mcap_topic(const std::string& file, const std::string& topic);
 McapTopic decode_mcap_topic(std::string_view bytes, const std::string& name,
                             const std::string& topic);
 
-}  // namespace balancer::dds
+}  // namespace balancer::mcap

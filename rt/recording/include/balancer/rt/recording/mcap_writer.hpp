@@ -18,7 +18,7 @@
 #include <utility>
 #include <vector>
 
-namespace balancer::dds {
+namespace balancer::mcap {
 
 /// CRC-32 as zlib and MCAP compute it (reflected 0xEDB88320, init and final XOR 0xFFFFFFFF);
 /// `crc` is a running value from an earlier call (0 to start).
@@ -83,4 +83,4 @@ class McapWriter {
   bool failed_ = false;  ///< a write failed: nothing more goes to the file
 };
 
-}  // namespace balancer::dds
+}  // namespace balancer::mcap

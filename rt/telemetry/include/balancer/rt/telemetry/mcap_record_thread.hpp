@@ -13,7 +13,7 @@
 #include <string>
 #include <thread>
 
-#include "balancer/rt/recording/mcap_recorder.hpp"
+#include "balancer/rt/telemetry/mcap_recorder.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
 
 namespace balancer {

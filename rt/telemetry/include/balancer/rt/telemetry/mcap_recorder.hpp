@@ -84,7 +84,7 @@ class McapRecorder {
   void failed(const std::exception& e) noexcept;
 
   const Participant& participant_;
-  McapWriter mcap_;
+  mcap::McapWriter mcap_;
   std::optional<std::uint64_t> state_numbered_from_;
   std::array<Stream, 3> streams_;
   std::array<Topic, 3> topics_;

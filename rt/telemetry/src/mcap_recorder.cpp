@@ -1,4 +1,4 @@
-#include "balancer/rt/recording/mcap_recorder.hpp"
+#include "balancer/rt/telemetry/mcap_recorder.hpp"
 
 #include <chrono>
 #include <cstring>
