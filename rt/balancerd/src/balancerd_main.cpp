@@ -35,19 +35,12 @@
 #include "balancer/rt/recording/recording.hpp"
 #include "balancer/rt/telemetry/mcap_record_thread.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
+#include "exit_summary.hpp"
 
 namespace {
 
 constexpr int kExitConfig = 78;   // EX_CONFIG (sysexits.h): a mistake in the robot's file
 std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM (run_loop_thread), read by the loop
-
-nlohmann::json percentiles(const balancer::LatencyHistogram& h) {
-  return {{"p50", h.percentile_us(0.5)},
-          {"p99", h.percentile_us(0.99)},
-          {"p999", h.percentile_us(0.999)},
-          {"max", h.max_us()},
-          {"samples", h.count()}};
-}
 
 struct Options {
   std::vector<std::string> configs;
@@ -87,15 +80,33 @@ int check_config(const std::vector<std::string>& files) {
   return 1;
 }
 
-int run(const Options& o, spdlog::logger& log) {
-  std::string merged_yaml;  // for a recording: the configuration as it was read
-  balancer::Config c = balancer::load_config(o.configs, merged_yaml);
-  if (o.clear_latch) {
-    const bool removed = balancer::ExitLatch::clear(c.rt.latch_file);
-    std::cout << (removed ? "removed the abnormal-exit latch " : "no abnormal-exit latch at ")
-              << c.rt.latch_file << '\n';
-    return 0;
+// The encoder's SPI: spidev on a robot, balancer-sim's socket (also returned) in a simulation.
+struct EncoderSpi {
+  std::unique_ptr<balancer::SpiDevice> spi;
+  balancer::SocketSpi* simulator = nullptr;
+};
+EncoderSpi open_encoder_spi(const balancer::DevicesConfig& dc, bool simulated,
+                            spdlog::logger& log) {
+  EncoderSpi out;
+  if (dc.encoder_spi == "socket") {
+    // In simulated time a reply is waited for: the wall clock does not time the simulator out.
+    auto socket = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, simulated ? -1 : 500);
+    out.simulator = socket.get();
+    out.spi = std::move(socket);
+    log.info("encoder: AS5047P over the simulator socket {}", dc.spi_socket_path);
+  } else {
+    balancer::SpidevConfig sc;
+    sc.device = dc.spidev_device;
+    sc.speed_hz = dc.spi_speed_hz;
+    sc.bits_per_word = dc.spi_bits_per_word;
+    out.spi = std::make_unique<balancer::LinuxSpidev>(sc);
+    log.info("encoder: AS5047P on {}", sc.device);
   }
+  return out;
+}
+
+// The command line over the robot's file, and the combinations it refuses.
+void apply_command_line(const Options& o, balancer::Config& c) {
   if (!o.can.empty()) c.devices.can_interface = o.can;
   if (!o.spi_socket.empty()) {
     c.devices.encoder_spi = "socket";
@@ -136,6 +147,19 @@ int run(const Options& o, spdlog::logger& log) {
   if (o.wait_for_subscriber_s > 0.0 && !c.telemetry.enabled) {
     throw std::runtime_error("--wait-for-subscriber needs telemetry.enabled: true in " + c.source);
   }
+}
+
+int run(const Options& o, spdlog::logger& log) {
+  std::string merged_yaml;  // for a recording: the configuration as it was read
+  balancer::Config c = balancer::load_config(o.configs, merged_yaml);
+  if (o.clear_latch) {
+    const bool removed = balancer::ExitLatch::clear(c.rt.latch_file);
+    std::cout << (removed ? "removed the abnormal-exit latch " : "no abnormal-exit latch at ")
+              << c.rt.latch_file << '\n';
+    return 0;
+  }
+  apply_command_line(o, c);
+  const bool simulated = c.rt.clock == "simulation";
   // Every thread but the loop's (DDS, the log, systemd's notices, the CAN reopener) inherits this
   // thread's CPUs: none of them shares the loop's CPU, where it would be preempted every cycle.
   if (balancer::keep_off_cpu(c.rt.cpu))
@@ -169,8 +193,9 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::CanBusConfig bus_config;
   bus_config.interface = dc.can_interface;
   bus_config.bitrate_bps = dc.can_bitrate_bps;
+  bus_config.reopen_thread_name = "balancerd-canup";
   bus_config.filters = balancer::device_filters(left, right, imu);
-  if (simulated) bus_config.filters.push_back(balancer::sim_sync::kFilter);
+  if (simulated) bus_config.filters.push_back(balancer::sync_frame::kFilter);
   // A bus at another bitrate than the devices' is not broken but silent: every device would
   // look gone. A missing interface is refused here, as the socket below would refuse it too.
   const balancer::CanLinkInfo link = balancer::read_can_link_info(dc.can_interface);
@@ -191,22 +216,7 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::CanBus& loop_bus = recorder ? *recording_bus : unrecorded_bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
-  std::unique_ptr<balancer::SpiDevice> spi;
-  balancer::SocketSpi* simulator = nullptr;  // the encoder's socket, when simulated
-  if (dc.encoder_spi == "socket") {
-    // In simulated time a reply is waited for: the wall clock does not time the simulator out.
-    auto socket = std::make_unique<balancer::SocketSpi>(dc.spi_socket_path, simulated ? -1 : 500);
-    simulator = socket.get();
-    spi = std::move(socket);
-    log.info("encoder: AS5047P over the simulator socket {}", dc.spi_socket_path);
-  } else {
-    balancer::SpidevConfig sc;
-    sc.device = dc.spidev_device;
-    sc.speed_hz = dc.spi_speed_hz;
-    sc.bits_per_word = dc.spi_bits_per_word;
-    spi = std::make_unique<balancer::LinuxSpidev>(sc);
-    log.info("encoder: AS5047P on {}", sc.device);
-  }
+  auto [spi, simulator] = open_encoder_spi(dc, simulated, log);
   std::optional<balancer::RecordingSpi> recording_spi;
   if (recorder) recording_spi.emplace(*spi, *recorder);
   balancer::As5047pEncoder encoder(recorder ? *recording_spi
@@ -294,7 +304,7 @@ int run(const Options& o, spdlog::logger& log) {
     }
     if (simulated) {
       log.info("simulated time: one cycle per SYNC (id 0x{:03x}) of balancer-sim --lockstep on {}",
-               balancer::sim_sync::kId, dc.can_interface);
+               balancer::sync_frame::kId, dc.can_interface);
       // Telemetry and the recording are lossless here: the loop waits while the state ring or the
       // recorder's is half full (simulated time does not pass meanwhile); the robot's loop never
       // waits: it overwrites the oldest state and counts the recording's losses.
@@ -324,7 +334,6 @@ int run(const Options& o, spdlog::logger& log) {
         "the main thread");
   });
   const double wall_s = (balancer::clock_ns(CLOCK_MONOTONIC) - wall_start) * 1e-9;
-  const double elapsed = timing->elapsed_s;
   notifier.reset();  // STOPPING=1: the motors have their stops
   if (record_writer) {
     record_writer->finish();  // the rest of the ring, then both files closed
@@ -343,112 +352,10 @@ int run(const Options& o, spdlog::logger& log) {
              o.record_mcap);
   }
 
-  const balancer::LoopStats& s = loop->stats();
-  nlohmann::json j;
-  j["clock"] = c.rt.clock;
-  j["wall_s"] = wall_s;
-  j["cycles"] = s.cycles;
-  j["rate_hz"] = elapsed > 0 ? s.cycles / elapsed : 0.0;
-  j["overruns"] = timing->overruns;
-  j["latency_us"] = percentiles(timing->wake);
-  j["compute_us"] = percentiles(timing->compute);
-  j["sensor_to_command_us"] = percentiles(s.sensor_to_command);
-  j["bus_load"] = {{dc.can_interface, bus.load().load(elapsed)}};
-  j["fell"] = loop->fell();
-  j["tilt_p2p_rad"] = s.tilt_seen ? s.tilt_max_rad - s.tilt_min_rad : 0.0;
-  j["state"] = balancer::to_string(loop->state());
-  j["balancing_cycles"] = s.balancing_cycles;
-  j["stale_cycles"] = s.stale_cycles;
-  j["resumes"] = s.resumes;
-  j["unknown_frames"] = s.unknown_frames;
-  j["send_failures"] = s.send_failures;
-  j["log_dropped"] = s.log_dropped;
-  j["commands_applied"] = s.commands_applied;
-  j["non_finite"] = s.non_finite;
-  j["kalman_gated_updates"] = loop->estimator().gated_updates();
-  j["load_kalman_gated_updates"] = loop->estimator().load_gated_updates();
-  const balancer::GapEstimate& gap = loop->gap_estimate();
-  j["gap"] = {
-      {"gap_rad", std::isfinite(gap.gap_rad) ? nlohmann::json(gap.gap_rad) : nlohmann::json()},
-      {"method", balancer::to_string(gap.method)},
-      {"routine_s", gap.dither_s}};
-  j["fault_causes"] = nlohmann::json::array();
-  for (const balancer::FaultCauseName& n : balancer::fault_cause_names()) {
-    if ((s.fault_causes & n.bit) != 0) j["fault_causes"].push_back(n.id);
-  }
-  j["started_disarmed_after_abnormal_exit"] = latch.was_left();
-  j["controller"] = balancer::to_string(loop->active_controller());
-  if (recorder) {
-    j["record"] = {{"file", c.rt.record},
-                   {"frames", record_writer->frames()},
-                   {"entries_lost", recorder->dropped()},
-                   {"write_failed", record_writer->write_failed()}};
-  }
-  if (mcap) {
-    nlohmann::json topics;
-    for (const auto& t : mcap->recorder().topics()) {
-      topics[t.name] = {{"written", t.written},
-                        {"unwritten", t.unwritten},
-                        {"lost", t.lost},
-                        {"out_of_order", t.out_of_order},
-                        {"first_sequence", t.first_sequence},
-                        {"last_sequence", t.last_sequence}};
-    }
-    j["mcap"] = {{"file", o.record_mcap}, {"topics", topics}, {"error", mcap->error()}};
-  }
-  if (simulated) {
-    const balancer::SimTimeBus::Counters& lc = sim_bus->sync_counters();
-    j["lockstep"] = {{"syncs", lc.syncs},
-                     {"repeated_syncs", lc.repeated_syncs},
-                     {"periods_skipped", lc.periods_skipped},
-                     {"frames_overflowed", lc.frames_overflowed},
-                     {"last_period", sim_bus->period()},
-                     {"telemetry_waits", telemetry_waits}};
-  }
-  if (publisher) {
-    const balancer::PublisherCounters pc = publisher->counters();
-    j["telemetry"] = {{"state_written", pc.state_written},
-                      {"state_dropped", pc.state_dropped},
-                      {"diagnostics_written", pc.diagnostics_written},
-                      {"events_written", pc.events_written},
-                      {"write_failures", pc.write_failures},
-                      {"commands_received", pc.commands_received},
-                      {"commands_rejected", pc.commands_rejected},
-                      {"dds_security", c.telemetry.dds_security}};
-  }
-  const auto& bc = bus.counters();
-  j["can"] = {{"rx_frames", bc.rx_frames},
-              {"tx_frames", bc.tx_frames},
-              {"kernel_drops", bc.kernel_drops},
-              {"discarded_at_start", bc.discarded_at_start},
-              {"kernel_drops_at_start", bc.kernel_drops_at_start},
-              {"tx_enobufs", bc.tx_enobufs},
-              {"tx_eagain", bc.tx_eagain},
-              {"tx_errors", bc.tx_errors},
-              {"link_downs", bc.link_downs},
-              {"reopen_attempts", bc.reopen_attempts},
-              {"reopens", bc.reopens},
-              {"error_frames", bus.errors().error_frames},
-              {"level", balancer::to_string(bus.errors().level)}};
-  const auto& ec = encoder.counters();
-  j["encoder"] = {{"reads", ec.reads},
-                  {"transfer_failures", ec.transfer_failures},
-                  {"parity_errors", ec.parity_errors},
-                  {"error_flags", ec.error_flags},
-                  {"stuck_replies", ec.stuck_replies}};
-  j["imu"] = {{"rate_frames", imu.counters().rate_frames},
-              {"accel_frames", imu.counters().accel_frames},
-              {"rejected", imu.counters().rejected}};
-  const auto motor = [](const balancer::MotorStatus& m) {
-    return nlohmann::json{{"status_frames", m.status_frames},
-                          {"rejected_frames", m.rejected_frames},
-                          {"fault_code", m.fault_code},
-                          {"fet_temp_C", m.fet_temp_C},
-                          {"input_V", m.input_V}};
-  };
-  j["motors"] = {{"left", motor(left.status())},
-                 {"right", motor(right.status())},
-                 {"fault_requests", s.fault_requests}};
+  const nlohmann::json j = balancer::exit_summary(
+      {c, wall_s, *loop, *timing, bus, encoder, imu, left, right, latch.was_left(), recorder.get(),
+       record_writer ? &*record_writer : nullptr, mcap ? &*mcap : nullptr, o.record_mcap,
+       sim_bus ? &*sim_bus : nullptr, telemetry_waits, publisher.get()});
   std::cout << j.dump(2) << std::endl;
   if (!o.stats_json.empty()) {
     std::ofstream out(o.stats_json);
