@@ -112,7 +112,7 @@ TEST(InMemoryCanBus, KeepsWhatWasSentAndFailsSendsAsAFullQueueWould) {
   EXPECT_TRUE(bus.send(vesc::set_duty(1, 0.1))) << "room again once taken";
 }
 
-TEST(SimSync, CarriesThePeriodNumberBigEndianInAStandardFrame) {
+TEST(SyncFrame, CarriesThePeriodNumberBigEndianInAStandardFrame) {
   const can_frame f = sync_frame::encode(0x0102030405060708ULL);
   EXPECT_EQ(f.can_id, 0x080u);
   EXPECT_EQ(f.len, 8);

@@ -1,5 +1,6 @@
 // The folders' arrows: every #include of every source file of the tree points along an arrow that
-// the table of docs/layout.md allows, and the table's arrows point one way (no cycle). A file in
+// the table of docs/layout.md allows, every arrow it allows is taken by some include, and the
+// table's arrows point one way (no cycle). A file in
 // no module, an include that resolves to no file, a table row naming a folder or module that does
 // not exist: each is named with its file and line.
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -160,8 +162,11 @@ std::string at(const std::string& file, int line) {
 // Quoted includes, and angle-bracket ones of the project's own headers (balancer/...).
 const std::regex kInclude(R"re(^\s*#\s*include\s*(?:"([^"]+)"|<(balancer/[^>]+)>))re");
 
+// An arrow "from -> to" that some include takes.
+using Arrows = std::set<std::pair<std::string, std::string>>;
+
 void check_includes(const std::vector<Module>& table, const Tree& tree, const std::string& file,
-                    std::vector<std::string>& problems) {
+                    Arrows& used, std::vector<std::string>& problems) {
   const Module* from = module_of(table, file);
   if (from == nullptr) {
     problems.push_back(file + ": in no module of " + kTable);
@@ -185,6 +190,8 @@ void check_includes(const std::vector<Module>& table, const Tree& tree, const st
     } else if (to.module != from && !from->may_include.contains(to.module->name)) {
       problems.push_back(at(file, n) + ": " + from->name + " includes \"" + included + "\" of " +
                          to.module->name + ", an arrow " + kTable + " does not allow");
+    } else if (to.module != from) {
+      used.insert({from->name, to.module->name});
     }
   }
 }
@@ -245,7 +252,7 @@ TEST(Layout, TheTableNamesEveryModuleOnceAndItsArrowsPointOneWay) {
   EXPECT_TRUE(problems.empty()) << lines(problems);
 }
 
-TEST(Layout, EveryIncludeOfEverySourceFileIsAnArrowTheTableAllows) {
+TEST(Layout, EveryIncludeIsAnArrowTheTableAllowsAndEveryArrowIsTaken) {
   std::vector<std::string> problems;
   const std::vector<Module> table = read_table(problems);
   const Tree tree = read_tree();
@@ -253,7 +260,16 @@ TEST(Layout, EveryIncludeOfEverySourceFileIsAnArrowTheTableAllows) {
   ASSERT_GT(tree.files.size(), 200u);
   ASSERT_TRUE(tree.by_include_path.contains("balancer/rt/loop/control_loop.hpp"));
   ASSERT_TRUE(tree.by_include_path.contains("balancer/config/config.hpp"));
-  for (const std::string& f : tree.files) check_includes(table, tree, f, problems);
+  Arrows used;
+  for (const std::string& f : tree.files) check_includes(table, tree, f, used, problems);
+  // The table allows just what is used: an arrow no include takes is one to take out of it.
+  for (const Module& m : table) {
+    for (const std::string& to : m.may_include) {
+      if (!used.contains({m.name, to}))
+        problems.push_back(at(kTable, m.line) + ": " + m.name + " may include " + to +
+                           ", but no file of " + m.name + " does: take the arrow out");
+    }
+  }
   EXPECT_TRUE(problems.empty()) << lines(problems);
 }
 

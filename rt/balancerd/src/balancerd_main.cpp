@@ -216,7 +216,10 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::CanBus& loop_bus = recorder ? *recording_bus : unrecorded_bus;
   log.info("CAN {}: {} receive filters, error mask 0x{:x}", dc.can_interface,
            bus_config.filters.size(), bus_config.error_mask);
-  auto [spi, simulator] = open_encoder_spi(dc, simulated, log);
+  // Named, not a structured binding: clang before 16 cannot capture one in a lambda.
+  EncoderSpi encoder_spi = open_encoder_spi(dc, simulated, log);
+  std::unique_ptr<balancer::SpiDevice>& spi = encoder_spi.spi;
+  balancer::SocketSpi* const simulator = encoder_spi.simulator;
   std::optional<balancer::RecordingSpi> recording_spi;
   if (recorder) recording_spi.emplace(*spi, *recorder);
   balancer::As5047pEncoder encoder(recorder ? *recording_spi
