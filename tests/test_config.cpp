@@ -17,6 +17,7 @@
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
 #include "environment_variable.hpp"
+#include "source_tree.hpp"
 
 namespace balancer {
 namespace {
@@ -442,17 +443,9 @@ TEST(ConfigMutation, EveryKeyOfEveryShippedFileRejectsEveryMutationByName) {
 std::map<std::string, std::filesystem::path> public_headers() {
   const std::filesystem::path root = BALANCER_SOURCE_DIR;
   std::map<std::string, std::filesystem::path> out;
-  for (auto it = std::filesystem::recursive_directory_iterator(root);
-       it != std::filesystem::recursive_directory_iterator(); ++it) {
-    const std::string name = it->path().filename().string();
-    if (it->is_directory() && (name.starts_with(".") || name.starts_with("build") ||
-                               name == "out" || name == "node_modules")) {
-      it.disable_recursion_pending();
-      continue;
-    }
-    const std::string rel = std::filesystem::relative(it->path(), root).generic_string();
-    const std::size_t at = rel.find("include/balancer/");
-    if (it->is_regular_file() && at != std::string::npos) out[rel.substr(at + 8)] = it->path();
+  for (const std::string& f : balancer::test::tree_files(root)) {
+    const std::size_t at = f.find("include/balancer/");
+    if (at != std::string::npos) out[f.substr(at + 8)] = root / f;
   }
   return out;
 }

@@ -16,6 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include "source_tree.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -77,31 +79,14 @@ std::vector<Module> read_table(std::vector<std::string>& problems) {
   return out;
 }
 
-// Hidden folders, build trees (by their name, or by the cache CMake leaves in one of any name),
-// the demo's output, node's packages and the fuzz inputs.
-bool skipped_folder(const fs::path& p) {
-  const std::string name = p.filename().string();
-  return name.starts_with(".") || name.starts_with("build") || name == "out" ||
-         name == "node_modules" || name == "corpus" || fs::exists(p / "CMakeCache.txt");
-}
-
-bool source_file(const fs::path& p) {
+bool source_file(const std::string& f) {
   static const std::set<std::string> kExtensions = {".cpp", ".hpp", ".h", ".c", ".in"};
-  return kExtensions.contains(p.extension().string());
+  return kExtensions.contains(fs::path(f).extension().string());
 }
 
 std::vector<std::string> source_files() {
-  std::vector<std::string> out;
-  for (auto it = fs::recursive_directory_iterator(kRoot); it != fs::recursive_directory_iterator();
-       ++it) {
-    if (it->is_directory() && skipped_folder(it->path())) {
-      it.disable_recursion_pending();
-      continue;
-    }
-    if (it->is_regular_file() && source_file(it->path()))
-      out.push_back(fs::relative(it->path(), kRoot).generic_string());
-  }
-  std::sort(out.begin(), out.end());
+  std::vector<std::string> out = balancer::test::tree_files(kRoot);
+  std::erase_if(out, [](const std::string& f) { return !source_file(f); });
   return out;
 }
 
