@@ -249,9 +249,17 @@ bool xml_names_dds_security(std::string text) {
   return false;
 }
 
+// A file's text; "" for a path that is no regular file (a folder: libstdc++ throws
+// std::ios_base::failure on reading one) or that cannot be read. The callers name those.
 std::string file_text(const std::string& path) {
+  std::error_code no_throw;
+  if (!std::filesystem::is_regular_file(path, no_throw)) return {};
   std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  try {
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  } catch (const std::ios_base::failure&) {
+    return {};
+  }
 }
 
 // The same of what CYCLONEDDS_URI gives Cyclone: a comma-separated list whose items are XML
