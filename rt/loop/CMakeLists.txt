@@ -3,9 +3,8 @@
 add_library(balancer_rt_params INTERFACE)
 add_library(balancer::rt_params ALIAS balancer_rt_params)
 target_include_directories(balancer_rt_params INTERFACE
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/rt/realtime/include>)
-target_link_libraries(balancer_rt_params INTERFACE balancer::model balancer::drivers
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(balancer_rt_params INTERFACE balancer::rt_config balancer::model balancer::drivers
   balancer::estimation balancer::control)
 
 # One 1 kHz cycle: ControlLoop, its states in one pure state machine, its events, and what it
