@@ -28,6 +28,12 @@ add_executable(balancer_unit_tests
   test_loop_state_machine.cpp
   test_exit_latch.cpp
   test_control_loop.cpp
+  test_receive_step.cpp
+  test_device_health.cpp
+  test_active_controller.cpp
+  test_gap_routine.cpp
+  test_motor_output.cpp
+  test_telemetry_samples.cpp
   test_lockstep.cpp
   test_fault_plan.cpp
   test_service_notifier.cpp

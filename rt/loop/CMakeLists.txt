@@ -11,6 +11,12 @@ target_link_libraries(balancer_rt_params INTERFACE balancer::rt_config balancer:
 # hands the telemetry and the recorder (samples, commands, entries in lock-free rings).
 add_library(balancer_rt_loop
   src/control_loop.cpp
+  src/receive.cpp
+  src/device_health.cpp
+  src/gap_routine.cpp
+  src/active_controller.cpp
+  src/motor_output.cpp
+  src/telemetry_samples.cpp
   src/loop_state_machine.cpp
   src/events.cpp)
 add_library(balancer::rt_loop ALIAS balancer_rt_loop)

@@ -21,6 +21,65 @@ std::string fault_causes(std::int64_t bits) {
   return s.empty() ? "unknown" : s;
 }
 
+// kGapRoutine, by its step.
+EventText describe_gap_routine(const LogRecord& r) {
+  switch (static_cast<GapRoutineStep>(r.a)) {
+    case GapRoutineStep::kStarted:
+      return {"gap routine started: dithering the motors while balancing", false};
+    case GapRoutineStep::kDone:
+      if (!std::isfinite(r.x))
+        return {"gap routine done without an estimate (too few plateau jumps or rebounds)", true};
+      return {fmt::format("gap routine done: gap {:.4f} rad, motor side", r.x), false};
+    case GapRoutineStep::kAborted:
+      return {"gap routine aborted: the robot stopped balancing or the controller changed", true};
+    case GapRoutineStep::kRefused:
+      return {"gap routine refused: it runs only after 1 s of balancing with load-lqr", true};
+    case GapRoutineStep::kBusy:
+      return {"gap routine refused: one is running", true};
+  }
+  return {"gap routine: unknown step", true};
+}
+
+// The faults, what ends or refuses balancing until an arm, and the bus and drivers behind them.
+EventText describe_fault(const LogRecord& r) {
+  switch (r.event) {
+    case LoopEvent::kFault:
+      return {fmt::format("FAULT ({}): stop commands; {}", fault_causes(r.a),
+                          r.x != 0.0 ? "resumes if fresh again soon and upright"
+                                     : "balancing again only after an arm command"),
+              true};
+    case LoopEvent::kFaultLatched:
+      return {fmt::format("fault after {} us, tilt {:.3f} rad: balancing again only after an arm "
+                          "command",
+                          r.a, r.x),
+              true};
+    case LoopEvent::kDriverFault:
+      return {fmt::format("{} motor driver reports fault code {} ({})", r.a == 0 ? "left" : "right",
+                          static_cast<int>(r.x), vesc::fault_name(static_cast<std::uint8_t>(r.x))),
+              true};
+    case LoopEvent::kCanLink:
+      return {r.a != 0 ? "CAN interface back: socket reopened"
+                       : "CAN interface down or gone: nothing reaches the motors; reopening its "
+                         "socket every 100 ms",
+              r.a == 0};
+    case LoopEvent::kArmExpired:
+      return {
+          fmt::format("armed {:.1f} s ago and never balanced ({}): disarmed (rt.arm_timeout_s); "
+                      "arm again",
+                      static_cast<double>(r.a) / 1000.0,
+                      r.x != 0.0 ? "devices stale" : "devices fresh, the robot not upright"),
+          true};
+    case LoopEvent::kStartedDisarmed:
+      return {
+          "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "
+          "command, or until the operator clears the latch (balancerd --clear-latch)",
+          true};
+    default:
+      break;
+  }
+  return {fmt::format("event {}", static_cast<int>(r.event)), true};
+}
+
 }  // namespace
 
 EventText describe(const LogRecord& r) {
@@ -65,60 +124,20 @@ EventText describe(const LogRecord& r) {
       return {fmt::format("command {} rejected", r.a), true};
     case LoopEvent::kCommandQueueFull:
       return {fmt::format("command {} rejected: the loop's command queue is full", r.a), true};
-    case LoopEvent::kFault:
-      return {fmt::format("FAULT ({}): stop commands; {}", fault_causes(r.a),
-                          r.x != 0.0 ? "resumes if fresh again soon and upright"
-                                     : "balancing again only after an arm command"),
-              true};
-    case LoopEvent::kFaultLatched:
-      return {fmt::format("fault after {} us, tilt {:.3f} rad: balancing again only after an arm "
-                          "command",
-                          r.a, r.x),
-              true};
     case LoopEvent::kWaitingUpright:
       return {fmt::format("warm-up done; tilt {:.3f} rad: balancing starts once upright within "
                           "rt.start_tilt_rad",
                           r.x),
               false};
-    case LoopEvent::kDriverFault:
-      return {fmt::format("{} motor driver reports fault code {} ({})", r.a == 0 ? "left" : "right",
-                          static_cast<int>(r.x), vesc::fault_name(static_cast<std::uint8_t>(r.x))),
-              true};
-    case LoopEvent::kCanLink:
-      return {r.a != 0 ? "CAN interface back: socket reopened"
-                       : "CAN interface down or gone: nothing reaches the motors; reopening its "
-                         "socket every 100 ms",
-              r.a == 0};
-    case LoopEvent::kArmExpired:
-      return {
-          fmt::format("armed {:.1f} s ago and never balanced ({}): disarmed (rt.arm_timeout_s); "
-                      "arm again",
-                      static_cast<double>(r.a) / 1000.0,
-                      r.x != 0.0 ? "devices stale" : "devices fresh, the robot not upright"),
-          true};
     case LoopEvent::kGapRoutine:
-      switch (static_cast<GapRoutineStep>(r.a)) {
-        case GapRoutineStep::kStarted:
-          return {"gap routine started: dithering the motors while balancing", false};
-        case GapRoutineStep::kDone:
-          if (!std::isfinite(r.x))
-            return {"gap routine done without an estimate (too few plateau jumps or rebounds)",
-                    true};
-          return {fmt::format("gap routine done: gap {:.4f} rad, motor side", r.x), false};
-        case GapRoutineStep::kAborted:
-          return {"gap routine aborted: the robot stopped balancing or the controller changed",
-                  true};
-        case GapRoutineStep::kRefused:
-          return {"gap routine refused: it runs only after 1 s of balancing with load-lqr", true};
-        case GapRoutineStep::kBusy:
-          return {"gap routine refused: one is running", true};
-      }
-      return {"gap routine: unknown step", true};
+      return describe_gap_routine(r);
+    case LoopEvent::kFault:
+    case LoopEvent::kFaultLatched:
+    case LoopEvent::kDriverFault:
+    case LoopEvent::kCanLink:
+    case LoopEvent::kArmExpired:
     case LoopEvent::kStartedDisarmed:
-      return {
-          "the last run ended abnormally (crash, signal or watchdog): disarmed until an arm "
-          "command, or until the operator clears the latch (balancerd --clear-latch)",
-          true};
+      return describe_fault(r);
   }
   return {fmt::format("event {}", static_cast<int>(r.event)), true};
 }
