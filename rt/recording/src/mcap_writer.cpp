@@ -224,6 +224,42 @@ void McapWriter::close_chunk() {
   chunk_index_.clear();
 }
 
+void McapWriter::put_statistics(std::string& summary) const {
+  std::string s;
+  put(s, message_count_);
+  put(s, static_cast<std::uint16_t>(schemas_.size()));
+  put(s, static_cast<std::uint32_t>(channels_.size()));
+  put(s, std::uint32_t{0});  // attachments
+  put(s, std::uint32_t{0});  // metadata
+  put(s, static_cast<std::uint32_t>(chunk_indexes_.size()));
+  put(s, first_time_);
+  put(s, last_time_);
+  put(s, static_cast<std::uint32_t>(channel_counts_.size() * 10));
+  for (const auto& [channel, n] : channel_counts_) {
+    put(s, channel);
+    put(s, n);
+  }
+  put_record(summary, kStatistics, s);
+}
+
+void McapWriter::put_chunk_index(std::string& summary, const ChunkIndex& c) {
+  std::string s;
+  put(s, c.start);
+  put(s, c.end);
+  put(s, c.offset);
+  put(s, c.length);
+  put(s, static_cast<std::uint32_t>(c.index_offsets.size() * 10));
+  for (const auto& [channel, at] : c.index_offsets) {
+    put(s, channel);
+    put(s, at);
+  }
+  put(s, c.index_length);
+  put_string(s, "");
+  put(s, c.records_size);  // compressed_size: the same, uncompressed
+  put(s, c.records_size);
+  put_record(summary, kChunkIndex, s);
+}
+
 void McapWriter::finish() {
   if (failed_) check_open();  // throws: a failed file stays cut
   if (finished_) return;
@@ -255,41 +291,9 @@ void McapWriter::finish() {
   group(kChannel, [&] {
     for (const auto& c : channels_) summary += c;
   });
-  group(kStatistics, [&] {
-    std::string s;
-    put(s, message_count_);
-    put(s, static_cast<std::uint16_t>(schemas_.size()));
-    put(s, static_cast<std::uint32_t>(channels_.size()));
-    put(s, std::uint32_t{0});  // attachments
-    put(s, std::uint32_t{0});  // metadata
-    put(s, static_cast<std::uint32_t>(chunk_indexes_.size()));
-    put(s, first_time_);
-    put(s, last_time_);
-    put(s, static_cast<std::uint32_t>(channel_counts_.size() * 10));
-    for (const auto& [channel, n] : channel_counts_) {
-      put(s, channel);
-      put(s, n);
-    }
-    put_record(summary, kStatistics, s);
-  });
+  group(kStatistics, [&] { put_statistics(summary); });
   group(kChunkIndex, [&] {
-    for (const ChunkIndex& c : chunk_indexes_) {
-      std::string s;
-      put(s, c.start);
-      put(s, c.end);
-      put(s, c.offset);
-      put(s, c.length);
-      put(s, static_cast<std::uint32_t>(c.index_offsets.size() * 10));
-      for (const auto& [channel, at] : c.index_offsets) {
-        put(s, channel);
-        put(s, at);
-      }
-      put(s, c.index_length);
-      put_string(s, "");
-      put(s, c.records_size);  // compressed_size: the same, uncompressed
-      put(s, c.records_size);
-      put_record(summary, kChunkIndex, s);
-    }
+    for (const ChunkIndex& c : chunk_indexes_) put_chunk_index(summary, c);
   });
   const std::uint64_t summary_offset_start = summary_start + summary.size();
   for (const auto& [op, where] : groups) {

@@ -63,6 +63,9 @@ class McapWriter {
   };
   void put_file(const std::string& bytes);
   void check_open() const;
+  /// The summary section's Statistics record, and one chunk's ChunkIndex record (finish()).
+  void put_statistics(std::string& summary) const;
+  static void put_chunk_index(std::string& summary, const ChunkIndex& c);
 
   static constexpr std::size_t kBufferBytes = 1 << 16;
   std::string path_;
