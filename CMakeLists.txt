@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
 project(balancer VERSION 0.1.0 LANGUAGES C CXX)
+# compile_commands.json: scripts/check-function-size runs clang-tidy over it.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
