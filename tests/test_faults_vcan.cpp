@@ -326,7 +326,7 @@ TEST_P(SignalFault, TheLastFramesOnTheBusAreStops) {
 
 INSTANTIATE_TEST_SUITE_P(EveryRow, SignalFault,
                          ::testing::Values(SignalRow{SIGTERM, "TERM", 0},
-                                           SignalRow{SIGINT, "INT", 0},
+                                           SignalRow{SIGINT, "INT", 0}, SignalRow{SIGHUP, "HUP", 0},
                                            SignalRow{SIGSEGV, "SEGV", 128 + SIGSEGV},
                                            SignalRow{SIGABRT, "ABRT", 128 + SIGABRT}),
                          [](const ::testing::TestParamInfo<SignalRow>& i) {

@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <stdexcept>
 #include <thread>
 
@@ -62,6 +63,25 @@ TEST(LoopThread, TheLoopBlocksTheSignalsAndTheWaitingThreadTakesSigterm) {
   EXPECT_TRUE(loop_blocks_int);
   EXPECT_EQ(stalled, 0) << "a loop that ends in time is not stalled";
   EXPECT_FALSE(blocked_here(SIGABRT)) << "the caller's mask is its own again";
+}
+
+// Each signal whose default action would end balancerd with the motors' last duty still applied
+// stops it as SIGTERM does (the loop then sends its stops); the process survives each.
+TEST(LoopThread, EveryStopSignalStopsTheLoopInsteadOfEndingTheProcess) {
+  for (const int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2}) {
+    const MaskRestored restore;
+    block_stop_signals();
+    EXPECT_TRUE(blocked_here(sig)) << strsignal(sig);
+    std::atomic<bool> stop{false};
+    run_loop_thread(
+        stop,
+        [&] {
+          ::kill(::getpid(), sig);  // to the process
+          while (!stop.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        },
+        std::chrono::milliseconds(60000), [] {});
+    EXPECT_TRUE(stop.load()) << strsignal(sig);
+  }
 }
 
 // A loop starved on its CPU sees the stop late: the waiting thread acts once, itself.

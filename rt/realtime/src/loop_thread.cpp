@@ -21,7 +21,10 @@ sigset_t set_of(std::initializer_list<int> signals) {
   return s;
 }
 
-const sigset_t kStopSignals = set_of({SIGINT, SIGTERM});
+// Every asynchronous signal whose default action ends the process and that someone sends to stop
+// it: each ends balancerd as SIGTERM does, with stops on the bus (their default action would end
+// it with the motors' last duty still applied).
+const sigset_t kStopSignals = set_of({SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2});
 const sigset_t kNotForTheLoop =
     set_of({SIGINT, SIGTERM, SIGABRT, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2});
 
@@ -60,7 +63,7 @@ void run_loop_thread(std::atomic<bool>& stop, const std::function<void()>& loop,
   const timespec tick{0, 50'000'000};
   while (!done.load()) {
     const int sig = sigtimedwait(&kStopSignals, nullptr, &tick);
-    if ((sig == SIGINT || sig == SIGTERM) && !stop.exchange(true)) asked = Clock::now();
+    if (sig > 0 && !stop.exchange(true)) asked = Clock::now();  // one of kStopSignals
     if (stop.load() && !stalled_told && !done.load() && Clock::now() - asked > grace) {
       stalled_told = true;
       on_stalled();
