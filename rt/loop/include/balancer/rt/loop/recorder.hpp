@@ -57,7 +57,8 @@ struct RecordEntry {
 /// The ring between the loop thread (the only producer) and RecordWriter.
 class Recorder {
  public:
-  static constexpr std::size_t kCapacity = 1u << 16;  ///< about 4 s of a busy bus's cycles
+  /// About 7 s at the shipped robot's rates (some 9000 entries a second; docs/recording.md).
+  static constexpr std::size_t kCapacity = 1u << 16;
   /// Realtime: false when the ring is full (the entry is lost and counted).
   bool push(const RecordEntry& e) noexcept {
     if (ring_.push(e)) return true;
