@@ -28,6 +28,7 @@ add_executable(balancer_unit_tests
   test_loop_state_machine.cpp
   test_exit_latch.cpp
   test_control_loop.cpp
+  test_rig.cpp
   test_lockstep.cpp
   test_fault_plan.cpp
   test_service_notifier.cpp
