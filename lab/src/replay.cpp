@@ -8,9 +8,9 @@
 
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/can_bus.hpp"
-#include "balancer/drivers/j1939_imu_driver.hpp"
-#include "balancer/drivers/vesc_motor.hpp"
+#include "balancer/drivers/spi_device.hpp"
 #include "balancer/rt/loop/control_loop.hpp"
+#include "balancer/rt/rig/rig.hpp"
 
 namespace balancer {
 namespace {
@@ -187,19 +187,15 @@ ReplayResult replay(const Recording& r, const ReplayOptions& o) {
   Config c = parse_recorded_config(r.header.config_yaml, r.companion + " (its configuration)");
   c.rt.controller = r.header.controller;
   c.telemetry.commands_enabled = r.header.commands;
-  const DevicesConfig& dc = c.devices;
-  VescMotor left(dc.left_controller_id, dc.host_id);
-  VescMotor right(dc.right_controller_id, dc.host_id);
-  J1939Imu imu(dc.imu_source_address);
-  ReplayBus bus(dc.can_bitrate_bps);
+  Rig rig(c);
+  ReplayBus bus(c.devices.can_bitrate_bps);
   ReplaySpi spi;
   As5047pEncoder encoder(spi);
-  const ControllerSet controllers(c.robot, c.control);
   const LoopControllers lc =
-      controllers.loop(o.controller ? *o.controller : parse_controller(c.rt.controller));
+      rig.controllers(o.controller ? *o.controller : parse_controller(c.rt.controller));
   LogRing log;
   auto telemetry = std::make_unique<Telemetry>();
-  ControlLoop loop(c, LoopDevices{bus, left, right, imu, encoder}, lc, log, telemetry.get());
+  ControlLoop loop(c, rig.devices(bus, encoder), lc, log, telemetry.get());
 
   ReplayResult out;
   out.controller = lc.active;
