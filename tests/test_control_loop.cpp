@@ -22,6 +22,7 @@
 #include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/rt/realtime/emergency_stop.hpp"
 #include "balancer/rt/recording/recording.hpp"
+#include "balancer/rt/rig/rig.hpp"
 #include "balancer/sim/chip_spi.hpp"
 
 namespace balancer {
@@ -29,10 +30,9 @@ namespace {
 
 constexpr std::int64_t kMs = 1000000;
 
-InMemoryCanBusConfig bus_for(const MotorDriver& left, const MotorDriver& right, const J1939Imu& imu,
-                             int mirror_fd = -1) {
+InMemoryCanBusConfig bus_for(const Rig& rig, int mirror_fd = -1) {
   InMemoryCanBusConfig bc;
-  bc.filters = device_filters(left, right, imu);  // the loop's own, as balancerd's
+  bc.filters = rig.filters();  // the loop's own, as balancerd's
   bc.mirror_fd = mirror_fd;
   return bc;
 }
@@ -43,16 +43,14 @@ struct Sent {
   std::vector<double> duties;  // in bus order
 };
 
-struct Rig {
+// The loop on the rig, the in-memory bus and the chip's model.
+struct InMemoryLoop {
   Config c = load_config(BALANCER_CONFIG_DIR "/paper-robot.yaml");
-  VescMotor left{c.devices.left_controller_id, c.devices.host_id};
-  VescMotor right{c.devices.right_controller_id, c.devices.host_id};
-  J1939Imu imu{c.devices.imu_source_address};
+  Rig rig{c};
   InMemoryCanBus bus;
   std::uint16_t counts = 1000;  // the encoder's angle within the turn
   ChipSpi spi{[this] { return counts; }};
   As5047pEncoder encoder{spi};
-  ControllerSet controllers{c.robot, c.control};
   LogRing log;
   Telemetry telemetry;
   CyclicStats timing;
@@ -61,14 +59,14 @@ struct Rig {
   std::int64_t now = 1000 * kMs;  // both the loop's clock and the bus's
 
   /// With telemetry: the loop publishes into `telemetry` and takes commands from it.
-  explicit Rig(bool with_telemetry = false, bool start_armed = true, int mirror_fd = -1)
-      : bus(bus_for(left, right, imu, mirror_fd)) {
+  explicit InMemoryLoop(bool with_telemetry = false, bool start_armed = true, int mirror_fd = -1)
+      : bus(bus_for(rig, mirror_fd)) {
     c.rt.estimator_warmup_s = 0.05;
     c.telemetry.commands_enabled = with_telemetry;
     c.telemetry.start_armed = start_armed;
     loop = std::make_unique<ControlLoop>(
-        c, LoopDevices{bus, left, right, imu, encoder}, controllers.loop(ControllerKind::kWeighted),
-        log, with_telemetry ? &telemetry : nullptr, &timing, &heartbeat);
+        c, rig.devices(bus, encoder), rig.controllers(ControllerKind::kWeighted), log,
+        with_telemetry ? &telemetry : nullptr, &timing, &heartbeat);
     bus.set_now(now);
   }
   // What each VESC reports: its fault code (answered every cycle unless `answers` is off: the
@@ -137,7 +135,7 @@ struct Rig {
 };
 
 TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
-  Rig r;
+  InMemoryLoop r;
   for (int i = 0; i < 20; ++i) r.cycle();  // nothing fresh yet
   EXPECT_EQ(r.loop->state(), LoopState::kWaiting);
   EXPECT_EQ(r.sent().nonzero, 0);  // only stops while waiting
@@ -174,7 +172,7 @@ TEST(ControlLoop, BalancesWhenFreshAndStopsTheMomentTheImuGoesStale) {
 }
 
 TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   r.run(1000);  // rt.resume_min_balancing_s
@@ -246,7 +244,7 @@ TEST(ControlLoop, AShortFaultResumesBalancingALongOneWaitsForAnArm) {
 // is a fault naming that driver: averaging both once let a silent STATUS_5 halve the voltage
 // and double the loop gain.
 TEST(ControlLoop, EachDriversBatteryReadingIsCheckedAndUsedForItsOwnDuty) {
-  Rig r;
+  InMemoryLoop r;
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   (void)r.sent();
@@ -264,7 +262,7 @@ TEST(ControlLoop, EachDriversBatteryReadingIsCheckedAndUsedForItsOwnDuty) {
   };
   for (const Case c : {Case{{12.0, 8.9}, kFaultRightBattery}, Case{{13.1, 12.0}, kFaultLeftBattery},
                        Case{{12.0, std::nan("")}, kFaultRightBattery}}) {
-    Rig q;
+    InMemoryLoop q;
     q.warm_up();
     ASSERT_EQ(q.loop->state(), LoopState::kBalancing);
     LogRecord e;
@@ -287,7 +285,7 @@ TEST(ControlLoop, EachDriversBatteryReadingIsCheckedAndUsedForItsOwnDuty) {
 // fet_temp_max_C, is a fault naming the driver that only an arm clears; no answer for 3 poll
 // periods is a stale driver.
 TEST(ControlLoop, EachDriverIsAskedForItsFaultCodeAndItsOwnFaultLatches) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   (void)r.bus.take_sent();
@@ -367,7 +365,7 @@ TEST(ControlLoop, EachDriverIsAskedForItsFaultCodeAndItsOwnFaultLatches) {
 }
 
 TEST(ControlLoop, ADriverThatNeverAnswersItsFaultCodeIsStale) {
-  Rig r;
+  InMemoryLoop r;
   r.answers = false;
   for (int i = 0; i < 2000; ++i) {
     r.feed(true);
@@ -394,7 +392,7 @@ TEST(ControlLoop, ADriverThatNeverAnswersItsFaultCodeIsStale) {
 
 // What is ignored is counted, and the count reaches the diagnostics topic, not only the summary.
 TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
-  Rig r(true);
+  InMemoryLoop r(true);
   for (int i = 0; i < 100; ++i) {
     r.feed(true);
     can_frame unknown{};
@@ -428,7 +426,7 @@ TEST(ControlLoop, IgnoredFramesAndRejectedRepliesReachTheDiagnostics) {
 // vcan has no bus-off; an error frame on the in-memory bus has the kernel's layout. Bus-off
 // longer than a resume allows is a fault that needs an arm, and no arm starts a bus-off robot.
 TEST(ControlLoop, BusOffIsAFaultThatNeedsAnArm) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   can_frame off{};
@@ -462,7 +460,7 @@ TEST(ControlLoop, BusOffIsAFaultThatNeedsAnArm) {
 // The CAN interface down or gone (SocketCanBus reopens it; here the in-memory bus says so): a
 // fault naming it; back after longer than a resume allows, the robot waits for an arm.
 TEST(ControlLoop, ACanLinkDownIsAFaultAndAfterItComesBackAnArmIsNeeded) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   r.run(1000);
@@ -526,10 +524,10 @@ class LinkGoesOnSend final : public CanBus {
 // However the loop finds the link gone, in its receive or in a send, the CAN_LINK event comes
 // before the FAULT that names it (an operator reads the cause first).
 TEST(ControlLoop, ALinkFoundGoneByASendIsNamedBeforeItsFault) {
-  Rig r(true);
+  InMemoryLoop r(true);
   LinkGoesOnSend bus(r.bus);
-  r.loop = std::make_unique<ControlLoop>(r.c, LoopDevices{bus, r.left, r.right, r.imu, r.encoder},
-                                         r.controllers.loop(ControllerKind::kWeighted), r.log,
+  r.loop = std::make_unique<ControlLoop>(r.c, r.rig.devices(bus, r.encoder),
+                                         r.rig.controllers(ControllerKind::kWeighted), r.log,
                                          &r.telemetry, &r.timing);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
@@ -553,7 +551,7 @@ TEST(ControlLoop, ALinkFoundGoneByASendIsNamedBeforeItsFault) {
 // estimation.kalman.accel_gate_mps2): counted, and the count reaches the diagnostics, across the
 // estimator's resets too.
 TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   const std::uint64_t before = r.loop->estimator().gated_updates();
@@ -579,7 +577,7 @@ TEST(ControlLoop, GatedKalmanUpdatesAreCountedInTheDiagnostics) {
 // However short: an interface that bounced for one cycle (a controller reset, a cable) is
 // still a fault that needs an arm, not a stale spell that resumes by itself.
 TEST(ControlLoop, ACanLinkThatBouncesForOneCycleStillNeedsAnArm) {
-  Rig r;
+  InMemoryLoop r;
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   r.run(1000);
@@ -596,7 +594,7 @@ TEST(ControlLoop, ACanLinkThatBouncesForOneCycleStillNeedsAnArm) {
 
 // A receive stamp later than now (a clock that went back) is no fresh device.
 TEST(ControlLoop, AStampFromTheFutureIsStale) {
-  Rig r;
+  InMemoryLoop r;
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   const std::uint8_t sa = r.c.devices.imu_source_address;
@@ -621,12 +619,12 @@ class NanController final : public Controller {
 };
 
 TEST(ControlLoop, ANonFiniteCommandIsAFaultAndNeverAFrame) {
-  Rig r(true);
+  InMemoryLoop r(true);
   NanController nan;
-  LoopControllers lc = r.controllers.loop(ControllerKind::kWeighted);
+  LoopControllers lc = r.rig.controllers(ControllerKind::kWeighted);
   lc.by_kind[static_cast<std::size_t>(ControllerKind::kPid)] = &nan;
-  r.loop = std::make_unique<ControlLoop>(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
-                                         lc, r.log, &r.telemetry, &r.timing);
+  r.loop = std::make_unique<ControlLoop>(r.c, r.rig.devices(r.bus, r.encoder), lc, r.log,
+                                         &r.telemetry, &r.timing);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   ASSERT_TRUE(r.telemetry.commands.push({CommandKind::kSelectController, ControllerKind::kPid}));
@@ -648,7 +646,7 @@ TEST(ControlLoop, ANonFiniteCommandIsAFaultAndNeverAFrame) {
 }
 
 TEST(ControlLoop, AfterAnAbnormalExitTheLoopStartsDisarmed) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.loop->disarm_after_abnormal_exit(r.now);
   (void)r.sent();
   int nonzero = 0;
@@ -672,7 +670,7 @@ TEST(ControlLoop, AfterAnAbnormalExitTheLoopStartsDisarmed) {
 // and a robot's safety rule wants stops every cycle a state is not balancing: both need exactly
 // one command to each motor in every cycle, whatever the state (an e-stop too).
 TEST(ControlLoop, EveryCycleSendsExactlyOneCommandToEachMotorInEveryState) {
-  Rig r(true);
+  InMemoryLoop r(true);
   std::array<int, 7> cycles_in{};
   const auto check = [&](const char* phase) {
     const Sent s = r.sent();
@@ -738,7 +736,7 @@ TEST(ControlLoop, TheHeartbeatSaysWhatHasNotBeenHeardFrom) {
        {Case{kImuRate | kImuAccel, false, {12.0, 12.0}, true},
         Case{kLeftInput, true, {none, 12.0}, true}, Case{kRightInput, true, {12.0, none}, true},
         Case{kLeftFault | kRightFault, true, {12.0, 12.0}, false}}) {
-    Rig r(true);
+    InMemoryLoop r(true);
     r.answers = k.answers;
     r.cycle();
     EXPECT_EQ(r.heartbeat.unheard & ~kEncoder, kEveryDevice & ~kEncoder)
@@ -752,7 +750,7 @@ TEST(ControlLoop, TheHeartbeatSaysWhatHasNotBeenHeardFrom) {
     EXPECT_EQ(r.heartbeat.state, static_cast<std::uint8_t>(LoopState::kWaiting));
   }
   for (const bool with_telemetry : {true, false}) {
-    Rig r(with_telemetry);
+    InMemoryLoop r(with_telemetry);
     r.loop->disarm_after_abnormal_exit(r.now);
     r.feed(true);
     r.cycle();
@@ -765,7 +763,7 @@ TEST(ControlLoop, TheHeartbeatSaysWhatHasNotBeenHeardFrom) {
 // The gap routine's cycles too: load-lqr selected, a second of it, the routine asked for; 2 s of
 // its dither (8 of the identifier's 1000-sample analyses) counted.
 TEST(ControlLoop, TheGapRoutinesCyclesMakeNoHeapAllocation) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   ASSERT_TRUE(
@@ -787,7 +785,7 @@ TEST(ControlLoop, TheGapRoutinesCyclesMakeNoHeapAllocation) {
 }
 
 TEST(ControlLoop, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   std::size_t allocations = 0;
@@ -815,7 +813,7 @@ TEST(ControlLoop, TheCycleMakesNoHeapAllocationAlsoWithTelemetryAndCommands) {
 // The state a subscriber sees is what the loop did: the sequence is consecutive, the duty in the
 // sample is the one on the bus, and a ring nobody drains keeps the newest samples.
 TEST(ControlLoop, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   r.telemetry.state_decimation = 1;
@@ -874,7 +872,7 @@ TEST(ControlLoop, StateSamplesMatchTheBusAndAFullRingKeepsTheNewest) {
 // Each driver's health in Diagnostics: how old its fault-code answer, temperatures and battery
 // reading are (-1: none yet), and the battery as each one reads it.
 TEST(ControlLoop, DiagnosticsCarryEachDriversHealthAndItsAge) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.answers = false;
   for (int i = 0; i < 100; ++i) {
     r.feed(true, {11.5, std::nan("")});
@@ -903,7 +901,7 @@ TEST(ControlLoop, DiagnosticsCarryEachDriversHealthAndItsAge) {
 }
 
 TEST(ControlLoop, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   ASSERT_EQ(r.loop->active_controller(), ControllerKind::kWeighted);
@@ -942,7 +940,7 @@ TEST(ControlLoop, CommandsSwitchTheControllerLiveAndEstopLatchesUntilArmed) {
 // from where balancing began would otherwise drive it back (LQR wheel gain about 6 V/rad),
 // which toppled the simulated robot after such a switch in the DDS end-to-end test.
 TEST(ControlLoop, ASelectedControllerHoldsTheRobotWhereItIs) {
-  Rig r(true);
+  InMemoryLoop r(true);
   r.warm_up();
   ASSERT_EQ(r.loop->state(), LoopState::kBalancing);
   r.feed(true);
@@ -984,7 +982,7 @@ TEST(ControlLoop, ASelectedControllerHoldsTheRobotWhereItIs) {
 }
 
 TEST(ControlLoop, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
-  Rig r(true, false);
+  InMemoryLoop r(true, false);
   (void)r.sent();
   int nonzero = 0;
   for (int i = 0; i < 200; ++i) {
@@ -1003,7 +1001,7 @@ TEST(ControlLoop, StartedDisarmedTheLoopNeverDrivesUntilArmed) {
 // The shipped rt.arm_timeout_s (30 s): an armed start whose devices never answer is withdrawn,
 // said in the log, and the devices answering later change nothing: stops, every cycle.
 TEST(ControlLoop, AnArmedStartWhoseDevicesNeverAnswerIsWithdrawn) {
-  Rig r;
+  InMemoryLoop r;
   ASSERT_EQ(r.c.rt.arm_timeout_s, 30.0);
   const int cycles = static_cast<int>(std::lround(r.c.rt.arm_timeout_s * 1e9 / kMs)) + 2;
   for (int i = 0; i < cycles; ++i) r.cycle();
@@ -1047,12 +1045,12 @@ TEST(ControlLoop, AnExceptionInTheLoopStillStopsTheMotors) {
   const pid_t child = fork();
   if (child == 0) {
     close(wire[0]);
-    Rig r(false, true, wire[1]);
+    InMemoryLoop r(false, true, wire[1]);
     ThrowingController throwing;
-    ControlLoop loop(r.c, LoopDevices{r.bus, r.left, r.right, r.imu, r.encoder},
+    ControlLoop loop(r.c, r.rig.devices(r.bus, r.encoder),
                      LoopControllers{{&throwing, &throwing, &throwing, &throwing, &throwing}},
                      r.log);
-    arm_emergency_stop(wire[1], r.left.stop_command(), r.right.stop_command());
+    arm_emergency_stop(wire[1], r.rig.left().stop_command(), r.rig.right().stop_command());
     r.loop.reset();
     for (int i = 0; i < 1000; ++i) {
       r.feed(true);
@@ -1090,7 +1088,7 @@ TEST(ControlLoop, AnExceptionInTheLoopStillStopsTheMotors) {
 // balancerd --record whose writer cannot keep up: the ring is full, what the loop pushes is
 // lost, and Diagnostics says how much (record_dropped), as the recorder counts it.
 TEST(ControlLoop, EntriesTheRecorderLosesReachTheDiagnostics) {
-  Rig r(true);
+  InMemoryLoop r(true);
   const auto recorder = std::make_unique<Recorder>();
   while (recorder->push({})) {
   }

@@ -32,6 +32,7 @@
 #include "balancer/rt/loop/telemetry.hpp"
 #include "balancer/rt/recording/record_writer.hpp"
 #include "balancer/rt/recording/recording.hpp"
+#include "balancer/rt/rig/rig.hpp"
 #include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/lockstep_gate.hpp"
@@ -267,11 +268,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   for (const std::string& f : faults) plan.push_back(parse_fault(f));
   SimulatedRobot world(simulated_robot_params(c), 0.05, std::move(pushes), seed,
                        FaultPlan(plan, kMs));
-  VescMotor left(c.devices.left_controller_id, c.devices.host_id),
-      right(c.devices.right_controller_id, c.devices.host_id);
-  J1939Imu imu(c.devices.imu_source_address);
+  Rig rig(c);
   InMemoryCanBusConfig bc;
-  bc.filters = device_filters(left, right, imu);
+  bc.filters = rig.filters();
   bc.filters.push_back(sync_frame::kFilter);  // as balancerd --sim-time sets it up
   InMemoryCanBus wire(bc);
   SimTimeBus bus(wire, kMs);
@@ -286,11 +285,9 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   }
   CanBus& loop_bus = recorder != nullptr ? static_cast<CanBus&>(*recording_bus) : bus;
   As5047pEncoder encoder(recorder != nullptr ? static_cast<SpiDevice&>(*recording_spi) : spi);
-  const ControllerSet controllers(c.robot, c.control);
-  const LoopControllers lc = controllers.loop(controller);
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
-  ControlLoop loop(c, LoopDevices{loop_bus, left, right, imu, encoder}, lc, log,
+  ControlLoop loop(c, rig.devices(loop_bus, encoder), rig.controllers(controller), log,
                    commands.empty() ? nullptr : telemetry.get());
   loop.record_to(recorder);
   LockstepRun r;
@@ -341,8 +338,8 @@ LockstepRun lockstep_run(std::uint64_t seed, double seconds, ControllerKind cont
   }
   r.state = loop.state();
   r.fault_causes = loop.stats().fault_causes;
-  r.rejected_frames = left.status().rejected_frames + right.status().rejected_frames;
-  r.imu_rejected = imu.counters().rejected;
+  r.rejected_frames = rig.left().status().rejected_frames + rig.right().status().rejected_frames;
+  r.imu_rejected = rig.imu().counters().rejected;
   r.unknown_frames = loop.stats().unknown_frames;
   r.balancing_cycles = loop.stats().balancing_cycles;
   r.fell = world.fell();

@@ -17,11 +17,11 @@
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
-#include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/rt/loop/telemetry.hpp"
 #include "balancer/rt/realtime/realtime_setup.hpp"
 #include "balancer/rt/recording/recording.hpp"
+#include "balancer/rt/rig/rig.hpp"
 #include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/simulated_robot.hpp"
@@ -71,11 +71,9 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
   for (double t = 3.0; t < 58.0; t += 5.0)
     pushes.push_back({t, (static_cast<int>(t) % 2 ? 1 : -1) * 0.4});
   SimulatedRobot world(simulated_robot_params(c), 0.05, pushes, 1, FaultPlan(plan, kMs));
-  VescMotor left(c.devices.left_controller_id, c.devices.host_id),
-      right(c.devices.right_controller_id, c.devices.host_id);
-  J1939Imu imu(c.devices.imu_source_address);
+  Rig rig(c);
   InMemoryCanBusConfig bc;
-  bc.filters = device_filters(left, right, imu);
+  bc.filters = rig.filters();
   InMemoryCanBus bus(bc);
   ChipSpi spi([&world] { return world.encoder_counts(); },
               [&world] { return world.encoder_line(); });
@@ -84,14 +82,13 @@ TEST(RealtimeSoak, AHundredThousandCyclesMakeNoHeapAllocationAndNoPageFault) {
   RecordingBus recording_bus(bus, *recorder);
   RecordingSpi recording_spi(spi, *recorder);
   As5047pEncoder encoder(recording_spi);
-  const ControllerSet controllers(c.robot, c.control);
   Config config = c;
   config.telemetry.commands_enabled = true;
   LogRing log;
   const auto telemetry = std::make_unique<Telemetry>();
   const auto timing = std::make_unique<CyclicStats>();
-  ControlLoop loop(config, LoopDevices{recording_bus, left, right, imu, encoder},
-                   controllers.loop(ControllerKind::kWeighted), log, telemetry.get(), timing.get());
+  ControlLoop loop(config, rig.devices(recording_bus, encoder),
+                   rig.controllers(ControllerKind::kWeighted), log, telemetry.get(), timing.get());
   loop.record_to(recorder.get());
 
   // balancerd's set-up of its loop thread, without the priority (a test must not starve the
