@@ -1,9 +1,9 @@
 #pragma once
-// balancerd's loop for the benchmarks, without its devices: the real drivers on the in-memory
-// bus, the AS5047P model behind the SPI interface, every controller (the given one active), and
-// each cycle what the devices of a robot standing still send: the IMU's two PGNs and each VESC's
-// STATUS, STATUS_4, STATUS_5 and fault-code answer (the loop takes an answer whether or not it
-// asked). The telemetry ring and the log are the caller's to drain.
+// balancerd's loop for the benchmarks, without its devices: its rig (the real drivers, every
+// controller, the given one active) on the in-memory bus, the AS5047P model behind the SPI
+// interface, and each cycle what the devices of a robot standing still send: the IMU's two PGNs and
+// each VESC's STATUS, STATUS_4, STATUS_5 and fault-code answer (the loop takes an answer whether or
+// not it asked). The telemetry ring and the log are the caller's to drain.
 
 #include <linux/can.h>
 
@@ -15,9 +15,9 @@
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
-#include "balancer/drivers/vesc_motor.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/loop/control_loop.hpp"
+#include "balancer/rt/rig/rig.hpp"
 #include "balancer/sim/chip_spi.hpp"
 
 namespace balancer::bench {
@@ -25,13 +25,7 @@ namespace balancer::bench {
 class StillRobotLoop {
  public:
   StillRobotLoop(const Config& c, ControllerKind active, const CyclicStats* timing = nullptr)
-      : left_(c.devices.left_controller_id, c.devices.host_id),
-        right_(c.devices.right_controller_id, c.devices.host_id),
-        imu_(c.devices.imu_source_address),
-        bus_(bus_config()),
-        spi_([this] { return counts_; }),
-        encoder_(spi_),
-        controllers_(c.robot, c.control) {
+      : rig_(c), bus_(bus_config()), spi_([this] { return counts_; }), encoder_(spi_) {
     const DevicesConfig& d = c.devices;
     frames_[n_++] = j1939::encode_angular_rate(3, d.imu_source_address, {});
     frames_[n_++] = j1939::encode_acceleration(2, d.imu_source_address, {0.0, 0.0, 9.81});
@@ -41,9 +35,8 @@ class StillRobotLoop {
       frames_[n_++] = vesc::encode_status5(id, {0, 12.0});
       frames_[n_++] = vesc::encode_fault_reply(id, d.host_id, 0);
     }
-    loop_ =
-        std::make_unique<ControlLoop>(c, LoopDevices{bus_, left_, right_, imu_, encoder_},
-                                      controllers_.loop(active), *log_, telemetry_.get(), timing);
+    loop_ = std::make_unique<ControlLoop>(c, rig_.devices(bus_, encoder_), rig_.controllers(active),
+                                          *log_, telemetry_.get(), timing);
   }
 
   /// One cycle at now_ns: the devices' frames received then, the loop's cycle, what it sent
@@ -64,17 +57,15 @@ class StillRobotLoop {
  private:
   InMemoryCanBusConfig bus_config() const {
     InMemoryCanBusConfig bc;
-    bc.filters = device_filters(left_, right_, imu_);
+    bc.filters = rig_.filters();
     return bc;
   }
 
-  VescMotor left_, right_;
-  J1939Imu imu_;
+  Rig rig_;
   InMemoryCanBus bus_;
   std::uint16_t counts_ = 1000;
   ChipSpi spi_;
   As5047pEncoder encoder_;
-  ControllerSet controllers_;
   std::unique_ptr<LogRing> log_ = std::make_unique<LogRing>();
   std::unique_ptr<Telemetry> telemetry_ = std::make_unique<Telemetry>();
   std::unique_ptr<ControlLoop> loop_;
