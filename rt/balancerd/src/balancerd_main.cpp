@@ -33,6 +33,7 @@
 #include "balancer/rt/realtime/realtime_setup.hpp"
 #include "balancer/rt/recording/record_writer.hpp"
 #include "balancer/rt/recording/recording.hpp"
+#include "balancer/rt/rig/rig.hpp"
 #include "balancer/rt/telemetry/mcap_record_thread.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
 #include "exit_summary.hpp"
@@ -187,14 +188,12 @@ int run(const Options& o, spdlog::logger& log) {
   const balancer::DevicesConfig& dc = c.devices;
   const std::int64_t period_ns = balancer::seconds_to_ns(c.control.period_s);
 
-  balancer::VescMotor left(dc.left_controller_id, dc.host_id);
-  balancer::VescMotor right(dc.right_controller_id, dc.host_id);
-  balancer::J1939Imu imu(dc.imu_source_address);
+  balancer::Rig rig(c);
   balancer::CanBusConfig bus_config;
   bus_config.interface = dc.can_interface;
   bus_config.bitrate_bps = dc.can_bitrate_bps;
   bus_config.reopen_thread_name = "balancerd-canup";
-  bus_config.filters = balancer::device_filters(left, right, imu);
+  bus_config.filters = rig.filters();
   if (simulated) bus_config.filters.push_back(balancer::sync_frame::kFilter);
   // A bus at another bitrate than the devices' is not broken but silent: every device would
   // look gone. A missing interface is refused here, as the socket below would refuse it too.
@@ -207,7 +206,7 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::SocketCanBus bus(bus_config);
   // From here on a crash (std::terminate, SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT) first puts
   // both motors' stop frames on the bus.
-  balancer::arm_emergency_stop(bus.fd(), left.stop_command(), right.stop_command());
+  balancer::arm_emergency_stop(bus.fd(), rig.left().stop_command(), rig.right().stop_command());
   std::optional<balancer::SimTimeBus> sim_bus;
   if (simulated) sim_bus.emplace(bus, period_ns);
   balancer::CanBus& unrecorded_bus = simulated ? static_cast<balancer::CanBus&>(*sim_bus) : bus;
@@ -225,9 +224,7 @@ int run(const Options& o, spdlog::logger& log) {
   balancer::As5047pEncoder encoder(recorder ? *recording_spi
                                             : static_cast<balancer::SpiDevice&>(*spi));
   // All of them, so that a command can switch live; the configured one starts.
-  const balancer::ControllerSet controllers(c.robot, c.control);
-  const balancer::LoopControllers lc =
-      controllers.loop(balancer::parse_controller(c.rt.controller));
+  const balancer::LoopControllers lc = rig.controllers(balancer::parse_controller(c.rt.controller));
   log.info("controller: {}", c.rt.controller);
 
   auto timing = std::make_unique<balancer::CyclicStats>();
@@ -262,8 +259,8 @@ int run(const Options& o, spdlog::logger& log) {
   std::optional<balancer::LogThread> log_thread(std::in_place, *ring, log, sink);
   auto heartbeat = std::make_unique<balancer::LoopHeartbeat>();
   auto loop = std::make_unique<balancer::ControlLoop>(
-      c, balancer::LoopDevices{loop_bus, left, right, imu, encoder}, lc, *ring,
-      c.telemetry.enabled ? telemetry.get() : nullptr, timing.get(), heartbeat.get());
+      c, rig.devices(loop_bus, encoder), lc, *ring, c.telemetry.enabled ? telemetry.get() : nullptr,
+      timing.get(), heartbeat.get());
   if (recorder) loop->record_to(recorder.get());
   // systemd's notifications from a thread of their own, never the loop's: a stalled loop's
   // keep-alive stops (its cycles do not move), and the stall is still reported.
@@ -356,9 +353,10 @@ int run(const Options& o, spdlog::logger& log) {
   }
 
   const nlohmann::json j = balancer::exit_summary(
-      {c, wall_s, *loop, *timing, bus, encoder, imu, left, right, latch.was_left(), recorder.get(),
-       record_writer ? &*record_writer : nullptr, mcap ? &*mcap : nullptr, o.record_mcap,
-       sim_bus ? &*sim_bus : nullptr, telemetry_waits, publisher.get()});
+      {c, wall_s, *loop, *timing, bus, encoder, rig.imu(), rig.left(), rig.right(),
+       latch.was_left(), recorder.get(), record_writer ? &*record_writer : nullptr,
+       mcap ? &*mcap : nullptr, o.record_mcap, sim_bus ? &*sim_bus : nullptr, telemetry_waits,
+       publisher.get()});
   std::cout << j.dump(2) << std::endl;
   if (!o.stats_json.empty()) {
     std::ofstream out(o.stats_json);
