@@ -9,7 +9,8 @@ target_include_directories(balancer_service PUBLIC
 target_link_libraries(balancer_service PUBLIC balancer::rt_loop spdlog::spdlog Threads::Threads
   PRIVATE PkgConfig::SYSTEMD balancer::warnings)
 
-add_executable(balancerd src/balancerd_main.cpp src/exit_summary.cpp)
+add_executable(balancerd src/balancerd_main.cpp src/devices.cpp src/loop_side.cpp
+  src/exit_summary.cpp)
 target_link_libraries(balancerd PRIVATE balancer::config balancer::rt balancer::telemetry
   balancer::service balancer::lockstep_protocol spdlog::spdlog CLI11::CLI11
   nlohmann_json::nlohmann_json balancer::warnings)
