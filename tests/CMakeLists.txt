@@ -34,6 +34,7 @@ add_executable(balancer_unit_tests
   test_gap_routine.cpp
   test_motor_output.cpp
   test_telemetry_samples.cpp
+  test_rig.cpp
   test_lockstep.cpp
   test_fault_plan.cpp
   test_service_notifier.cpp
