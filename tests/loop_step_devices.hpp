@@ -15,6 +15,7 @@
 #include "balancer/drivers/vesc_protocol.hpp"
 #include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/rt/loop/event_log.hpp"
+#include "balancer/rt/rig/rig.hpp"
 
 namespace balancer::test {
 

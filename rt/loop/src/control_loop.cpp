@@ -7,26 +7,6 @@
 
 namespace balancer {
 
-ControllerSet::ControllerSet(const RobotParams& robot, const ControlConfig& control) {
-  for (const ControllerKind k : kAllControllers)
-    owned_[static_cast<std::size_t>(k)] = make_controller(k, robot, control);
-}
-
-LoopControllers ControllerSet::loop(ControllerKind active) const noexcept {
-  LoopControllers lc;
-  for (std::size_t i = 0; i < owned_.size(); ++i) lc.by_kind[i] = owned_[i].get();
-  lc.active = active;
-  return lc;
-}
-
-std::vector<can_filter> device_filters(const MotorDriver& left, const MotorDriver& right,
-                                       const J1939Imu& imu) {
-  std::vector<can_filter> out;
-  for (const std::span<const can_filter> f : {left.filters(), right.filters(), imu.filters()})
-    out.insert(out.end(), f.begin(), f.end());
-  return out;
-}
-
 ControlLoop::ControlLoop(const Config& c, LoopDevices d, LoopControllers controllers, LogRing& log,
                          Telemetry* telemetry, const CyclicStats* timing, LoopHeartbeat* heartbeat)
     : c_(c),

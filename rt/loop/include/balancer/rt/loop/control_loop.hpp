@@ -8,8 +8,6 @@
 
 #include <array>
 #include <cstdint>
-#include <memory>
-#include <vector>
 
 #include "balancer/control/controller.hpp"
 #include "balancer/control/controllers.hpp"
@@ -35,21 +33,6 @@
 #include "balancer/rt/realtime/cyclic.hpp"
 
 namespace balancer {
-
-/// Set-up: every controller designed from one configuration, and owned; loop() is the loop's
-/// view of them (balancerd, balancer-lab replay, the tests and benchmarks build theirs so).
-class ControllerSet {
- public:
-  ControllerSet(const RobotParams& robot, const ControlConfig& control);
-  [[nodiscard]] LoopControllers loop(ControllerKind active) const noexcept;
-
- private:
-  std::array<std::unique_ptr<Controller>, kAllControllers.size()> owned_;
-};
-
-/// Set-up: the receive filters of the loop's devices (both motors, the IMU), for its bus.
-[[nodiscard]] std::vector<can_filter> device_filters(const MotorDriver& left,
-                                                     const MotorDriver& right, const J1939Imu& imu);
 
 class ControlLoop {
  public:

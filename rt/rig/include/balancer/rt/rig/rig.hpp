@@ -6,6 +6,7 @@
 
 #include <linux/can.h>
 
+#include <memory>
 #include <vector>
 
 #include "balancer/control/controllers.hpp"
@@ -17,6 +18,21 @@
 #include "balancer/rt/loop/robot_config.hpp"
 
 namespace balancer {
+
+/// Set-up: every controller designed from one configuration, and owned; loop() is the loop's
+/// view of them (the Rig's).
+class ControllerSet {
+ public:
+  ControllerSet(const RobotParams& robot, const ControlConfig& control);
+  [[nodiscard]] LoopControllers loop(ControllerKind active) const noexcept;
+
+ private:
+  std::array<std::unique_ptr<Controller>, kAllControllers.size()> owned_;
+};
+
+/// Set-up: the receive filters of the loop's devices (both motors, the IMU), for its bus.
+[[nodiscard]] std::vector<can_filter> device_filters(const MotorDriver& left,
+                                                     const MotorDriver& right, const J1939Imu& imu);
 
 /// Made before its bus is opened (the bus takes its filters), so it holds no bus: devices() puts
 /// the drivers on one, with the encoder on whichever SPI. The loop keeps references into the rig:
