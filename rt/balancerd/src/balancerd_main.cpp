@@ -36,7 +36,7 @@ using balancer::balancerd::TelemetrySide;
 using balancer::balancerd::wait_for_subscriber;
 
 constexpr int kExitConfig = 78;   // EX_CONFIG (sysexits.h): a mistake in the robot's file
-std::atomic<bool> g_stop{false};  // set by SIGINT/SIGTERM (run_loop_thread), read by the loop
+std::atomic<bool> g_stop{false};  // set by a stop signal (run_loop_thread), read by the loop
 
 struct Options {
   std::vector<std::string> configs;
@@ -170,7 +170,7 @@ int serve(const Options& o, const balancer::Config& c, const std::string& merged
                               .telemetry_waits = telemetry_waits,
                               .log = log};
   // The loop on a thread of its own; this one takes the signals. A loop that has not ended 0.5 s
-  // after SIGTERM is stalled (starved on its CPU): this thread puts the stops on the bus.
+  // after a stop signal is stalled (starved on its CPU): this thread puts the stops on the bus.
   balancer::run_loop_thread(
       g_stop, [&] { run_the_loop(parts); }, std::chrono::milliseconds(500),
       [&] {
@@ -209,7 +209,7 @@ int run(const Options& o, spdlog::logger& log) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  balancer::block_stop_signals();  // before any thread: SIGINT/SIGTERM go to run_loop_thread()
+  balancer::block_stop_signals();  // before any thread: the stop signals go to run_loop_thread()
   CLI::App app{"balancerd: real-time balancing controller (SocketCAN motors and IMU, SPI encoder)"};
   Options o;
   auto* config =
@@ -228,7 +228,8 @@ int main(int argc, char** argv) {
                  "rt/balancer/state (a recorder started first then gets the whole run)")
       ->check(CLI::PositiveNumber);
   app.add_option("--duration", o.duration_s,
-                 "stop after S seconds, simulated with --sim-time (default: until SIGINT/SIGTERM)")
+                 "stop after S seconds, simulated with --sim-time (default: until a stop signal: "
+                 "SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGUSR1, SIGUSR2)")
       ->check(CLI::PositiveNumber);
   app.add_option("--stats-json", o.stats_json, "write the exit summary to FILE");
   app.add_option("--can", o.can, "CAN interface (overrides devices.can_interface)");
