@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "balancer/rt/loop/control_loop.hpp"
+#include "balancer/rt/loop/telemetry_fields.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
 #include "idl_fields.hpp"
 
@@ -242,74 +243,64 @@ TEST_F(Publisher, ALateSubscriberGetsTheLast64Events) {
     EXPECT_EQ(values[i], static_cast<std::int64_t>(16 + i));
 }
 
+// Field i of a sample: i + 1 (a bool: i odd), so that a field copied into another's place shows.
+template <typename T>
+void set_distinct(T& v, int i) {
+  v = static_cast<T>(i + 1);
+}
+void set_distinct(bool& v, int i) {
+  v = i % 2 == 1;
+}
+#define BALANCER_SET_FIELD(type, member, wire, doc) set_distinct(s.member, i++);
+#define BALANCER_EXPECT_FIELD(type, member, wire, doc) \
+  EXPECT_EQ(got.wire, sent.member) << #member " -> " #wire;
+
+// Every field of the tables, each with a value of its own: the loop's sample and the DDS one
+// agree on all (and the publisher's own counts are its own, whatever the loop left in them).
 TEST_F(Publisher, StateAndDiagnosticsArriveFieldByField) {
   TelemetryPublisher pub(telemetry, config, *log);
   dds::Participant peer(config.domain_id);
   dds::Reader<balancer_msg_dds__State_> state(peer, &balancer_msg_dds__State__desc,
                                               dds::kStateTopic, dds::kStateQos);
   ASSERT_TRUE(state.wait_for_match(5s));
-  StateSample s;
-  s.stamp_ns = 99;
-  s.sequence = 5;
-  s.tilt_rad = 0.0625;
-  s.backlash_mode = true;
-  s.controller = 2;
-  s.loop_state = static_cast<std::uint8_t>(LoopState::kBalancing);
-  s.duty_right = -0.25;
-  s.battery_V = 11.5;
-  telemetry.state.push(s);
-  balancer_msg_dds__State_ got{};
-  ASSERT_TRUE(take_until(state, [&](const auto& x) {
-    got = x;
-    return true;
-  }));
-  EXPECT_EQ(got.stamp_ns, 99);
-  EXPECT_EQ(got.sequence_number, 5u);
-  EXPECT_EQ(got.tilt_rad, 0.0625);
-  EXPECT_TRUE(got.backlash_mode);
-  EXPECT_EQ(got.controller, 2);
-  EXPECT_EQ(got.loop_state, 2);
-  EXPECT_EQ(got.duty_right, -0.25);
-  EXPECT_EQ(got.battery_v, 11.5);
-
+  {
+    StateSample s;
+    int i = 0;
+    BALANCER_STATE_FIELDS(BALANCER_SET_FIELD)
+    telemetry.state.push(s);
+    balancer_msg_dds__State_ got{};
+    ASSERT_TRUE(take_until(state, [&](const auto& x) {
+      got = x;
+      return true;
+    }));
+    const StateSample& sent = s;
+    BALANCER_STATE_FIELDS(BALANCER_EXPECT_FIELD)
+    EXPECT_EQ(got.voltage_cmd_v, 14.0) << "the 14th field, by its two names";
+  }
   // Diagnostics are transient-local: a subscriber that comes later still gets the last one.
-  DiagnosticsSample g;
-  g.cycles = 1234;
-  g.bus_load = 0.5;
-  g.can_reopen_attempts = 7;
-  g.can_discarded_at_start = 8;
-  g.can_kernel_drops_at_start = 9;
-  g.left_fault_age_s = 0.125;
-  g.right_fault_age_s = -1.0;
-  g.left_temp_age_s = 0.375;
-  g.right_temp_age_s = 0.25;
-  g.left_battery_v = 11.75;
-  g.right_battery_v = 11.5;
-  g.left_battery_age_s = 0.0625;
-  g.right_battery_age_s = 0.5;
-  g.gap_estimate_rad = 0.375;
-  g.gap_method = 2;
-  g.gap_measurements = 457;
-  g.gap_routine = 3;
-  g.gap_routine_s = 4.5;
-  g.record_dropped = 461;
+  DiagnosticsSample s;
+  int i = 0;
+  BALANCER_DIAGNOSTICS_FIELDS(BALANCER_SET_FIELD)
   pub.set_mcap_lost(463);
-  telemetry.diagnostics.push(g);
+  telemetry.diagnostics.push(s);
   std::this_thread::sleep_for(100ms);
   dds::Reader<balancer_msg_dds__Diagnostics_> late(peer, &balancer_msg_dds__Diagnostics__desc,
                                                    dds::kDiagnosticsTopic, dds::kDiagnosticsQos);
-  EXPECT_TRUE(take_until(late, [](const auto& x) {
-    return x.cycles == 1234 && x.bus_load == 0.5 && x.can_reopen_attempts == 7 &&
-           x.can_discarded_at_start == 8 && x.can_kernel_drops_at_start == 9 &&
-           x.left_fault_age_s == 0.125 && x.right_fault_age_s == -1.0 &&
-           x.left_temp_age_s == 0.375 && x.right_temp_age_s == 0.25 && x.left_battery_v == 11.75 &&
-           x.right_battery_v == 11.5 && x.left_battery_age_s == 0.0625 &&
-           x.right_battery_age_s == 0.5 && x.gap_estimate_rad == 0.375 && x.gap_method == 2 &&
-           x.gap_measurements == 457u && x.gap_routine == 3 && x.gap_routine_s == 4.5 &&
-           x.record_dropped == 461u && x.mcap_lost == 463u;
+  balancer_msg_dds__Diagnostics_ got{};
+  ASSERT_TRUE(take_until(late, [&](const auto& x) {
+    got = x;
+    return true;
   }));
+  DiagnosticsSample sent = s;  // but for the publisher's four
+  sent.state_samples_dropped = 0;
+  sent.commands_rejected = 0;
+  sent.dds_write_failures = 0;
+  sent.mcap_lost = 463;
+  BALANCER_DIAGNOSTICS_FIELDS(BALANCER_EXPECT_FIELD)
   EXPECT_EQ(pub.counters().state_written, 1u);
 }
+#undef BALANCER_SET_FIELD
+#undef BALANCER_EXPECT_FIELD
 
 TEST_F(Publisher, ValidCommandsReachTheLoopRejectedOnesBecomeEventsEstopAlwaysGetsThrough) {
   TelemetryPublisher pub(telemetry, config, *log);

@@ -1,5 +1,6 @@
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
 
+#include "balancer/rt/loop/telemetry_fields.hpp"
 #include "balancer/rt/realtime/cyclic.hpp"
 
 #include <spdlog/spdlog.h>
@@ -11,6 +12,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string_view>
+#include <type_traits>
 
 namespace balancer {
 namespace {
@@ -22,102 +24,37 @@ dds::Participant open_participant(const TelemetryConfig& c) {
   return dds::Participant(c.domain_id);
 }
 
-balancer_msg_dds__State_ to_dds(const StateSample& s) {
+// One field of a sample into its DDS twin, as it is: the table's type must be what idlc made of
+// the IDL type the table's type was written as (dds_idl/src/dds_topics.cpp).
+template <typename Wire, typename Sample>
+void copy_field(Wire& to, const Sample& from) noexcept {
+  static_assert(std::is_same_v<Wire, Sample>, "a field type that does not come back from the IDL");
+  to = from;
+}
+
+#define BALANCER_COPY_FIELD(type, member, wire, doc) copy_field(d.wire, s.member);
+
+balancer_msg_dds__State_ to_dds(const StateSample& s) noexcept {
   balancer_msg_dds__State_ d{};
-  d.stamp_ns = s.stamp_ns;
-  d.sequence_number = s.sequence;
-  d.tilt_rad = s.tilt_rad;
-  d.tilt_rate_rad_s = s.tilt_rate_rad_s;
-  d.wheel_rad = s.wheel_rad;
-  d.wheel_rate_rad_s = s.wheel_rate_rad_s;
-  d.motor_rad = s.motor_rad;
-  d.backlash_mode = s.backlash_mode;
-  d.backlash_rad = s.backlash_rad;
-  d.tilt_weight = s.tilt_weight;
-  d.controller = s.controller;
-  d.law = s.law;
-  d.loop_state = s.loop_state;
-  d.voltage_cmd_v = s.voltage_cmd_V;
-  d.duty_left = s.duty_left;
-  d.duty_right = s.duty_right;
-  d.current_left_a = s.current_left_A;
-  d.current_right_a = s.current_right_A;
-  d.battery_v = s.battery_V;
+  BALANCER_STATE_FIELDS(BALANCER_COPY_FIELD)
   return d;
 }
 
-balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& g, std::uint64_t state_dropped,
-                                      const PublisherCounters& pc) {
+balancer_msg_dds__Diagnostics_ to_dds(const DiagnosticsSample& s) noexcept {
   balancer_msg_dds__Diagnostics_ d{};
-  d.stamp_ns = g.stamp_ns;
-  d.sequence_number = g.sequence;
-  d.loop_state = g.loop_state;
-  d.cycles = g.cycles;
-  d.overruns = g.overruns;
-  d.rate_hz = g.rate_hz;
-  d.latency_p50_us = g.latency_p50_us;
-  d.latency_p99_us = g.latency_p99_us;
-  d.latency_max_us = g.latency_max_us;
-  d.compute_p50_us = g.compute_p50_us;
-  d.compute_p99_us = g.compute_p99_us;
-  d.compute_max_us = g.compute_max_us;
-  d.imu_age_s = g.imu_age_s;
-  d.left_status_age_s = g.left_status_age_s;
-  d.right_status_age_s = g.right_status_age_s;
-  d.encoder_failures = g.encoder_failures;
-  d.encoder_parity_errors = g.encoder_parity_errors;
-  d.can_rx_frames = g.can_rx_frames;
-  d.can_tx_frames = g.can_tx_frames;
-  d.can_kernel_drops = g.can_kernel_drops;
-  d.can_tx_enobufs = g.can_tx_enobufs;
-  d.can_error_frames = g.can_error_frames;
-  d.can_error_level = g.can_error_level;
-  d.bus_load = g.bus_load;
-  d.state_samples_dropped = state_dropped;
-  d.log_records_dropped = g.log_records_dropped;
-  d.unknown_frames = g.unknown_frames;
-  d.send_failures = g.send_failures;
-  d.can_rx_errors = g.can_rx_errors;
-  d.can_rx_short = g.can_rx_short;
-  d.can_tx_eagain = g.can_tx_eagain;
-  d.can_tx_errors = g.can_tx_errors;
-  d.encoder_transfer_failures = g.encoder_transfer_failures;
-  d.encoder_error_flags = g.encoder_error_flags;
-  d.encoder_stuck_replies = g.encoder_stuck_replies;
-  d.non_finite_cycles = g.non_finite_cycles;
-  d.imu_rejected_frames = g.imu_rejected_frames;
-  d.motor_rejected_frames = g.motor_rejected_frames;
-  d.fault_requests = g.fault_requests;
-  d.left_fault_code = g.left_fault_code;
-  d.right_fault_code = g.right_fault_code;
-  d.left_fet_temp_c = g.left_fet_temp_c;
-  d.right_fet_temp_c = g.right_fet_temp_c;
-  d.fault_causes = g.fault_causes;
-  d.can_link_downs = g.can_link_downs;
-  d.can_reopens = g.can_reopens;
-  d.can_reopen_attempts = g.can_reopen_attempts;
-  d.can_discarded_at_start = g.can_discarded_at_start;
-  d.can_kernel_drops_at_start = g.can_kernel_drops_at_start;
-  d.kalman_gated_updates = g.kalman_gated_updates;
-  d.load_kalman_gated_updates = g.load_kalman_gated_updates;
-  d.left_fault_age_s = g.left_fault_age_s;
-  d.right_fault_age_s = g.right_fault_age_s;
-  d.left_temp_age_s = g.left_temp_age_s;
-  d.right_temp_age_s = g.right_temp_age_s;
-  d.left_battery_v = g.left_battery_v;
-  d.right_battery_v = g.right_battery_v;
-  d.left_battery_age_s = g.left_battery_age_s;
-  d.right_battery_age_s = g.right_battery_age_s;
-  d.gap_estimate_rad = g.gap_estimate_rad;
-  d.gap_method = g.gap_method;
-  d.gap_measurements = g.gap_measurements;
-  d.gap_routine = g.gap_routine;
-  d.gap_routine_s = g.gap_routine_s;
-  d.record_dropped = g.record_dropped;
-  d.commands_rejected = pc.commands_rejected;
-  d.dds_write_failures = pc.write_failures;
-  d.mcap_lost = pc.mcap_lost;
+  BALANCER_DIAGNOSTICS_FIELDS(BALANCER_COPY_FIELD)
   return d;
+}
+
+#undef BALANCER_COPY_FIELD
+
+// The diagnostics fields that are the publisher's own counts (the loop leaves them zero).
+void add_publisher_counts(DiagnosticsSample& g, std::uint64_t state_dropped,
+                          const PublisherCounters& pc) noexcept {
+  g.state_samples_dropped = state_dropped;
+  g.commands_rejected = pc.commands_rejected;
+  g.dds_write_failures = pc.write_failures;
+  g.mcap_lost = pc.mcap_lost;
 }
 
 }  // namespace
@@ -261,8 +198,8 @@ bool TelemetryPublisher::drain() noexcept {
   if (n.state_written > 0) state_.flush();
   DiagnosticsSample g;
   while (t_.diagnostics.pop(g)) {
-    ++(diagnostics_.write(to_dds(g, t_.state.dropped(), counters())) ? n.diagnostics_written
-                                                                     : n.write_failures);
+    add_publisher_counts(g, t_.state.dropped(), counters());
+    ++(diagnostics_.write(to_dds(g)) ? n.diagnostics_written : n.write_failures);
   }
   if (n.diagnostics_written > 0) diagnostics_.flush();
   const std::lock_guard lock(counters_mutex_);
