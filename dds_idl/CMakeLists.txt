@@ -16,6 +16,7 @@ add_library(balancer::dds ALIAS balancer_dds)
 target_include_directories(balancer_dds PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>)
-target_link_libraries(balancer_dds PUBLIC balancer_dds_types CycloneDDS::ddsc PRIVATE balancer::warnings)
+target_link_libraries(balancer_dds PUBLIC balancer_dds_types CycloneDDS::ddsc
+  balancer::telemetry_fields PRIVATE balancer::warnings)
 target_compile_definitions(balancer_dds PUBLIC
   BALANCER_DDS_LOOPBACK_CONFIG="${CMAKE_CURRENT_SOURCE_DIR}/cyclonedds-loopback.xml")

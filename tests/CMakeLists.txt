@@ -123,7 +123,6 @@ gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOUR
 add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp test_mcap.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::mcap_recorder balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
-target_include_directories(balancer_echo_tests PRIVATE ${PROJECT_SOURCE_DIR}/tools/include)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}" BALANCER_ECHO_EXE="$<TARGET_FILE:balancer-echo>"
   BALANCER_LAB_EXE="$<TARGET_FILE:balancer-lab>")

@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
-#include "balancer/tools/fields.hpp"
+#include "balancer/dds/fields.hpp"
 #include "idl_fields.hpp"
 
 namespace {
@@ -59,6 +59,12 @@ TEST(EchoCli, RecordsStateToCsvAndCountsTheGap) {
   std::string header;
   std::getline(rows, header);
   EXPECT_EQ(header.rfind("stamp_ns,sequence_number,tilt_rad,", 0), 0u) << header;
+  std::string columns;  // the table's fields
+  balancer::dds::for_each_field(balancer_msg_dds__State_{}, [&](const char* name, const auto&) {
+    if (!columns.empty()) columns += ',';
+    columns += name;
+  });
+  EXPECT_EQ(header, columns);
   std::size_t n = 0;
   for (std::string line; std::getline(rows, line); ++n) {
     std::stringstream fields(line);
@@ -152,8 +158,7 @@ TEST(EchoCli, SendsEachCommandAndWaitsForItsAcknowledgement) {
 template <typename T>
 std::vector<std::string> echo_fields() {
   std::vector<std::string> names;
-  balancer::echo::for_each_field(T{},
-                                 [&](const char* name, const auto&) { names.push_back(name); });
+  balancer::dds::for_each_field(T{}, [&](const char* name, const auto&) { names.push_back(name); });
   return names;
 }
 std::vector<std::string> names_of(const std::vector<std::string>& typed) {
@@ -166,6 +171,7 @@ TEST(EchoCli, ItsColumnsAreTheIdlFieldsInTheirOrder) {
   EXPECT_EQ(echo_fields<balancer_msg_dds__State_>(), names_of(idl_fields("State")));
   EXPECT_EQ(echo_fields<balancer_msg_dds__Diagnostics_>(), names_of(idl_fields("Diagnostics")));
   EXPECT_EQ(echo_fields<balancer_msg_dds__Event_>(), names_of(idl_fields("Event")));
+  EXPECT_EQ(echo_fields<balancer_msg_dds__Command_>(), names_of(idl_fields("Command")));
 }
 
 TEST(EchoCli, BadArgumentsAreRefused) {

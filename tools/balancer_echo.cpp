@@ -12,8 +12,8 @@
 #include <thread>
 #include <type_traits>
 
+#include "balancer/dds/fields.hpp"
 #include "balancer/rt/telemetry/mcap_recorder.hpp"
-#include "balancer/tools/fields.hpp"
 
 namespace {
 
@@ -64,7 +64,7 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
     csv.open(o.csv);
     if (!csv) throw std::runtime_error(o.csv + ": cannot write");
     bool first = true;
-    balancer::echo::for_each_field(T{}, [&](const char* name, const auto&) {
+    balancer::dds::for_each_field(T{}, [&](const char* name, const auto&) {
       csv << (first ? "" : ",") << name;
       first = false;
     });
@@ -108,7 +108,7 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
       last_at = now;
       ++received;
       if (!o.quiet) {
-        balancer::echo::for_each_field(s, [&](const char* name, const auto& v) {
+        balancer::dds::for_each_field(s, [&](const char* name, const auto& v) {
           std::cout << name << ": ";
           put(std::cout, v);
           std::cout << '\n';
@@ -117,7 +117,7 @@ int echo(const Options& o, const balancer::dds::Participant& p, const dds_topic_
       }
       if (csv.is_open()) {
         bool first = true;
-        balancer::echo::for_each_field(s, [&](const char*, const auto& v) {
+        balancer::dds::for_each_field(s, [&](const char*, const auto& v) {
           csv << (first ? "" : ",");
           put(csv, v);
           first = false;

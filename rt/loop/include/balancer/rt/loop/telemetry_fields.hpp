@@ -1,8 +1,9 @@
 #pragma once
 // The fields of the telemetry topics and of the command, each written once, in wire order. From
-// these tables: the loop's samples (StateSample, DiagnosticsSample in telemetry.hpp) and the
-// copy into the DDS types (rt/telemetry). dds_idl/balancer.idl and the .msg files of dds_idl/msg/
-// say the same, for now by hand. The loop (ControlLoop::publish) fills a sample's fields; one it
+// these tables: the loop's samples (StateSample, DiagnosticsSample in telemetry.hpp), the copy
+// into the DDS types (rt/telemetry), and balancer-echo's fields and columns
+// (balancer/dds/fields.hpp). dds_idl/balancer.idl and the .msg files of dds_idl/msg/ say the
+// same, for now by hand. The loop (ControlLoop::publish) fills a sample's fields; one it
 // does not fill goes out as zero.
 //
 // A row of State and Diagnostics: X(type, member, wire, doc)
