@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "balancer/dds/fields.hpp"
+#include "balancer/dds/msg_definitions.hpp"
 #include "balancer/drivers/as5047p.hpp"
 #include "balancer/drivers/j1939_imu.hpp"
 #include "balancer/drivers/vesc_protocol.hpp"
@@ -193,11 +195,21 @@ void config_seeds(const fs::path& source) {
   write("config", "not-a-map", text("- robot\n- control\n"));
 }
 
-// MCAP files as the recorders write them: the state schema of dds_idl/msg/, messages of plain
-// little-endian CDR (a State_ of zeros but its sequence number and tilt), a chunk of two.
-void mcap_seeds(const fs::path& source) {
-  const std::string state = read_text(source / "dds_idl/msg/State.msg");
-  const std::string event = read_text(source / "dds_idl/msg/Event.msg");
+// State_'s CDR body: each field aligned to its own size (XCDR1), from the body's start.
+std::size_t state_cdr_body_bytes() {
+  std::size_t n = 0;
+  dds::for_each_field(balancer_msg_dds__State_{}, [&](const char*, const auto& v) {
+    n = (n + sizeof v - 1) / sizeof v * sizeof v + sizeof v;
+  });
+  return n;
+}
+
+// MCAP files as the recorders write them: the state schema the build wrote from the field
+// tables, messages of plain little-endian CDR (a State_ of zeros but its sequence number and
+// tilt), a chunk of two.
+void mcap_seeds() {
+  const std::string state(dds::msg_definition::kState);
+  const std::string event(dds::msg_definition::kEvent);
   const auto file = [&](const std::string& name, int messages) {
     const fs::path path = fs::temp_directory_path() / ("balancer-seed-" + name + ".mcap");
     {
@@ -207,7 +219,7 @@ void mcap_seeds(const fs::path& source) {
       const auto ch = w.add_channel(s, "/balancer/state", "cdr", {{"offered_qos_profiles", ""}});
       (void)w.add_channel(e, "/balancer/events", "cdr", {});
       for (int i = 0; i < messages; ++i) {
-        Bytes cdr(4 + 136, 0);
+        Bytes cdr(4 + state_cdr_body_bytes(), 0);
         cdr[1] = 0x01;
         cdr[12] = static_cast<std::uint8_t>(i);
         const double tilt = 0.01 * i;
@@ -237,7 +249,7 @@ int main(int argc, char** argv) {
   as5047p_seeds();
   command_seeds();
   config_seeds(BALANCER_SOURCE_DIR);
-  mcap_seeds(BALANCER_SOURCE_DIR);
+  mcap_seeds();
   std::cout << "make_seeds: wrote the seeds under " << corpus.string() << "\n";
   return 0;
 }

@@ -60,10 +60,11 @@ install(FILES ${PROJECT_SOURCE_DIR}/systemd/80-balancer.preset
         DESTINATION /lib/systemd/system-preset COMPONENT balancer)
 install(FILES ${etc_dir}/robot.yaml ${etc_dir}/cyclonedds.xml DESTINATION /etc/balancer
         COMPONENT balancer)
-install(FILES ${PROJECT_SOURCE_DIR}/dds_idl/balancer.idl
+# The IDL and the .msg files as the build wrote them from the field tables (dds_idl/).
+install(FILES ${PROJECT_BINARY_DIR}/dds_idl/balancer.idl
               ${PROJECT_SOURCE_DIR}/dds_idl/cyclonedds-loopback.xml
         DESTINATION ${share}/dds_idl COMPONENT balancer)
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/dds_idl/msg DESTINATION ${share}/dds_idl
+install(DIRECTORY ${PROJECT_BINARY_DIR}/dds_idl/msg DESTINATION ${share}/dds_idl
         COMPONENT balancer FILES_MATCHING PATTERN "*.msg")
 install(FILES ${PROJECT_SOURCE_DIR}/config/paper-robot.yaml ${PROJECT_SOURCE_DIR}/config/lockstep.yaml
               ${PROJECT_SOURCE_DIR}/config/simulation.yaml ${PROJECT_SOURCE_DIR}/config/ball-screw.yaml

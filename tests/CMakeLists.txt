@@ -36,11 +36,12 @@ add_executable(balancer_unit_tests
   test_load_observer.cpp
   test_gap_identifier.cpp
   test_realtime_setup.cpp
+  test_dds_schema.cpp
   test_layout.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
   balancer::rt balancer::service balancer::drivers balancer::lab balancer::config balancer::sim_config balancer::sim
-  balancer::estimation balancer::control balancer::lockstep_protocol balancer_alloc_counter yaml-cpp
-  GTest::gtest_main balancer::warnings)
+  balancer::estimation balancer::control balancer::lockstep_protocol balancer::dds_schema
+  balancer_alloc_counter yaml-cpp GTest::gtest_main balancer::warnings)
 target_compile_definitions(balancer_unit_tests PRIVATE
   BALANCER_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -115,12 +116,13 @@ gtest_discover_tests(balancer_fault_tests PROPERTIES LABELS vcan TIMEOUT 600 RES
 
 # DDS on loopback (the project's Cyclone config), label "unit".
 add_executable(balancer_dds_tests test_dds_roundtrip.cpp test_telemetry_publisher.cpp)
-target_link_libraries(balancer_dds_tests PRIVATE balancer::telemetry spdlog::spdlog GTest::gtest_main
+target_link_libraries(balancer_dds_tests PRIVATE balancer::telemetry balancer::dds_schema spdlog::spdlog GTest::gtest_main
   balancer::warnings)
 target_compile_definitions(balancer_dds_tests PRIVATE BALANCER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The DDS tests one at a time: a domain id from the process id may meet another test's.
 gtest_discover_tests(balancer_dds_tests PROPERTIES LABELS unit TIMEOUT 60 RESOURCE_LOCK dds)
-add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp test_mcap.cpp)
+add_executable(balancer_echo_tests test_echo_cli.cpp test_dds_security.cpp test_mcap.cpp
+  test_dds_contract.cpp)
 target_link_libraries(balancer_echo_tests PRIVATE balancer::mcap_recorder balancer::dds nlohmann_json::nlohmann_json GTest::gtest_main
   balancer::warnings)
 target_compile_definitions(balancer_echo_tests PRIVATE BALANCER_BINARY_DIR="${PROJECT_BINARY_DIR}"

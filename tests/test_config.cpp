@@ -472,7 +472,7 @@ void include_closure(const std::filesystem::path& file, std::set<std::string>& s
       include_closure(file.parent_path() / name, seen);
     } else {
       ASSERT_EQ(name, "balancer.h") << file << ": no such header";
-      seen.insert("(generated) " + name);  // idlc's types of dds_idl/balancer.idl
+      seen.insert("(generated) " + name);  // idlc's types of the generated balancer.idl
     }
   }
 }

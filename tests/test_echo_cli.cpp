@@ -13,7 +13,6 @@
 
 #include "balancer/dds/dds.hpp"
 #include "balancer/dds/fields.hpp"
-#include "idl_fields.hpp"
 
 namespace {
 
@@ -59,7 +58,7 @@ TEST(EchoCli, RecordsStateToCsvAndCountsTheGap) {
   std::string header;
   std::getline(rows, header);
   EXPECT_EQ(header.rfind("stamp_ns,sequence_number,tilt_rad,", 0), 0u) << header;
-  std::string columns;  // the table's fields
+  std::string columns;  // the table's fields, which are the .msg's (test_dds_contract.cpp)
   balancer::dds::for_each_field(balancer_msg_dds__State_{}, [&](const char* name, const auto&) {
     if (!columns.empty()) columns += ',';
     columns += name;
@@ -152,26 +151,6 @@ TEST(EchoCli, SendsEachCommandAndWaitsForItsAcknowledgement) {
     EXPECT_EQ(std::string(got[0].controller), c.controller) << c.arg;
     EXPECT_NE(got[0].sequence_number, 0u);
   }
-}
-
-// balancer-echo's columns (its CSV header, its printout) are the IDL's fields, in their order.
-template <typename T>
-std::vector<std::string> echo_fields() {
-  std::vector<std::string> names;
-  balancer::dds::for_each_field(T{}, [&](const char* name, const auto&) { names.push_back(name); });
-  return names;
-}
-std::vector<std::string> names_of(const std::vector<std::string>& typed) {
-  std::vector<std::string> names;
-  for (const std::string& f : typed) names.push_back(f.substr(f.find(' ') + 1));
-  return names;
-}
-TEST(EchoCli, ItsColumnsAreTheIdlFieldsInTheirOrder) {
-  using balancer::test::idl_fields;
-  EXPECT_EQ(echo_fields<balancer_msg_dds__State_>(), names_of(idl_fields("State")));
-  EXPECT_EQ(echo_fields<balancer_msg_dds__Diagnostics_>(), names_of(idl_fields("Diagnostics")));
-  EXPECT_EQ(echo_fields<balancer_msg_dds__Event_>(), names_of(idl_fields("Event")));
-  EXPECT_EQ(echo_fields<balancer_msg_dds__Command_>(), names_of(idl_fields("Command")));
 }
 
 TEST(EchoCli, BadArgumentsAreRefused) {

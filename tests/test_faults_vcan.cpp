@@ -551,8 +551,8 @@ struct Vcan1Restored {
   }
 };
 
-// Event kinds and FaultCause bits as dds_idl/msg/Event.msg and rt/.../loop_state_machine.hpp
-// number them.
+// Event kinds and FaultCause bits as Event.msg (dds_idl/src/dds_topics.cpp) and
+// rt/.../loop_state_machine.hpp number them.
 constexpr int kEventBalancing = 1, kEventResumed = 2, kEventArmed = 12, kEventFault = 18,
               kEventCanLink = 23;
 constexpr long kCauseCanLinkDown = 1L << 14;

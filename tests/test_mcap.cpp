@@ -15,6 +15,8 @@
 #include <thread>
 
 #include "balancer/dds/dds.hpp"
+#include "balancer/dds/fields.hpp"
+#include "balancer/dds/msg_definitions.hpp"
 #include "balancer/rt/recording/mcap_reader.hpp"
 #include "balancer/rt/recording/mcap_writer.hpp"
 #include "balancer/rt/telemetry/mcap_recorder.hpp"
@@ -41,11 +43,26 @@ TEST(Mcap, Crc32IsZlibs) {
   EXPECT_EQ(balancer::mcap::crc32({}), 0u);
 }
 
+// How many fields State_ has, and its CDR body's size: each field aligned to its own size
+// (XCDR1), from the body's start.
+std::size_t state_fields() {
+  std::size_t n = 0;
+  balancer::dds::for_each_field(balancer_msg_dds__State_{}, [&](const char*, const auto&) { ++n; });
+  return n;
+}
+std::size_t state_cdr_body_bytes() {
+  std::size_t n = 0;
+  balancer::dds::for_each_field(balancer_msg_dds__State_{}, [&](const char*, const auto& v) {
+    n = (n + sizeof v - 1) / sizeof v * sizeof v + sizeof v;
+  });
+  return n;
+}
+
 // A State_ of zeros but its sequence number and the tilt's 8 bytes, "TILTBITS" (a marker the
 // damaged-file test finds), in plain little-endian CDR as Cyclone writes it: encapsulation
-// 00 01 00 00, then 136 bytes of fields, sequence_number at body offset 8, tilt_rad at 16.
+// 00 01 00 00, then the fields, sequence_number at body offset 8, tilt_rad at 16.
 std::vector<std::uint8_t> state_cdr(std::uint64_t seq) {
-  std::vector<std::uint8_t> b(4 + 136, 0);
+  std::vector<std::uint8_t> b(4 + state_cdr_body_bytes(), 0);
   b[1] = 0x01;
   for (int i = 0; i < 8; ++i) b[12 + i] = static_cast<std::uint8_t>(seq >> (8 * i));
   const std::string marker = "TILTBITS";
@@ -54,7 +71,7 @@ std::vector<std::uint8_t> state_cdr(std::uint64_t seq) {
 }
 
 std::string state_definition() {
-  return read_file(std::string(BALANCER_SOURCE_DIR) + "/dds_idl/msg/State.msg");
+  return std::string(balancer::dds::msg_definition::kState);
 }
 
 // The writer's edges, through node's readers: a file with no message, a channel added after
@@ -193,7 +210,7 @@ void expect_published(const nlohmann::json& j) {
   ASSERT_TRUE(j.contains("topics")) << j.dump();
   const auto& state = j["topics"]["/balancer/state"];
   EXPECT_EQ(state["schema"], "balancer/msg/State");
-  EXPECT_EQ(state["fields"], 19);
+  EXPECT_EQ(state["fields"], state_fields());
   ASSERT_EQ(state["count"], 115);
   std::uint64_t expected = 1;
   for (const auto& m : state["messages"]) {

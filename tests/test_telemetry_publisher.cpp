@@ -1,6 +1,6 @@
 // balancerd's publisher thread against DDS peers on loopback in the same process: what the loop
 // pushes arrives field by field, commands are validated before the loop sees them, and every
-// rejection is an event. The .msg contract's constants match the C++ enumerations.
+// rejection is an event. The .msg files' constants match the C++ enumerations.
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/sinks/ostream_sink.h>
@@ -11,17 +11,15 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
-#include <regex>
 #include <sstream>
 #include <thread>
 #include <vector>
 
+#include "balancer/dds/dds_schema.hpp"
 #include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/rt/loop/telemetry_fields.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
-#include "idl_fields.hpp"
 
 namespace balancer {
 namespace {
@@ -77,21 +75,19 @@ TEST(CheckCommand, EstopIsHonouredEvenWithJunkInTheOtherFields) {
   EXPECT_FALSE(r.note.empty());
 }
 
-// NAME=value constants of a .msg file.
-std::map<std::string, int> msg_constants(const std::string& file) {
-  std::ifstream in(std::string(BALANCER_SOURCE_DIR "/dds_idl/msg/") + file);
-  EXPECT_TRUE(in) << file;
+// NAME=value constants of a .msg file, as the generator writes them (dds_idl/src/dds_topics.cpp).
+std::map<std::string, int> msg_constants(std::string_view type) {
   std::map<std::string, int> out;
-  const std::regex re(R"(^uint8 ([A-Z_]+)=(\d+)$)");
-  std::smatch m;
-  for (std::string line; std::getline(in, line);) {
-    if (std::regex_match(line, m, re)) out[m[1]] = std::stoi(m[2]);
+  for (const dds::schema::Topic& t : dds::schema::topics()) {
+    if (t.name != type) continue;
+    for (const dds::schema::Constant& c : t.constants) out[std::string(c.name)] = c.value;
   }
+  EXPECT_FALSE(out.empty()) << type;
   return out;
 }
 
 TEST(MsgContract, ConstantsMatchTheEnumerations) {
-  const auto state = msg_constants("State.msg");
+  const auto state = msg_constants("State");
   // One CONTROLLER_ constant per controller, named after it ("load-lqr": CONTROLLER_LOAD_LQR).
   std::size_t controllers = 0;
   for (const auto& [name, value] : state) controllers += name.starts_with("CONTROLLER_") ? 1 : 0;
@@ -108,7 +104,7 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   EXPECT_EQ(state.at("STATE_BALANCING"), static_cast<int>(LoopState::kBalancing));
   EXPECT_EQ(state.at("STATE_FALLEN"), static_cast<int>(LoopState::kFallen));
   EXPECT_EQ(state.at("STATE_ESTOP"), static_cast<int>(LoopState::kEstop));
-  const auto event = msg_constants("Event.msg");
+  const auto event = msg_constants("Event");
   EXPECT_EQ(event.size(), static_cast<std::size_t>(LoopEvent::kGapRoutine) + 1)
       << "one constant per LoopEvent";
   EXPECT_EQ(event.at("FAULT"), static_cast<int>(LoopEvent::kFault));
@@ -122,44 +118,16 @@ TEST(MsgContract, ConstantsMatchTheEnumerations) {
   EXPECT_EQ(event.at("EMERGENCY_STOP"), static_cast<int>(LoopEvent::kEmergencyStop));
   EXPECT_EQ(event.at("COMMAND_REJECTED"), static_cast<int>(LoopEvent::kCommandRejected));
   EXPECT_EQ(event.at("COMMAND_QUEUE_FULL"), static_cast<int>(LoopEvent::kCommandQueueFull));
-  const auto cmd = msg_constants("Command.msg");
+  const auto cmd = msg_constants("Command");
   EXPECT_EQ(cmd.at("ESTOP"), 2);
   EXPECT_EQ(cmd.at("SELECT_CONTROLLER"), 3);
   EXPECT_EQ(cmd.at("IDENTIFY_GAP"), 4);
-  const auto diag = msg_constants("Diagnostics.msg");
+  const auto diag = msg_constants("Diagnostics");
   EXPECT_EQ(diag.at("GAP_METHOD_NONE"), static_cast<int>(GapMethod::kNone));
   EXPECT_EQ(diag.at("GAP_METHOD_PLATEAUS"), static_cast<int>(GapMethod::kPlateaus));
   EXPECT_EQ(diag.at("GAP_METHOD_REBOUNDS"), static_cast<int>(GapMethod::kRebounds));
   EXPECT_EQ(diag.at("GAP_ROUTINE_RUNNING"), static_cast<int>(GapRoutineState::kRunning));
   EXPECT_EQ(diag.at("GAP_ROUTINE_ABORTED"), static_cast<int>(GapRoutineState::kAborted));
-}
-
-// The fields of a .msg file ("type name" lines; constants and comments aside), in order, as
-// idl_fields gives the IDL's: ROS 2 reads the wire's CDR by the .msg, field by field.
-std::vector<std::string> msg_fields(const std::string& file) {
-  std::ifstream in(std::string(BALANCER_SOURCE_DIR "/dds_idl/msg/") + file);
-  EXPECT_TRUE(in) << file;
-  std::vector<std::string> out;
-  const std::regex re(R"(^([a-z0-9<=]+) ([a-z_0-9]+)$)");
-  const std::regex constant(R"(^[a-z0-9]+ [A-Z_0-9]+=\d+$)");
-  std::smatch m;
-  for (std::string line; std::getline(in, line);) {
-    if (std::regex_match(line, m, re)) {
-      out.push_back(m[1].str() + " " + m[2].str());
-    } else {
-      EXPECT_TRUE(line.empty() || line[0] == '#' || std::regex_match(line, constant))
-          << file << ": a line this test does not understand: " << line;
-    }
-  }
-  return out;
-}
-
-TEST(MsgContract, EveryMsgFileHasTheIdlFieldsInTheirOrder) {
-  for (const char* type : {"State", "Diagnostics", "Event", "Command"}) {
-    const auto idl = test::idl_fields(type);
-    EXPECT_GT(idl.size(), 2u) << type;
-    EXPECT_EQ(msg_fields(std::string(type) + ".msg"), idl) << type;
-  }
 }
 
 class Publisher : public ::testing::Test {

@@ -1,7 +1,8 @@
 #pragma once
 // What the RT thread tells the log: fixed-size records through an SPSC ring, formatted and
 // written by spdlog on a non-RT thread, and published as rt/balancer/events when telemetry is on.
-// The event numbers are the Event_ kinds of dds_idl/msg/Event.msg: append, never renumber.
+// The event numbers are the Event_ kinds (Event.msg's constants, dds_idl/src/dds_topics.cpp):
+// append, never renumber.
 
 #include <atomic>
 #include <cstdint>

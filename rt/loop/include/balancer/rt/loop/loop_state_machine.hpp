@@ -11,7 +11,8 @@
 
 namespace balancer {
 
-/// The numbers are State_.loop_state (dds_idl/msg/State.msg): append, never renumber.
+/// The numbers are State_.loop_state (State.msg's constants, dds_idl/src/dds_topics.cpp): append,
+/// never renumber.
 enum class LoopState : std::uint8_t {
   kWaiting,    ///< armed, waiting for every device to be fresh
   kWarmup,     ///< estimator converging, zero duty; then upright within rt.start_tilt_rad

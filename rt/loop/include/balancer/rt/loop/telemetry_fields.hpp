@@ -1,10 +1,10 @@
 #pragma once
 // The fields of the telemetry topics and of the command, each written once, in wire order. From
-// these tables: the loop's samples (StateSample, DiagnosticsSample in telemetry.hpp), the copy
-// into the DDS types (rt/telemetry), and balancer-echo's fields and columns
-// (balancer/dds/fields.hpp). dds_idl/balancer.idl and the .msg files of dds_idl/msg/ say the
-// same, for now by hand. The loop (ControlLoop::publish) fills a sample's fields; one it
-// does not fill goes out as zero.
+// these tables: the loop's samples (StateSample, DiagnosticsSample in telemetry.hpp), the IDL and
+// the ROS 2 .msg files (generated at build time by dds_idl/src/write_dds_types.cpp), the copy
+// into the DDS types (rt/telemetry), balancer-echo's fields and columns (balancer/dds/fields.hpp)
+// and, through the .msg files, the schemas of the MCAP logs. Adding a field is one row here; the
+// loop (ControlLoop::publish) then fills it, else it goes out as zero.
 //
 // A row of State and Diagnostics: X(type, member, wire, doc)
 //   type    the C++ type: std::int64_t, std::uint64_t, std::uint32_t, std::uint8_t, bool, double

@@ -1,7 +1,7 @@
 #pragma once
 // Reads back the MCAP files McapWriter writes (and any uncompressed MCAP file): every message of
 // one topic, each decoded against the file's own ros2msg schema into its named fields. The
-// decoding covers the schemas of dds_idl/msg/: primitive fields (bool, integers, float32/64) and
+// decoding covers the schemas of the .msg files: primitive fields (bool, integers, float32/64) and
 // strings, in plain little-endian CDR (XCDR1: each field aligned to its size, at most 8, from the
 // end of the 4-byte encapsulation header). Throws std::runtime_error naming the file and what is
 // wrong in it. For the lab (balancer-lab plot), not the loop.

@@ -2,7 +2,7 @@
 // Records balancerd's telemetry (state, diagnostics, events) off DDS into an MCAP file that
 // Foxglove and PlotJuggler open with every field named (the ROS 2 profile of the MCAP spec):
 // - schemas balancer/msg/State, .../Diagnostics, .../Event, encoding ros2msg, each the .msg file
-//   of dds_idl/msg/ as written;
+//   the build writes from the field tables (balancer/dds/msg_definitions.hpp);
 // - channels /balancer/state, /balancer/diagnostics, /balancer/events (the ROS 2 names of the DDS
 //   topics rt/balancer/...), message encoding cdr;
 // - each message's bytes as Cyclone took them off the wire (dds_takecdr), log time the
