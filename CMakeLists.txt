@@ -21,7 +21,8 @@ if(BALANCER_SANITIZE)
                       -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
   # GCC warns falsely of maybe-uninitialized std::function members inside std::regex under ASan
-  # at -O1 (test_telemetry_publisher.cpp); the sanitizers check uninitialized use at run time.
+  # at -O1 (tests/rt/telemetry/test_telemetry_publisher.cpp); the sanitizers check uninitialized
+  # use at run time.
   add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 option(BALANCER_TSAN "Build with ThreadSanitizer (not with BALANCER_SANITIZE)" OFF)

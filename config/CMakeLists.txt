@@ -1,7 +1,8 @@
 find_package(yaml-cpp REQUIRED)
 
 # A robot's file: what balancerd reads. It fills the parameter structs of control/, estimation/,
-# drivers/ and rt/, and includes no sim/ header (ConfigLayers in tests/test_config.cpp checks it).
+# drivers/ and rt/, and includes no sim/ header (ConfigLayers in tests/config/test_config.cpp
+# checks it).
 add_library(balancer_config
   src/yaml_section.cpp
   src/config.cpp)

@@ -29,7 +29,8 @@ robot:                           # the paper's nomenclature, the controllers' an
   # Not in the paper: the shaft of the sandwich model (eq. 3-7). Modelling choice: the drivetrain's
   # contact-mode mode IS the structural resonance the paper measured near 35 Hz (Fig. 10). With the
   # rotor (n*Jm at the wheel) against wheels and body, ks = J_red*(2*pi*35 Hz)^2 = 88 Nm/rad for
-  # both drives, 44 per drive; tests/test_robot_model.cpp checks the linearised model's frequency.
+  # both drives, 44 per drive; tests/sim/test_robot_model.cpp checks the linearised model's
+  # frequency.
   shaft_stiffness_Nm_per_rad: 44.0   # ks per drive, wheel side
   shaft_damping_Nm_s_per_rad: 0.0175 # cs per drive, wheel side: damping ratio ~0.05 (assumed,
                                      # a lightly damped plastic gear train)

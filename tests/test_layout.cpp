@@ -16,7 +16,7 @@
 #include <utility>
 #include <vector>
 
-#include "source_tree.hpp"
+#include "support/source_tree.hpp"
 
 namespace {
 
@@ -121,17 +121,26 @@ Tree read_tree() {
   return t;
 }
 
-// What an include names: a file beside the includer, a public header, or a generated one.
+// What an include names: a file beside the includer, one under its module's folder (the tests'
+// "support/..." from any folder of tests/), a public header, or a generated one.
 struct Target {
   const Module* module = nullptr;
   bool found = false;
 };
 Target resolve(const std::vector<Module>& table, const Tree& tree, const std::string& includer,
                const std::string& included) {
+  const auto in_tree = [&tree](const std::string& f) {
+    return std::binary_search(tree.files.begin(), tree.files.end(), f);
+  };
   const std::string beside =
       (fs::path(includer).parent_path() / included).lexically_normal().generic_string();
-  if (std::binary_search(tree.files.begin(), tree.files.end(), beside))
-    return {module_of(table, beside), true};
+  if (in_tree(beside)) return {module_of(table, beside), true};
+  if (const Module* own = module_of(table, includer)) {
+    for (const std::string& p : own->places) {
+      const std::string under = (fs::path(p) / included).lexically_normal().generic_string();
+      if (p.ends_with('/') && in_tree(under)) return {module_of(table, under), true};
+    }
+  }
   if (const auto it = tree.by_include_path.find(included); it != tree.by_include_path.end())
     return {module_of(table, it->second), true};
   for (const Module& m : table) {

@@ -1,4 +1,4 @@
-# The guest's overlay on the installed /etc/balancer/robot.yaml (tests/systemd/guest-checks):
+# The guest's overlay on the installed /etc/balancer/robot.yaml (tests/system/systemd/guest-checks):
 # the robot starts armed, so that a run that drives can be told from one that came back disarmed,
 # and the staleness limits and the watchdog's progress are at their widest, as the emulator stalls
 # for up to seconds.

@@ -20,7 +20,7 @@
 
 #include "balancer/rt/loop/control_loop.hpp"
 #include "balancer/rt/telemetry/telemetry_publisher.hpp"
-#include "idl_fields.hpp"
+#include "support/idl_fields.hpp"
 
 namespace balancer {
 namespace {

@@ -103,9 +103,9 @@ class FaultsDoc : public ::testing::Environment {
     if (file == nullptr || measured().empty()) return;
     std::ofstream out(file);
     out << "# Faults, injected and measured on the bus\n\n"
-           "Written by `scripts/faults` (tests/test_faults_vcan.cpp): each fault injected into "
-           "balancer-sim (`--fault`) or the process, the reaction read from the frames a raw "
-           "socket of the test recorded on vcan0. In lockstep a reaction is counted in "
+           "Written by `scripts/faults` (tests/system/test_faults_vcan.cpp): each fault injected "
+           "into balancer-sim (`--fault`) or the process, the reaction read from the frames a "
+           "raw socket of the test recorded on vcan0. In lockstep a reaction is counted in "
            "simulated periods of 1 ms (the SYNC frames on the bus number them), so it does not "
            "depend on how fast the machine runs. Each row is also a test, with the bound it "
            "asserts in the source. The faults that balancerd learns of from a poll or a "

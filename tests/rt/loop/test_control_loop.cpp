@@ -12,7 +12,6 @@
 #include <numbers>
 #include <thread>
 
-#include "alloc_counter.hpp"
 #include "balancer/config/config.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
@@ -24,6 +23,7 @@
 #include "balancer/rt/recording/recording.hpp"
 #include "balancer/rt/rig/rig.hpp"
 #include "balancer/sim/chip_spi.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace balancer {
 namespace {

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "e2e_harness.hpp"
-#include "mcap_check.hpp"
+#include "support/mcap_check.hpp"
 
 using namespace balancer::e2e;
 

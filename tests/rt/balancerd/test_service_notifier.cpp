@@ -20,7 +20,7 @@
 #include <vector>
 
 #include "balancer/rt/balancerd/service_notifier.hpp"
-#include "environment_variable.hpp"
+#include "support/environment_variable.hpp"
 
 namespace balancer {
 namespace {

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "balancer/dds/dds.hpp"
-#include "child_process.hpp"
+#include "support/child_process.hpp"
 
 namespace {
 

@@ -13,7 +13,6 @@
 #include <cmath>
 #include <memory>
 
-#include "alloc_counter.hpp"
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/drivers/in_memory_can_bus.hpp"
@@ -25,6 +24,7 @@
 #include "balancer/sim/chip_spi.hpp"
 #include "balancer/sim/fault_plan.hpp"
 #include "balancer/sim/simulated_robot.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace balancer {
 namespace {

@@ -16,8 +16,8 @@
 #include "balancer/config/config.hpp"
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
-#include "environment_variable.hpp"
-#include "source_tree.hpp"
+#include "support/environment_variable.hpp"
+#include "support/source_tree.hpp"
 
 namespace balancer {
 namespace {

@@ -13,7 +13,7 @@
 
 #include "balancer/dds/dds.hpp"
 #include "balancer/tools/fields.hpp"
-#include "idl_fields.hpp"
+#include "support/idl_fields.hpp"
 
 namespace {
 

@@ -6,10 +6,10 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "alloc_counter.hpp"
 #include "balancer/config/config.hpp"
 #include "balancer/control/gap_dither.hpp"
 #include "balancer/estimation/gap_identifier.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace balancer {
 namespace {
@@ -61,8 +61,8 @@ TEST(GapDither, RejectsWhatCannotBeRunNamingIt) {
 
 TEST(GapIdentifier, TheContactFrequencyIsTheSandwichModesOwn) {
   // The shipped shaft puts the drivetrain's contact mode at 35 Hz (config/paper-robot.yaml; the
-  // model's linearisation checks it in test_robot_model.cpp): the identifier's w_c from the same
-  // parameters, by the reduced-inertia formula, must land there.
+  // model's linearisation checks it in tests/sim/test_robot_model.cpp): the identifier's w_c from
+  // the same parameters, by the reduced-inertia formula, must land there.
   const GapIdentifierParams p = gap_identifier_params(paper());
   EXPECT_NEAR(p.contact_frequency_rad_s / (2.0 * std::numbers::pi), 35.0, 1.0);
 }

@@ -1,14 +1,14 @@
-// The cyclic calls make no heap allocation (counted at malloc, see alloc_counter.cpp).
+// The cyclic calls make no heap allocation (counted at malloc, see support/alloc_counter.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "alloc_counter.hpp"
 #include "balancer/config/simulation_file.hpp"
 #include "balancer/control/controllers.hpp"
 #include "balancer/sim/disturbance.hpp"
 #include "balancer/sim/power_stage.hpp"
 #include "balancer/sim/sensors.hpp"
+#include "support/alloc_counter.hpp"
 
 namespace balancer {
 namespace {

@@ -533,7 +533,7 @@ TEST(Lockstep, TheGapRoutineRunsOnlyAfterASecondOfLoadLqr) {
 // Each fault balancer-sim can inject, in the same lockstep in memory: from the period the fault
 // begins (2 s: balancing for 1 s), how many periods until both motors get stops, and what the
 // loop says. The bounds are the fault table's (issue 10); the vcan tests measure the same on the
-// bus (test_faults_vcan.cpp, DeviceFault).
+// bus (tests/system/test_faults_vcan.cpp, DeviceFault).
 struct FaultCase {
   const char* fault;
   int within_periods;  ///< stops from the period the fault begins, at most this much later

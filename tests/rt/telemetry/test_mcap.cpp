@@ -18,8 +18,8 @@
 #include "balancer/rt/recording/mcap_reader.hpp"
 #include "balancer/rt/recording/mcap_writer.hpp"
 #include "balancer/rt/telemetry/mcap_recorder.hpp"
-#include "child_process.hpp"
-#include "mcap_check.hpp"
+#include "support/child_process.hpp"
+#include "support/mcap_check.hpp"
 
 namespace {
 

@@ -28,7 +28,7 @@
 #include <utility>
 #include <vector>
 
-#include "child_process.hpp"
+#include "support/child_process.hpp"
 
 namespace balancer::e2e {
 
