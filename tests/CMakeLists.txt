@@ -39,6 +39,11 @@ add_executable(balancer_unit_tests
   rt/loop/test_telemetry_samples.cpp
   rt/rig/test_rig.cpp
   rt/lockstep/test_lockstep.cpp
+  sim/test_vesc_model.cpp
+  sim/test_simulated_robot.cpp
+  sim/test_lockstep_gate.cpp
+  lab/test_replay.cpp
+  rt/recording/test_recording.cpp
   sim/test_fault_plan.cpp
   rt/balancerd/test_service_notifier.cpp
   drivers/test_can_link_info.cpp
