@@ -28,6 +28,8 @@ add_executable(balancer_unit_tests
   lab/servo/test_ball_screw.cpp
   sim/test_real_time_pacer.cpp
   drivers/test_in_memory_can_bus.cpp
+  lockstep_protocol/test_sync_frame.cpp
+  rt/lockstep/test_sim_time_bus.cpp
   rt/loop/test_loop_state_machine.cpp
   rt/realtime/test_exit_latch.cpp
   rt/loop/test_control_loop.cpp
