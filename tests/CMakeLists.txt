@@ -21,6 +21,8 @@ add_executable(balancer_unit_tests
   lab/signal/test_spectrum.cpp
   config/test_config.cpp
   sim/test_no_allocation.cpp
+  control/test_no_allocation.cpp
+  estimation/test_no_allocation.cpp
   drivers/test_drivers.cpp
   rt/realtime/test_latest_ring.cpp
   lab/servo/test_frequency_analysis.cpp
@@ -52,6 +54,7 @@ add_executable(balancer_unit_tests
   rt/realtime/test_loop_thread.cpp
   estimation/test_load_observer.cpp
   estimation/test_gap_identifier.cpp
+  control/test_gap_dither.cpp
   rt/realtime/test_realtime_setup.cpp
   test_layout.cpp)
 target_link_libraries(balancer_unit_tests PRIVATE
