@@ -95,9 +95,11 @@ balancer_test_program(balancer_rt_realtime_sim_tests sim rt_realtime TIMEOUT 600
   LIBRARIES balancer::rt balancer::sim_config balancer::control balancer_alloc_counter)
 
 balancer_test_program(balancer_rt_loop_tests unit rt_loop TIMEOUT 600
-  SOURCES rt/loop/test_control_loop.cpp rt/loop/test_loop_state_machine.cpp
-    rt/loop/test_receive_step.cpp rt/loop/test_device_health.cpp rt/loop/test_active_controller.cpp
-    rt/loop/test_gap_routine.cpp rt/loop/test_motor_output.cpp rt/loop/test_telemetry_samples.cpp
+  SOURCES rt/loop/test_control_loop.cpp rt/loop/test_control_loop_devices.cpp
+    rt/loop/test_control_loop_telemetry.cpp rt/loop/test_control_loop_allocation.cpp
+    rt/loop/test_loop_state_machine.cpp rt/loop/test_receive_step.cpp rt/loop/test_device_health.cpp
+    rt/loop/test_active_controller.cpp rt/loop/test_gap_routine.cpp rt/loop/test_motor_output.cpp
+    rt/loop/test_telemetry_samples.cpp
   LIBRARIES balancer::rt balancer::config balancer::sim balancer_alloc_counter)
 
 balancer_test_program(balancer_rt_rig_tests unit rt_rig TIMEOUT 600
