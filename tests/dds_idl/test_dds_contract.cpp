@@ -21,7 +21,7 @@
 #include "balancer/rt/loop/telemetry_fields.hpp"
 #include "balancer/rt/recording/mcap_reader.hpp"
 #include "balancer/rt/recording/mcap_writer.hpp"
-#include "mcap_check.hpp"
+#include "support/mcap_check.hpp"
 
 namespace {
 
