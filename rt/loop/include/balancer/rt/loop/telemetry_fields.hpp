@@ -4,7 +4,8 @@
 // the ROS 2 .msg files (generated at build time by dds_idl/src/write_dds_types.cpp), the copy
 // into the DDS types (rt/telemetry), balancer-echo's fields and columns (balancer/dds/fields.hpp)
 // and, through the .msg files, the schemas of the MCAP logs. Adding a field is one row here; the
-// loop (ControlLoop::publish) then fills it, else it goes out as zero.
+// loop's publish step (TelemetrySamples, telemetry_samples.hpp) then fills it, else it goes out as
+// zero.
 //
 // A row of State and Diagnostics: X(type, member, wire, doc)
 //   type    the C++ type: std::int64_t, std::uint64_t, std::uint32_t, std::uint8_t, bool, double
